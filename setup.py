@@ -1,0 +1,35 @@
+"""vtol_tracking: ament_python package (colcon) that also installs with pip."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'vtol_tracking'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(include=[package_name, package_name + '.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    extras_require={'bag': ['mcap', 'rosbags'], 'plot': ['matplotlib']},
+    zip_safe=True,
+    maintainer='vtol_tracking maintainers',
+    maintainer_email='maintainers@vtol-tracking.invalid',
+    description='Velocity-free trajectory tracking for VTOL UAVs (Abdessameud & Tayebi 2010).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'vtol-tracking = vtol_tracking.cli:main',
+            'trajectory_generator = vtol_tracking.nodes.trajectory_generator:main',
+            'controller = vtol_tracking.nodes.controller:main',
+            'simulator = vtol_tracking.nodes.simulator:main',
+            'recorder = vtol_tracking.nodes.recorder:main',
+        ],
+    },
+)

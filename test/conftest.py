@@ -1,0 +1,60 @@
+"""Shared fixtures. ROS tests get a DDS domain of their own and localhost-only discovery."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def ros_domain():
+    """A reserved ROS_DOMAIN_ID; yields the lease (``lease.env()`` gives an isolated environ)."""
+    from vtol_tracking.ros.domain import reserve_domain
+    with reserve_domain() as lease:
+        yield lease
+
+
+@pytest.fixture
+def ros_env(ros_domain):
+    """os.environ isolated to a private domain and localhost; for subprocesses."""
+    return ros_domain.env()
+
+
+@pytest.fixture
+def in_process_ros(ros_domain, monkeypatch):
+    """Isolate this test process itself (for tests that call rclpy.init here)."""
+    for k, v in ros_domain.env().items():
+        if k.startswith('ROS_'):
+            monkeypatch.setenv(k, v)
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    return ros_domain
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory):
+    """Build the package with colcon once per session; returns the install space Path."""
+    if shutil.which('colcon') is None and not (Path(sys.executable).parent / 'colcon').exists():
+        pytest.skip('colcon is not installed (make test installs colcon-core and colcon-ros)')
+    colcon = shutil.which('colcon') or str(Path(sys.executable).parent / 'colcon')
+    work = tmp_path_factory.mktemp('colcon')
+    src = work / 'src'
+    src.mkdir()
+    # colcon wants a source tree: copy only what the package installs.
+    dst = src / 'vtol_tracking'
+    shutil.copytree(REPO, dst, ignore=shutil.ignore_patterns(
+        '.venv', 'build', 'install', 'log', '.git', 'bags', '__pycache__', '*.egg-info', '.pytest_cache'))
+    env = dict(os.environ)
+    env.setdefault('COLCON_HOME', str(work / '.colcon'))
+    proc = subprocess.run(
+        [colcon, 'build', '--base-paths', str(src), '--build-base', str(work / 'build'),
+         '--install-base', str(work / 'install'), '--event-handlers', 'console_direct-'],
+        cwd=work, env=env, capture_output=True, text=True, timeout=600)
+    if proc.returncode != 0:
+        raise RuntimeError(f'colcon build failed:\n{proc.stdout}\n{proc.stderr}')
+    return work / 'install'

@@ -1,0 +1,1 @@
+"""vtol_tracking: velocity-free VTOL trajectory tracking (Abdessameud & Tayebi 2010)."""

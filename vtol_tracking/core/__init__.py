@@ -1,0 +1,1 @@
+"""numpy-only math of the paper. Nothing here imports rclpy or any *_msgs."""

@@ -1,0 +1,288 @@
+"""Typed gains and vehicle model, and the certificate checks of the paper's theorem.
+
+Checks (all numpy, no ROS):
+
+* :func:`check_assumption1` - Assumption 1 (a)-(d) for a trajectory over a horizon; any one
+  case makes condition (8) hold, so the extraction (6)-(7) never divides by zero.
+* :func:`check_condition36` - (36) with the bound Lambda of (24), searching sigma1, sigma2.
+* :func:`check_sampling` - the theorem is continuous-time; a zero-order-hold loop needs a
+  control period short against the loop's fastest time constant (PAPER_NOTES section 6).
+
+:func:`certificate` runs all three and renders a readable report.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Mapping
+
+import numpy as np
+
+
+def _require(cond: bool, where: str, msg: str) -> None:
+    if not cond:
+        raise ValueError(f"{where}: {msg}")
+
+
+def _finite_positive(name: str, value, where: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}.{name}: expected a number, got {value!r}") from None
+    _require(math.isfinite(v) and v > 0.0, f"{where}.{name}", f"must be a finite number > 0, got {value!r}")
+    return v
+
+
+def _vec3(name: str, value, where: str, positive: bool = False, nonneg: bool = False) -> tuple:
+    try:
+        arr = [float(x) for x in value]
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}.{name}: expected 3 numbers, got {value!r}") from None
+    _require(len(arr) == 3, f"{where}.{name}", f"expected 3 numbers, got {len(arr)}")
+    _require(all(math.isfinite(x) for x in arr), f"{where}.{name}", f"must be finite, got {arr}")
+    if positive:
+        _require(all(x > 0 for x in arr), f"{where}.{name}", f"every entry must be > 0, got {arr}")
+    if nonneg:
+        _require(all(x >= 0 for x in arr), f"{where}.{name}", f"every entry must be >= 0, got {arr}")
+    return tuple(arr)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller and observer gains of Theorem 1 (all strictly positive, dimensionless in SI).
+
+    k_p, k_d: (17), (22); lam: lambda of (34); k_theta1, k_theta2: (21)-(22);
+    k_beta: (35); k_q: (30), (32); k_Omega: (32); L_p, L_v: observer (28).
+    """
+
+    k_p: float = 0.3
+    k_d: float = 0.5
+    lam: float = 1.0
+    k_theta1: float = 1.5
+    k_theta2: float = 1.5
+    k_beta: float = 40.0
+    k_q: float = 40.0
+    k_Omega: float = 30.0
+    L_p: float = 1.5
+    L_v: float = 0.8
+
+    #: YAML / ROS parameter key (under ``gains.``) for each field.
+    PARAM_KEYS = {'k_p': 'k_p', 'k_d': 'k_d', 'lam': 'lambda', 'k_theta1': 'k_theta1',
+                  'k_theta2': 'k_theta2', 'k_beta': 'k_beta', 'k_q': 'k_q',
+                  'k_Omega': 'k_omega', 'L_p': 'l_p', 'L_v': 'l_v'}
+
+    def __post_init__(self):
+        for f in fields(self):
+            object.__setattr__(self, f.name,
+                               _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'))
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> 'Gains':
+        """Build from YAML keys (k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_omega, l_p, l_v)."""
+        by_key = {v: k for k, v in cls.PARAM_KEYS.items()}
+        unknown = sorted(set(d) - set(by_key))
+        if unknown:
+            raise ValueError(f"gains.{unknown[0]}: unknown gain; expected one of {sorted(by_key)}")
+        return cls(**{by_key[k]: v for k, v in d.items()})
+
+    def to_dict(self) -> dict:
+        return {self.PARAM_KEYS[f.name]: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The controller's rigid-body model: mass m (kg), diagonal inertia J (kg m^2, body), gravity g (m/s^2)."""
+
+    mass: float = 3.0
+    inertia: tuple = (0.13, 0.13, 0.04)
+    gravity: float = 9.8
+
+    def __post_init__(self):
+        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'vehicle'))
+        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'vehicle'))
+        object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True))
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = 'vehicle') -> 'Vehicle':
+        allowed = {'mass', 'inertia', 'gravity'}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ValueError(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}")
+        return cls(**dict(d))
+
+    @property
+    def J(self) -> np.ndarray:
+        """Inertia matrix diag(inertia), kg m^2, body frame."""
+        return np.diag(self.inertia)
+
+
+# --- certificate checks ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CheckResult:
+    """One check: ``ok``, a signed ``margin`` (>= 0 passes), and lines for the report."""
+
+    name: str
+    ok: bool
+    margin: float
+    lines: tuple = ()
+    warning: bool = False  # a failed warning-level check does not void the theorem
+
+
+def _acceleration_samples(trajectory, horizon: float, dt: float) -> np.ndarray:
+    ts = np.arange(0.0, horizon + 0.5 * dt, dt)
+    return np.asarray(trajectory.sample_many(ts)['a'], dtype=float)
+
+
+def check_assumption1(gains: Gains, vehicle: Vehicle, trajectory, horizon: float = 200.0,
+                      dt: float = 0.01) -> CheckResult:
+    """Assumption 1 (a)-(d) on the sampled reference acceleration over [0, horizon] s.
+
+    Uses |p_ddot_d| components, which are the same in the paper and REP-103 frames.
+    Margins are in m/s^2; the check passes when any case has margin >= 0 (strictly > 0 where
+    the paper's inequality is strict).
+    """
+    a = _acceleration_samples(trajectory, horizon, dt)
+    g = vehicle.gravity
+    ksum = gains.k_theta1 + gains.k_theta2
+    min_a1, min_a2 = float(np.min(np.abs(a[:, 0]))), float(np.min(np.abs(a[:, 1])))
+    alpha = float(np.max(np.abs(a[:, 2])))
+    delta = float(np.max(np.linalg.norm(a, axis=1)))
+    cases = {
+        'a': (min_a1 - ksum, min_a1 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_1| = {min_a1:.4g}"),
+        'b': (min_a2 - ksum, min_a2 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_2| = {min_a2:.4g}"),
+        # alpha > 0 is required: with a_3 == 0, any small alpha works iff ksum < g.
+        'c': (g - alpha - ksum, (g - alpha - ksum > 0) if alpha == 0.0 else (g - alpha - ksum >= 0),
+              f"max|a_3| = alpha = {alpha:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= g - alpha = {g - alpha:.4g}"),
+        'd': ((g - delta) / math.sqrt(3.0) - ksum, delta < g and (g - delta) / math.sqrt(3.0) - ksum >= 0,
+              f"max||a|| = delta = {delta:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= (g-delta)/sqrt3 = {(g - delta) / math.sqrt(3):.4g}"),
+    }
+    held = [k for k, (_, ok, _) in cases.items() if ok]
+    best = max(cases, key=lambda k: cases[k][0])
+    lines = [f"case ({k}) {'holds' if ok else 'fails'}: {txt} (margin {m:+.4g} m/s^2)"
+             for k, (m, ok, txt) in cases.items()]
+    lines.append(f"sampled over [0, {horizon:g}] s every {dt:g} s")
+    return CheckResult('assumption1', bool(held), float(cases[held[0]][0] if held else cases[best][0]),
+                       tuple(lines))
+
+
+def lambda_bound(gains: Gains, vehicle: Vehicle, delta_d: float) -> float:
+    """Lambda of (24): m (g + delta_d + sqrt(3) (k_theta1 + k_theta2)), in N; T <= Lambda."""
+    return vehicle.mass * (vehicle.gravity + delta_d + math.sqrt(3.0) * (gains.k_theta1 + gains.k_theta2))
+
+
+def check_condition36(gains: Gains, vehicle: Vehicle, delta_d: float, grid: int = 200) -> CheckResult:
+    """Condition (36), searching sigma1 in (0, L_p - L_v) and sigma2 in (0, L_v^3).
+
+    The margin is k_q k_beta - (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) at the best pair found
+    on an open grid (the right side decreases in both sigmas, so the best pair sits near the
+    upper ends). delta_d = sup ||p_ddot_d|| (m/s^2).
+    """
+    Lam_m = lambda_bound(gains, vehicle, delta_d) / vehicle.mass
+    s1_max, s2_max = gains.L_p - gains.L_v, gains.L_v ** 3
+    kqkb = gains.k_q * gains.k_beta
+    if s1_max <= 0:
+        return CheckResult('condition36', False, -math.inf,
+                           (f"L_p - L_v = {s1_max:.4g} must be > 0 for any sigma1 > 0",))
+    frac = (np.arange(1, grid + 1) / (grid + 1.0))
+    s1, s2 = np.meshgrid(frac * s1_max, frac * s2_max, indexing='ij')
+    need = Lam_m ** 2 * (1.0 / s1 + gains.L_p ** 2 / s2)
+    i, j = np.unravel_index(int(np.argmin(need)), need.shape)
+    best_need = float(need[i, j])
+    margin = kqkb - best_need
+    sup_need = Lam_m ** 2 * (1.0 / s1_max + gains.L_p ** 2 / s2_max)
+    lines = (f"Lambda/m = g + delta_d + sqrt3 (k_theta1+k_theta2) = {Lam_m:.4f} m/s^2 (delta_d = {delta_d:.4g})",
+             f"L_p - L_v = {s1_max:.4g} > sigma1 = {s1[i, j]:.4g};  L_v^3 = {s2_max:.4g} > sigma2 = {s2[i, j]:.4g}",
+             f"k_q k_beta = {kqkb:.6g} > (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) = {best_need:.6g} "
+             f"(margin {margin:+.6g}; infimum {sup_need:.6g})")
+    return CheckResult('condition36', margin > 0, float(margin), lines)
+
+
+#: A ZOH loop with a first-order mode of rate lambda diverges when h*lambda > 2; we demand
+#: h*lambda <= 1.6 so the fastest sampled mode keeps |z| = |1 - h*lambda| <= 0.6 (well damped).
+SAMPLING_LIMIT = 1.6
+
+
+def attitude_loop_rates(gains: Gains, vehicle: Vehicle) -> np.ndarray:
+    """Continuous-time decay rates (1/s) of the linearized attitude loop, per body axis.
+
+    Near Q_tilde = identity: q_tilde' = 1/2 omega_tilde, and (32) with beta = -k_beta q_tilde gives
+    J_i omega_tilde' = -(k_q + k_Omega k_beta) q_tilde - (J_i k_beta / 2 + k_Omega) omega_tilde.
+    Returns the (3, 2) array of |eigenvalues|.
+    """
+    rates = []
+    for Ji in vehicle.inertia:
+        A = np.array([[0.0, 0.5],
+                      [-(gains.k_q + gains.k_Omega * gains.k_beta) / Ji, -(0.5 * Ji * gains.k_beta + gains.k_Omega) / Ji]])
+        rates.append(np.sort(np.abs(np.linalg.eigvals(A).real)))
+    return np.array(rates)
+
+
+def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> CheckResult:
+    """Warn when the control period h = 1/control_rate is long against the fastest time constant.
+
+    Rule: h * lambda_max <= SAMPLING_LIMIT, lambda_max from :func:`attitude_loop_rates`
+    (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes and 200 Hz is flagged).
+    """
+    rate = _finite_positive('control_rate', control_rate, 'sampling')
+    h = 1.0 / rate
+    lam_max = float(attitude_loop_rates(gains, vehicle).max())
+    ratio = h * lam_max
+    min_rate = lam_max / SAMPLING_LIMIT
+    ok = ratio <= SAMPLING_LIMIT
+    lines = (f"fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s (time constant {1e3 / lam_max:.3f} ms)",
+             f"control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} "
+             f"({'<=' if ok else '>'} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz",)
+    return CheckResult('sampling', ok, float(SAMPLING_LIMIT - ratio), lines, warning=True)
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The three checks together. ``ok`` is False if (36) or Assumption 1 fails, or sampling is flagged."""
+
+    checks: tuple = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    @property
+    def margins(self) -> dict:
+        return {c.name: c.margin for c in self.checks}
+
+    @property
+    def errors(self) -> list:
+        return [c.name for c in self.checks if not c.ok and not c.warning]
+
+    @property
+    def warnings(self) -> list:
+        return [c.name for c in self.checks if not c.ok and c.warning]
+
+    def text(self) -> str:
+        out = []
+        titles = {'assumption1': 'Assumption 1 (condition (8) holds, (6)-(7) well defined)',
+                  'condition36': 'Condition (36) (Theorem 1 gain condition)',
+                  'sampling': 'Sampled-data check (zero-order-hold control)'}
+        for c in self.checks:
+            verdict = 'PASS' if c.ok else ('WARN' if c.warning else 'FAIL')
+            out.append(f"[{verdict}] {titles.get(c.name, c.name)}: margin {c.margin:+.4g}")
+            out.extend('       ' + ln for ln in c.lines)
+        out.append('certificate: ' + ('valid' if self.ok else
+                   'NOT valid (' + ', '.join(self.errors + self.warnings) + ')'))
+        return '\n'.join(out)
+
+
+def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: float | None = None,
+                horizon: float = 200.0, dt: float = 0.01, delta_d: float | None = None) -> Certificate:
+    """Run Assumption 1 (if a trajectory is given), (36) and the sampling check (if a rate is given).
+
+    delta_d defaults to the sampled sup ||p_ddot_d|| of the trajectory (0 without one).
+    """
+    checks = []
+    if trajectory is not None:
+        checks.append(check_assumption1(gains, vehicle, trajectory, horizon, dt))
+        if delta_d is None:
+            delta_d = float(np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1)))
+    checks.append(check_condition36(gains, vehicle, 0.0 if delta_d is None else delta_d))
+    if control_rate is not None:
+        checks.append(check_sampling(gains, vehicle, control_rate))
+    return Certificate(tuple(checks))

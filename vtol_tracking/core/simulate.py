@@ -1,0 +1,190 @@
+"""Offline closed loop, no ROS: controller at a chosen rate with zero-order hold, plant RK4
+sub-steps at a chosen rate. The ROS nodes run the same controller and plant objects.
+
+Scenario numbers are REP-103 (``input_frame='ros'``, the YAML convention) or the paper's own
+(``input_frame='paper'``); the loop itself always runs in the paper's frames, and the Trace is
+reported in REP-103 frames (world ENU-like, body FLU) unless ``output_frame='paper'``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, fields
+from typing import Callable
+
+import numpy as np
+
+from . import frames
+from .controller import ControllerState, VelocityFreeController
+from .plant import PlantState, RigidBodyPlant
+
+
+class _Ref:
+    """Minimal reference sample for the hot loop (attributes as Reference; paper frame)."""
+
+    __slots__ = ('t', 'p', 'v', 'a', 'j', 's')
+
+    def __init__(self, t, p, v, a, j, s):
+        self.t, self.p, self.v, self.a, self.j, self.s = t, p, v, a, j, s
+
+
+@dataclass
+class Trace:
+    """Every signal of a run, one row per control step (arrays; frame given by ``frame``).
+
+    t (s); p, p_d (m, world); v (true), v_d (m/s, world); e = p - p_d; ev = v - v_d (m/s);
+    q (attitude, x y z w); q_d (desired attitude, x y z w); qe (vector part of Q~);
+    omega, omega_d (rad/s, body); thrust (N, commanded), thrust_applied (N, after limits);
+    tau (N m, body, commanded); vhat (observer's velocity estimate, m/s, world);
+    F (m/s^2, world); saturated (bool).
+    """
+
+    frame: str
+    t: np.ndarray
+    p: np.ndarray
+    p_d: np.ndarray
+    v: np.ndarray
+    v_d: np.ndarray
+    e: np.ndarray
+    ev: np.ndarray
+    q: np.ndarray
+    q_d: np.ndarray
+    qe: np.ndarray
+    omega: np.ndarray
+    omega_d: np.ndarray
+    thrust: np.ndarray
+    thrust_applied: np.ndarray
+    tau: np.ndarray
+    vhat: np.ndarray
+    F: np.ndarray
+    saturated: np.ndarray
+    wall_time: float = 0.0
+
+    def series(self) -> dict:
+        """The arrays as a dict (the same keys the bag reader produces)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
+
+    def at(self, t_query: float) -> int:
+        """Index of the sample nearest to t_query."""
+        return int(np.argmin(np.abs(self.t - t_query)))
+
+    CSV_COLUMNS = ('t', 'e_x', 'e_y', 'e_z', 'ev_x', 'ev_y', 'ev_z', 'qe_x', 'qe_y', 'qe_z', 'thrust',
+                   'tau_x', 'tau_y', 'tau_z', 'vhat_x', 'vhat_y', 'vhat_z', 'p_x', 'p_y', 'p_z',
+                   'pd_x', 'pd_y', 'pd_z', 'omega_x', 'omega_y', 'omega_z', 'omegad_x', 'omegad_y', 'omegad_z',
+                   'q_x', 'q_y', 'q_z', 'q_w')
+
+    def to_csv(self, path) -> None:
+        """Write the CSV (header line of CSV_COLUMNS; frame noted in a leading comment line)."""
+        data = np.column_stack((self.t, self.e, self.ev, self.qe, self.thrust, self.tau, self.vhat,
+                                self.p, self.p_d, self.omega, self.omega_d, self.q))
+        with open(path, 'w') as fh:
+            fh.write(f'# vtol_tracking offline simulation, {self.frame} frames '
+                     '(ros: world ENU-like z up, body FLU)\n')
+            fh.write(','.join(self.CSV_COLUMNS) + '\n')
+            np.savetxt(fh, data, delimiter=',', fmt='%.9g')
+
+
+def simulate(scenario, duration: float | None = None, control_rate: float | None = None,
+             plant_rate: float | None = None, input_frame: str = 'ros', output_frame: str = 'ros',
+             controller: VelocityFreeController | None = None, initial_state: PlantState | None = None,
+             progress: Callable[[float, float], None] | None = None, fast: bool = True) -> Trace:
+    """Run the closed loop and return its Trace.
+
+    scenario : vtol_tracking.config.Scenario (vehicle, plant, gains, trajectory, initial)
+    duration, control_rate, plant_rate : override the scenario's (s, Hz, Hz). The plant takes
+        ceil(plant_rate / control_rate) RK4 sub-steps per control period (at least one).
+    input_frame : 'ros' (scenario numbers in REP-103, as the YAML) or 'paper' (the paper's own)
+    initial_state : plant state in paper frames (overrides scenario.initial)
+    progress : called as progress(t, duration) about 100 times
+    """
+    if input_frame not in ('ros', 'paper') or output_frame not in ('ros', 'paper'):
+        raise ValueError("input_frame and output_frame must be 'ros' or 'paper'")
+    T_end = float(scenario.duration if duration is None else duration)
+    rate = float(scenario.control_rate if control_rate is None else control_rate)
+    prate = float(scenario.plant_rate if plant_rate is None else plant_rate)
+    if not (rate > 0 and prate > 0 and T_end >= 0):
+        raise ValueError('duration must be >= 0 and rates > 0')
+    h = 1.0 / rate
+    substeps = max(1, int(math.ceil(prate / rate - 1e-9)))
+    n = int(round(T_end * rate)) + 1
+
+    traj = scenario.make_trajectory()
+    ts = np.arange(n) * h
+    R = traj.sample_many(ts)
+    conv = frames.vec_ros_to_paper if input_frame == 'ros' else (lambda x: np.asarray(x, float))
+    Pd, Vd, Ad, Jd, Sd = (conv(R[k]).tolist() for k in ('p', 'v', 'a', 'j', 's'))
+
+    if initial_state is None:
+        ini = scenario.initial
+        if input_frame == 'ros':
+            initial_state = ini.plant_state()
+        else:
+            initial_state = PlantState(tuple(ini.position), tuple(ini.velocity), tuple(ini.orientation),
+                                       tuple(ini.angular_velocity))
+    plant = RigidBodyPlant(scenario.plant, initial_state)
+    ctrl = controller or VelocityFreeController(scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast)
+
+    rows_x, rows_u, rows_d = [], [], []
+    every = max(1, n // 100)
+    wall0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        s = plant._s  # flat (p, v, Q, omega): the measurement is exact pose + gyro
+        out = ctrl.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]))
+        d = out.diag.raw_values()
+        rows_x.append(s)
+        rows_u.append((out.thrust, *out.tau, plant.last_input[0] if k else out.thrust))
+        rows_d.append((*d[3], *d[5][:3], *d[4], *d[15], *d[1]))  # Q_d, q~, omega_d, v_hat, F
+        sat = plant.step(out.thrust, out.tau, h, substeps)
+        rows_u[-1] = (*rows_u[-1][:4], plant.last_input[0], sat)
+        if progress is not None and k % every == 0:
+            progress(t, T_end)
+    wall = time.perf_counter() - wall0
+    if progress is not None:
+        progress(T_end, T_end)
+
+    X, U, Dg = np.array(rows_x), np.array(rows_u), np.array(rows_d)
+    p, v, Q, w = X[:, 0:3], X[:, 3:6], X[:, 6:10], X[:, 10:13]
+    p_d, v_d = np.array(Pd), np.array(Vd)
+    Q_d, qt, w_d, vhat, F = Dg[:, 0:4], Dg[:, 4:7], Dg[:, 7:10], Dg[:, 10:13], Dg[:, 13:16]
+    tau = U[:, 1:4]
+    if output_frame == 'ros':
+        vec, quat = frames.vec_paper_to_ros, frames.quat_paper_to_ros
+        qe = quat(np.column_stack((qt, np.zeros(len(qt)))))[:, :3]
+    else:
+        vec, quat = (lambda x: x), (lambda x: x)
+        qe = qt
+    return Trace(frame=output_frame, t=ts, p=vec(p), p_d=vec(p_d), v=vec(v), v_d=vec(v_d),
+                 e=vec(p - p_d), ev=vec(v - v_d), q=quat(Q), q_d=quat(Q_d), qe=qe, omega=vec(w),
+                 omega_d=vec(w_d), thrust=U[:, 0], thrust_applied=U[:, 4], tau=vec(tau), vhat=vec(vhat),
+                 F=vec(F), saturated=U[:, 5].astype(bool), wall_time=wall)
+
+
+def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
+    """Settle time of |e| (m), final |e|, |ev|, |qe|, peak thrust (N) and |tau| (N m), sim speed."""
+    from .metrics import norms, settle_time
+    ts = settle_time(trace.t, trace.e, settle_tol)
+    dur = float(trace.t[-1] - trace.t[0]) if trace.t.size else 0.0
+    return {
+        'duration_s': dur,
+        'settle_tol_m': settle_tol,
+        'settle_time_s': ts,
+        'final_e_m': float(norms(trace.e)[-1]),
+        'final_ev_mps': float(norms(trace.ev)[-1]),
+        'final_qe': float(norms(trace.qe)[-1]),
+        'final_vhat_err_mps': float(norms(trace.vhat - trace.v)[-1]),
+        'peak_thrust_N': float(np.max(trace.thrust)),
+        'peak_torque_Nm': float(np.max(norms(trace.tau))),
+        'saturated_steps': int(np.count_nonzero(trace.saturated)),
+        'realtime_factor': dur / trace.wall_time if trace.wall_time > 0 else math.inf,
+    }
+
+
+def print_progress(t: float, total: float, stream=sys.stderr) -> None:
+    """A one-line progress bar (sim time / duration)."""
+    frac = 1.0 if total <= 0 else min(1.0, t / total)
+    bar = '#' * int(30 * frac)
+    end = '\n' if frac >= 1.0 else ''
+    stream.write(f'\r[{bar:<30}] {100 * frac:5.1f} %  t = {t:7.2f} / {total:.2f} s{end}')
+    stream.flush()

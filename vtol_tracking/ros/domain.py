@@ -1,0 +1,63 @@
+"""Pick an isolated DDS domain: a ROS_DOMAIN_ID reserved by a lock file, localhost-only discovery.
+
+No rclpy import: the launcher and the tests use this before any ROS process starts.
+Reservation is an advisory ``flock`` on ``$TMPDIR/vtol_tracking_domains/<id>.lock``, so
+parallel runs on one machine (tests, two demos, CI) never share a domain.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+#: Fast DDS accepts domain ids 0..232; stay clear of 0 (the default everyone uses).
+DOMAIN_MIN, DOMAIN_MAX = 1, 232
+
+
+@dataclass
+class DomainLease:
+    """A reserved domain id; keep the object alive while the domain is in use."""
+
+    domain_id: int
+    _fd: int
+
+    def env(self, base: dict | None = None) -> dict:
+        """A copy of ``base`` (default os.environ) isolated to this domain and to localhost."""
+        env = dict(os.environ if base is None else base)
+        env['ROS_DOMAIN_ID'] = str(self.domain_id)
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above replaces it
+        return env
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def __enter__(self) -> 'DomainLease':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def reserve_domain(preferred: int | None = None, seed: int | None = None) -> DomainLease:
+    """Reserve a free domain id (``preferred`` first, then random order) and return its lease."""
+    lock_dir = Path(tempfile.gettempdir()) / 'vtol_tracking_domains'
+    lock_dir.mkdir(parents=True, exist_ok=True)
+    ids = list(range(DOMAIN_MIN, DOMAIN_MAX + 1))
+    random.Random(seed).shuffle(ids)
+    if preferred is not None:
+        ids.insert(0, int(preferred))
+    for domain_id in ids:
+        fd = os.open(lock_dir / f'{domain_id}.lock', os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        return DomainLease(domain_id, fd)
+    raise RuntimeError(f'no free ROS domain id in {DOMAIN_MIN}..{DOMAIN_MAX} (locks in {lock_dir})')
