@@ -267,6 +267,9 @@ def law_reference(gains: Gains, vehicle: Vehicle, state: ControllerState, p, Q, 
 class VelocityFreeController:
     """Theorem 1's controller with its 15 states, stepped on pose samples (paper frames).
 
+    Commands do not depend on the sign of Q: each sample is taken in the hemisphere of the
+    previous one (the first with eta >= 0), which is the continuous lift the theorem assumes.
+
     ``step(t, p, Q, omega, ref)`` first integrates the states over the measured interval
     t - t_prev with forward Euler (derivatives held from the previous sample, i.e. the states
     see the same zero-order hold as the plant's inputs), then evaluates the law at t.
@@ -296,6 +299,7 @@ class VelocityFreeController:
         self._x = [float(v) for v in self._initial]
         self._x_dot = None
         self._t_prev = None
+        self._Q_prev = None
 
     def set_gains(self, gains: Gains) -> None:
         """Replace the gains between steps (the caller validates them against the certificate)."""
@@ -328,6 +332,16 @@ class VelocityFreeController:
                 x, xd = self._x, self._x_dot
                 self._x = [x[i] + dt * xd[i] for i in range(15)]
         Qn = _normalized(Q)
+        # Q and -Q are one attitude but the law is not even in Q (its V holds 2 k_q (1 - eta~)):
+        # follow the continuous lift, taking the sign nearest the previous sample (first: eta >= 0).
+        ref_Q = self._Q_prev
+        if ref_Q is None:
+            flip = _first_sign_negative(Qn)
+        else:
+            flip = Qn[0] * ref_Q[0] + Qn[1] * ref_Q[1] + Qn[2] * ref_Q[2] + Qn[3] * ref_Q[3] < 0.0
+        if flip:
+            Qn = (-Qn[0], -Qn[1], -Qn[2], -Qn[3])
+        self._Q_prev = Qn
         if self.fast:
             out, x_dot = _fastlaw.law(self.gains, self.vehicle, self._x, p, Qn, omega,
                                       ref.p, ref.v, ref.a, ref.j, ref.s)
@@ -339,6 +353,14 @@ class VelocityFreeController:
         self._x_dot = x_dot
         self._t_prev = t
         return out
+
+
+def _first_sign_negative(Q) -> bool:
+    """True when Q should be negated to start on eta > 0 (ties: first nonzero component > 0)."""
+    for c in (Q[3], Q[0], Q[1], Q[2]):
+        if c != 0.0:
+            return c < 0.0
+    return False
 
 
 def _normalized(Q):

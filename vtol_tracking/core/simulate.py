@@ -20,6 +20,10 @@ from .controller import ControllerState, VelocityFreeController
 from .plant import PlantState, RigidBodyPlant
 
 
+#: A state whose components sum beyond this (or to nan) counts as diverged.
+DIVERGENCE_LIMIT = 1e9
+
+
 class _Ref:
     """Minimal reference sample for the hot loop (attributes as Reference; paper frame)."""
 
@@ -60,6 +64,7 @@ class Trace:
     F: np.ndarray
     saturated: np.ndarray
     wall_time: float = 0.0
+    diverged_at: float | None = None  # s; the run stopped there (non-finite state or (8) broken)
 
     def series(self) -> dict:
         """The arrays as a dict (the same keys the bag reader produces)."""
@@ -75,12 +80,10 @@ class Trace:
                    'q_x', 'q_y', 'q_z', 'q_w')
 
     def to_csv(self, path) -> None:
-        """Write the CSV (header line of CSV_COLUMNS; frame noted in a leading comment line)."""
+        """Write the CSV: one header line (CSV_COLUMNS), then a row per control step, in ``self.frame``."""
         data = np.column_stack((self.t, self.e, self.ev, self.qe, self.thrust, self.tau, self.vhat,
                                 self.p, self.p_d, self.omega, self.omega_d, self.q))
         with open(path, 'w') as fh:
-            fh.write(f'# vtol_tracking offline simulation, {self.frame} frames '
-                     '(ros: world ENU-like z up, body FLU)\n')
             fh.write(','.join(self.CSV_COLUMNS) + '\n')
             np.savetxt(fh, data, delimiter=',', fmt='%.9g')
 
@@ -128,10 +131,18 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
     wall0 = time.perf_counter()
+    diverged_at = None
     for k in range(n):
         t = k * h
         s = plant._s  # flat (p, v, Q, omega): the measurement is exact pose + gyro
-        out = ctrl.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]))
+        if not abs(sum(s)) < DIVERGENCE_LIMIT:  # also catches nan
+            diverged_at = t
+            break
+        try:
+            out = ctrl.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]))
+        except ValueError:  # condition (8) broken or attitude lost: the run has diverged
+            diverged_at = t
+            break
         d = out.diag.raw_values()
         rows_x.append(s)
         rows_u.append((out.thrust, *out.tau, plant.last_input[0] if k else out.thrust))
@@ -144,7 +155,10 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     if progress is not None:
         progress(T_end, T_end)
 
-    X, U, Dg = np.array(rows_x), np.array(rows_u), np.array(rows_d)
+    n = len(rows_x)
+    ts = ts[:n]
+    Pd, Vd = Pd[:n], Vd[:n]
+    X, U, Dg = (np.array(r).reshape(n, -1) for r in (rows_x, rows_u, rows_d))
     p, v, Q, w = X[:, 0:3], X[:, 3:6], X[:, 6:10], X[:, 10:13]
     p_d, v_d = np.array(Pd), np.array(Vd)
     Q_d, qt, w_d, vhat, F = Dg[:, 0:4], Dg[:, 4:7], Dg[:, 7:10], Dg[:, 10:13], Dg[:, 13:16]
@@ -158,7 +172,7 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     return Trace(frame=output_frame, t=ts, p=vec(p), p_d=vec(p_d), v=vec(v), v_d=vec(v_d),
                  e=vec(p - p_d), ev=vec(v - v_d), q=quat(Q), q_d=quat(Q_d), qe=qe, omega=vec(w),
                  omega_d=vec(w_d), thrust=U[:, 0], thrust_applied=U[:, 4], tau=vec(tau), vhat=vec(vhat),
-                 F=vec(F), saturated=U[:, 5].astype(bool), wall_time=wall)
+                 F=vec(F), saturated=U[:, 5].astype(bool), wall_time=wall, diverged_at=diverged_at)
 
 
 def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
@@ -177,6 +191,7 @@ def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
         'peak_thrust_N': float(np.max(trace.thrust)),
         'peak_torque_Nm': float(np.max(norms(trace.tau))),
         'saturated_steps': int(np.count_nonzero(trace.saturated)),
+        'diverged_at_s': trace.diverged_at,
         'realtime_factor': dur / trace.wall_time if trace.wall_time > 0 else math.inf,
     }
 
@@ -184,7 +199,11 @@ def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
 def print_progress(t: float, total: float, stream=sys.stderr) -> None:
     """A one-line progress bar (sim time / duration)."""
     frac = 1.0 if total <= 0 else min(1.0, t / total)
+    tty = getattr(stream, 'isatty', lambda: False)()
+    if not tty and round(100 * frac) % 10:
+        return  # logs get a line per 10 %, terminals a live bar
     bar = '#' * int(30 * frac)
-    end = '\n' if frac >= 1.0 else ''
-    stream.write(f'\r[{bar:<30}] {100 * frac:5.1f} %  t = {t:7.2f} / {total:.2f} s{end}')
+    end = '\n' if frac >= 1.0 or not tty else ''
+    lead = '\r' if tty else ''
+    stream.write(f'{lead}[{bar:<30}] {100 * frac:5.1f} %  t = {t:7.2f} / {total:.2f} s{end}')
     stream.flush()

@@ -1,0 +1,81 @@
+"""Rigid-body plant (1): closed-form physics and conservation laws under RK4."""
+import math
+
+import numpy as np
+import pytest
+
+from vtol_tracking.core import rotation as rot
+from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
+
+
+def test_hover_thrust_keeps_the_vehicle_still():
+    P = PlantParams()
+    plant = RigidBodyPlant(P, PlantState(p=(1.0, 2.0, -3.0)))
+    for _ in range(1000):
+        plant.step(P.mass * P.gravity, (0.0, 0.0, 0.0), 0.001)
+    s = plant.state
+    np.testing.assert_allclose(s.p, (1.0, 2.0, -3.0), atol=1e-12)
+    np.testing.assert_allclose(s.v, 0.0, atol=1e-12)
+
+
+def test_free_fall_follows_half_g_t_squared_down_the_paper_z_axis():
+    P = PlantParams()
+    plant = RigidBodyPlant(P, PlantState(v=(1.0, 0.0, 0.0)))
+    t = 2.0
+    for _ in range(2000):
+        plant.step(0.0, (0.0, 0.0, 0.0), t / 2000)
+    np.testing.assert_allclose(plant.state.p, (1.0 * t, 0.0, 0.5 * P.gravity * t * t), rtol=1e-12)
+
+
+def test_torque_free_rotation_conserves_energy_and_angular_momentum_norm():
+    P = PlantParams(inertia=(0.13, 0.2, 0.04))
+    plant = RigidBodyPlant(P, PlantState(omega=(1.0, 0.3, 2.0), Q=tuple(rot.normalize([0.1, 0.2, 0.3, 0.9]))))
+    J = np.diag(P.inertia)
+    w0 = np.array(plant.state.omega)
+    E0, L0 = 0.5 * w0 @ J @ w0, np.linalg.norm(J @ w0)
+    for _ in range(10000):
+        plant.step(0.0, (0.0, 0.0, 0.0), 0.001)
+    w = np.array(plant.state.omega)
+    assert 0.5 * w @ J @ w == pytest.approx(E0, rel=1e-8)
+    assert np.linalg.norm(J @ w) == pytest.approx(L0, rel=1e-8)
+    # world-frame angular momentum R^T J w is conserved as a vector
+    R0 = rot.rotation(PlantState(Q=tuple(rot.normalize([0.1, 0.2, 0.3, 0.9]))).Q)
+    np.testing.assert_allclose(rot.rotation(plant.state.Q).T @ J @ w, R0.T @ J @ w0, atol=1e-6)
+
+
+def test_constant_body_rate_about_principal_axis_matches_closed_form_attitude():
+    P = PlantParams()
+    plant = RigidBodyPlant(P, PlantState(omega=(0.0, 0.0, 1.0)))
+    for _ in range(1000):
+        plant.step(0.0, (0.0, 0.0, 0.0), 0.001)
+    np.testing.assert_allclose(plant.state.Q, rot.from_axis_angle([0, 0, 1], 1.0), atol=1e-12)
+    assert np.linalg.norm(plant.state.Q) == pytest.approx(1.0, abs=1e-15)
+
+
+def test_thrust_tilted_body_accelerates_along_minus_body_z():
+    # pitch the body by +30 deg about y; thrust along -e3b pushes the vehicle toward world +x... check sign
+    Q = rot.from_axis_angle([0, 1, 0], math.radians(30))
+    P = PlantParams()
+    plant = RigidBodyPlant(P, PlantState(Q=tuple(Q)))
+    T = 10.0
+    d = plant.derivative(T, (0.0, 0.0, 0.0))
+    expected = P.gravity * rot.E3 - (T / P.mass) * rot.rotation(Q).T @ rot.E3
+    np.testing.assert_allclose(d[3:6], expected, atol=1e-12)
+
+
+def test_saturation_limits_thrust_and_torque_and_counts():
+    P = PlantParams(max_thrust=20.0, max_torque=(1.0, 1.0, 0.5))
+    T, tau, sat = P.saturate(50.0, (2.0, -0.5, -3.0))
+    assert (T, tau, sat) == (20.0, (1.0, -0.5, -0.5), True)
+    assert P.saturate(-1.0, (0, 0, 0))[0] == 0.0
+    plant = RigidBodyPlant(P)
+    assert plant.step(50.0, (0, 0, 0), 0.01) and plant.saturation_count == 1
+    with pytest.raises(ValueError, match=r'plant\.max_thrust'):
+        PlantParams(max_thrust=-1.0)
+
+
+def test_specific_force_is_thrust_over_mass_along_minus_body_z():
+    P = PlantParams()
+    plant = RigidBodyPlant(P)
+    plant.step(12.0, (0, 0, 0), 0.001)
+    assert plant.specific_force_body() == (0.0, 0.0, -12.0 / P.mass)

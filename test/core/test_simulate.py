@@ -1,0 +1,127 @@
+"""The paper's reproduction (Section 5, Table 1), the frame symmetry, and sampled global convergence."""
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vtol_tracking.config import InitialState, Scenario, load_scenario
+from vtol_tracking.core import rotation as rot
+from vtol_tracking.core.gains import lambda_bound
+from vtol_tracking.core.metrics import norms, settle_time
+from vtol_tracking.core.plant import PlantState
+from vtol_tracking.core.simulate import simulate, summarize
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = REPO / 'config' / 'paper.yaml'
+
+
+@pytest.fixture(scope='module')
+def paper_trace():
+    return simulate(load_scenario(PAPER), duration=40.0, control_rate=1000.0, plant_rate=1000.0)
+
+
+def test_paper_initial_error_is_the_papers(paper_trace):
+    # PAPER_NOTES 7: e(0) = (2.161, -1.755, -1) in the paper frame
+    np.testing.assert_allclose(paper_trace.e[0] * [1, -1, -1], (2.161, -1.755, -1.0), atol=1e-3)
+
+
+def test_paper_scenario_converges_by_40_s(paper_trace):
+    i = paper_trace.at(40.0)
+    assert norms(paper_trace.e)[i] < 1e-3
+    assert norms(paper_trace.ev)[i] < 1e-3
+    assert norms(paper_trace.qe)[i] < 1e-4
+    assert norms(paper_trace.vhat - paper_trace.v)[i] < 1e-3
+
+
+def test_paper_thrust_stays_below_the_a_priori_bound_lambda(paper_trace):
+    scen = load_scenario(PAPER)
+    delta_d = float(np.max(norms(scen.make_trajectory().sample_many(paper_trace.t)['a'])))
+    assert np.max(paper_trace.thrust) < lambda_bound(scen.gains, scen.vehicle, delta_d)
+    assert np.min(paper_trace.thrust) > 0.0
+
+
+def test_paper_to_ros_map_is_an_exact_symmetry():
+    ros = load_scenario(PAPER)
+    paper = Scenario(name='paper-frame', vehicle=ros.vehicle, plant=ros.plant, gains=ros.gains,
+                     trajectory={'type': 'helix', 'center': [0.0, 0.0, 0.0], 'radius': [10.0, 10.0],
+                                 'omega': [0.1, 0.1], 'phase': [2.0, 2.4], 'climb_rate': 1.0},
+                     initial=InitialState(position=(-2.0, 5.0, -1.0)))
+    a = simulate(ros, duration=10.0, control_rate=500.0)
+    b = simulate(paper, duration=10.0, control_rate=500.0, input_frame='paper', output_frame='paper')
+    for key in ('e', 'ev', 'qe', 'tau', 'omega'):
+        np.testing.assert_allclose(norms(getattr(a, key)), norms(getattr(b, key)), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.thrust, b.thrust, rtol=1e-12)
+    # and the trace of the paper-frame run, mapped to ROS, is the ROS run
+    np.testing.assert_allclose(a.e, b.e * [1, -1, -1], atol=1e-9)
+
+
+def test_500hz_stays_within_one_percent_of_1khz_and_200hz_diverges(paper_trace):
+    scen = load_scenario(PAPER)
+    t500 = simulate(scen, duration=10.0, control_rate=500.0, plant_rate=1000.0)
+    for t in (2.0, 5.0, 10.0):
+        a, b = norms(t500.e)[t500.at(t)], norms(paper_trace.e)[paper_trace.at(t)]
+        assert abs(a - b) <= 0.01 * b
+    t200 = simulate(scen, duration=1.0, control_rate=200.0, plant_rate=1000.0)
+    assert t200.diverged_at is not None and t200.diverged_at < 0.5  # notes: within 0.1 s
+
+
+def test_summary_reports_settle_time_final_errors_and_peaks(paper_trace):
+    s = summarize(paper_trace, settle_tol=0.05)
+    assert 5.0 < s['settle_time_s'] < 40.0
+    assert s['final_e_m'] < 1e-3 and s['peak_thrust_N'] > 29.4 and s['saturated_steps'] == 0
+
+
+def test_csv_has_the_documented_columns(paper_trace, tmp_path):
+    out = tmp_path / 'run.csv'
+    paper_trace.to_csv(out)
+    header = out.read_text().splitlines()[0].split(',')
+    for col in ('t', 'e_x', 'e_y', 'e_z', 'ev_x', 'ev_y', 'ev_z', 'qe_x', 'qe_y', 'qe_z', 'thrust',
+                'tau_x', 'tau_y', 'tau_z', 'vhat_x', 'vhat_y', 'vhat_z'):
+        assert col in header
+    data = np.loadtxt(out, delimiter=',', skiprows=1)
+    assert data.shape == (len(paper_trace.t), len(header))
+    np.testing.assert_allclose(data[:, header.index('e_y')], paper_trace.e[:, 1], rtol=1e-8, atol=1e-9)
+
+
+# --- global convergence, sampled ------------------------------------------------------------------
+N_RUNS = 20
+
+
+def random_initial_state(i: int) -> PlantState:
+    """Seeded: every 4th upside down, every 4th+1 a 180 deg yaw flip, others random attitudes;
+    positions up to 20 m off the reference start, velocities up to 5 m/s, rates up to ~1 rad/s."""
+    rng = np.random.default_rng(1000 + i)
+    if i % 4 == 0:
+        Q = rot.from_axis_angle(rng.normal(size=3) * [1, 1, 0] + [1e-9, 0, 0], math.pi)  # upside down
+    elif i % 4 == 1:
+        Q = rot.from_axis_angle([0, 0, 1], math.pi)                                       # yaw flip
+    else:
+        Q = rot.normalize(rng.normal(size=4))
+    off = rng.normal(size=3)
+    off *= (20.0 if i < 4 else rng.uniform(1, 20)) / np.linalg.norm(off)
+    v = rng.normal(size=3)
+    v *= (5.0 if i < 4 else rng.uniform(0, 5)) / np.linalg.norm(v)
+    p0 = np.array([10 * math.cos(2.0), 10 * math.sin(2.4), 0.0])  # paper frame p_d(0)
+    return PlantState(tuple(p0 + off), tuple(v), tuple(Q), tuple(rng.normal(scale=0.5, size=3)))
+
+
+def _run(i: int):
+    st = random_initial_state(i)
+    tr = simulate(load_scenario(PAPER), duration=60.0, control_rate=500.0, initial_state=st)
+    e = norms(tr.e)
+    return i, float(e[0]), float(e[-1]), float(norms(tr.ev)[-1]), settle_time(tr.t, tr.e, 0.01)
+
+
+def test_global_convergence_from_sampled_initial_conditions(record_property, capsys):
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(_run, range(N_RUNS)))
+    converged = [r for r in results if r[2] < 1e-2 and r[3] < 1e-2 and r[4] == r[4]]
+    with capsys.disabled():
+        print(f"\nglobal convergence: {len(converged)}/{N_RUNS} runs reach |e| < 1 cm within 60 s; settle times "
+              f"{min(r[4] for r in converged):.1f}-{max(r[4] for r in converged):.1f} s "
+              f"(initial |e| {min(r[1] for r in results):.1f}-{max(r[1] for r in results):.1f} m)")
+    record_property('converged', len(converged))
+    assert len(converged) == N_RUNS, [r for r in results if r not in converged]
+    assert all(random_initial_state(i).Q[3] == pytest.approx(0.0, abs=1e-9) for i in range(0, N_RUNS, 4))
