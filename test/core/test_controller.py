@@ -216,3 +216,36 @@ def test_time_going_backwards_is_rejected():
 def test_invalid_attitude_is_rejected(Q):
     with pytest.raises(ValueError, match='not a valid rotation'):
         VelocityFreeController(G, V).step(0.0, [0, 0, 0], Q, [0, 0, 0], paper_ref(0.0))
+
+
+# --- the same derivatives along a sampled closed-loop run ------------------------------------------
+def closed_loop_derivative_errors(rate, duration=1.5):
+    ctrl = VelocityFreeController(G, V)
+    plant = RigidBodyPlant(PlantParams(), PlantState(p=(-2.0, 5.0, -1.0)))
+    W, P, B, BD = [], [], [], []
+    for k in range(int(duration * rate)):
+        t = k / rate
+        s = plant.state
+        ref = paper_ref(t)
+        out = ctrl.step(t, s.p, s.Q, s.omega, ref)
+        d = out.diag
+        z = np.array(s.v) - ref.v - d.theta_dot                      # truth, for the check only
+        W.append(d.omega_d)
+        P.append(d.Psi1 - d.Psi2 @ z)
+        B.append(d.beta)
+        BD.append(d.beta_dot)
+        plant.step(out.thrust, out.tau, 1.0 / rate)
+    W, P, B, BD = map(np.array, (W, P, B, BD))
+    h = 1.0 / rate
+    err_w = np.abs((W[2:] - W[:-2]) / (2 * h) - P[1:-1])[10:].max() / np.abs(P).max()
+    err_b = np.abs((B[2:] - B[:-2]) / (2 * h) - BD[1:-1])[10:].max() / np.abs(BD).max()
+    return err_w, err_b
+
+
+def test_closed_loop_run_derivatives_match_finite_differences_and_converge_with_the_step():
+    """Along the paper run, Psi1 - Psi2 z = d omega_d/dt and beta_dot = d beta/dt; the residual is
+    the O(h) of the sampled loop, so it halves when the rate doubles."""
+    w2, b2 = closed_loop_derivative_errors(2000.0)
+    w4, b4 = closed_loop_derivative_errors(4000.0)
+    assert w2 < 1e-3 and b2 < 3e-3
+    assert 0.35 < w4 / w2 < 0.65 and 0.3 < b4 / b2 < 0.7
