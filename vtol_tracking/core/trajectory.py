@@ -49,7 +49,10 @@ _PREFIX = 'trajectory.'
 # eq=False: the fields are arrays, so the generated __eq__/__hash__ would be meaningless.
 @dataclass(frozen=True, eq=False)
 class Reference:
-    """Reference sample at time t (s). Vectors are np.ndarray shape (3,), in the world frame of the spec."""
+    """Reference sample at time t (s).
+
+    Vectors are np.ndarray shape (3,), in the world frame of the spec.
+    """
     t: float
     p: np.ndarray   # m
     v: np.ndarray   # m/s     (p_dot)
@@ -247,7 +250,8 @@ class Helix(_Harmonic):
     """
     type_name = 'helix'
     _PARAMS = {
-        'center': _Param([0.0, 0.0, 0.0], 'm, world (x, y, z): axis point at tau = 0', 'vector', 3),
+        'center': _Param([0.0, 0.0, 0.0], 'm, world (x, y, z): axis point at tau = 0',
+                         'vector', 3),
         'radius': _Param([10.0, -10.0], 'm, signed (rx, ry): x = cx + rx cos(wx tau + phx), '
                                         'y = cy + ry sin(wy tau + phy)', 'vector', 2),
         'omega': _Param([0.1, 0.1], 'rad/s (wx, wy)', 'vector', 2),
@@ -416,7 +420,8 @@ class Waypoints(Trajectory):
     type_name = 'waypoints'
     _PARAMS = {
         'points': _Param([0.0, 0.0, 1.0, 2.0, 0.0, 1.5, 2.0, 2.0, 1.0],
-                         'm, world; flat list x0, y0, z0, x1, y1, z1, ... (N >= 2 points)', 'list'),
+                         'm, world; flat list x0, y0, z0, x1, y1, z1, ... (N >= 2 points)',
+                         'list'),
         'times': _Param([0.0, 5.0, 10.0], 's, N strictly increasing trajectory times '
                                           '(relative to start_time), one per point', 'list'),
         'continuity': _Param('snap', "'snap': C4 through all points, at rest only at the ends; "
@@ -439,8 +444,8 @@ class Waypoints(Trajectory):
                 raise _err('times', f'must be strictly increasing, got times[{i}] = {times[i]!r} '
                                     f'after times[{i - 1}] = {times[i - 1]!r}')
         if spec['continuity'] == 'snap' and n > MAX_SNAP_WAYPOINTS:
-            raise _err('points', f"continuity 'snap' supports at most {MAX_SNAP_WAYPOINTS} points, "
-                                 f"got {n} (use 'stop' or split the path)")
+            raise _err('points', f"continuity 'snap' supports at most {MAX_SNAP_WAYPOINTS} "
+                                 f"points, got {n} (use 'stop' or split the path)")
 
     def __init__(self, spec):
         self._check(spec)
