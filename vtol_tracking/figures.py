@@ -77,6 +77,8 @@ def paper_figure(series: dict, path, frame: str = 'ros', title: str = '') -> Pat
         axp = fig.add_subplot(gs[2, 2 + k] if k < 2 else gs[3, 2])
         axp.plot(p[:, i], p[:, j], 'b', lw=1)
         axp.plot(pd[:, i], pd[:, j], 'r', lw=1)
+        if frame == 'paper' and j == 2:
+            axp.invert_yaxis()  # z down
         axp.set_xlabel(f'{comp[i]} (m)')
         axp.set_ylabel(f'{comp[j]} (m)')
         axp.grid(True, alpha=0.3)
