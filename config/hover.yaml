@@ -1,0 +1,50 @@
+# Hover: go to a fixed point and stay there, from a tilted, moving, yawing start.
+#
+# FRAMES: REP-103 (world ENU-like z up, body FLU). Table 1 gains; the certificate holds at
+# 500 Hz (Assumption 1 case (c): p_ddot_d = 0; (36) margin ~284; sampling 1.50 <= 1.6).
+/**:
+  ros__parameters:
+    scenario: hover
+    world_frame: world
+    body_frame: base_link
+    mode: lockstep
+
+    vehicle:
+      mass: 3.0                       # kg
+      inertia: [0.13, 0.13, 0.04]     # kg m^2, body FLU
+      gravity: 9.8                    # m/s^2
+
+    gains:                            # Table 1
+      k_p: 0.3
+      k_d: 0.5
+      lambda: 1.0
+      k_theta1: 1.5
+      k_theta2: 1.5
+      k_beta: 40.0
+      k_q: 40.0
+      k_omega: 30.0
+      l_p: 1.5
+      l_v: 0.8
+
+    trajectory:
+      type: hover
+      position: [0.0, 0.0, 2.0]       # m, world
+
+    plant:
+      mass: 3.0
+      inertia: [0.13, 0.13, 0.04]
+      gravity: 9.8
+      max_thrust: 0.0
+      max_torque: [0.0, 0.0, 0.0]
+
+    initial:
+      position: [1.0, -1.0, 0.5]      # m, world
+      velocity: [0.5, 0.0, 0.0]       # m/s, world
+      orientation: [0.1305261922, 0.0, 0.0, 0.9914448614]  # 15 deg roll (x, y, z, w)
+      angular_velocity: [0.0, 0.0, 0.2]  # rad/s, body FLU: slowly yawing
+
+    control_rate: 500.0
+    plant_rate: 1000.0
+    reference_rate: 500.0
+    imu_rate: 500.0
+    duration: 30.0

@@ -1,0 +1,69 @@
+"""The controller (and the trajectory generator) on a real vehicle: no simulator, wall-clock time.
+
+    ros2 launch vtol_tracking controller.launch.py config:=mocap.yaml namespace:=uav1 \
+        pose_topic:=/vrpn_mocap/uav1/pose imu_topic:=/mavros/imu/data
+
+Arguments
+  config          params file or a bare name in share/vtol_tracking/config (default: mocap.yaml)
+  namespace       ROS namespace (default: none)
+  pose_topic      remap the controller's `pose` (PoseStamped, REP-103 world/body) (default: pose)
+  imu_topic       remap the controller's `imu` (sensor_msgs/Imu, body FLU) (default: imu)
+  wrench_topic    remap `cmd/wrench` (WrenchStamped, body FLU) (default: cmd/wrench)
+  trajectory      true: also run the trajectory generator (default: true)
+  use_sim_time    (default: false)
+"""
+import os
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'vtol_tracking'
+
+
+def resolve_config(value: str) -> str:
+    if os.path.isfile(value):
+        return os.path.abspath(value)
+    from ament_index_python.packages import get_package_share_directory
+    share = os.path.join(get_package_share_directory(PACKAGE), 'config')
+    for name in (value, value + '.yaml'):
+        path = os.path.join(share, os.path.basename(name))
+        if os.path.isfile(path):
+            return path
+    raise RuntimeError(f"config '{value}' is neither a file nor one of {sorted(os.listdir(share))} in {share}")
+
+
+def _truthy(value: str) -> bool:
+    return value.strip().lower() in ('1', 'true', 'yes', 'on')
+
+
+def _nodes(context):
+    config = resolve_config(LaunchConfiguration('config').perform(context))
+    ns = LaunchConfiguration('namespace').perform(context).strip('/') or None
+    sim_time = _truthy(LaunchConfiguration('use_sim_time').perform(context))
+    remaps = []
+    for arg, topic in (('pose_topic', 'pose'), ('imu_topic', 'imu'), ('wrench_topic', 'cmd/wrench')):
+        target = LaunchConfiguration(arg).perform(context).strip()
+        if target and target != topic:
+            remaps.append((topic, target))
+    params = [config, {'use_sim_time': sim_time}]
+    actions = [Node(package=PACKAGE, executable='controller', name='controller', namespace=ns,
+                    parameters=params, remappings=remaps, output='screen', emulate_tty=True)]
+    if _truthy(LaunchConfiguration('trajectory').perform(context)):
+        actions.append(Node(package=PACKAGE, executable='trajectory_generator', name='trajectory_generator',
+                            namespace=ns, parameters=params, output='screen', emulate_tty=True))
+    return actions
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument('config', default_value='mocap.yaml', description='params file or bare name'),
+        DeclareLaunchArgument('namespace', default_value='', description='ROS namespace'),
+        DeclareLaunchArgument('pose_topic', default_value='pose', description='pose source (PoseStamped)'),
+        DeclareLaunchArgument('imu_topic', default_value='imu', description='gyro source (sensor_msgs/Imu)'),
+        DeclareLaunchArgument('wrench_topic', default_value='cmd/wrench', description='wrench output'),
+        DeclareLaunchArgument('trajectory', default_value='true', description='also run trajectory_generator'),
+        DeclareLaunchArgument('use_sim_time', default_value='false', description='use /clock'),
+        OpaqueFunction(function=_nodes),
+    ])

@@ -1,0 +1,164 @@
+"""Helpers of the node integration tests: start the node processes, collect what they publish.
+
+The processes run on real DDS in the test's private domain (``ros_env`` / ``in_process_ros``
+fixtures). The collector is an rclpy node in the test process with raw (bytes) subscriptions,
+so keeping every cmd/wrench of a run costs almost nothing and comparisons are bit-exact.
+Timeouts here only keep a broken run from hanging; no test asserts on wall-clock time.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from vtol_tracking.launcher import start_vehicle, stop_processes
+from vtol_tracking.ros import cdr
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG = REPO / 'config'
+
+
+class Collector:
+    """Raw subscriptions to a vehicle's outputs, keyed by (namespace, topic)."""
+
+    TOPICS = {
+        'cmd/wrench': ('geometry_msgs.msg', 'WrenchStamped', 'RELIABLE'),
+        'controller/position_error': ('geometry_msgs.msg', 'Vector3Stamped', 'RELIABLE'),
+        'controller/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
+        'simulator/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
+        'ground_truth/odom': ('nav_msgs.msg', 'Odometry', 'RELIABLE'),
+    }
+
+    def __init__(self, namespaces=('',), topics=('cmd/wrench', 'controller/position_error', 'controller/status')):
+        import importlib
+
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node('test_collector', context=self.context)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.data: dict = {}
+        self.subs = {}
+        # a deep reader queue: the DDS thread keeps acknowledging while Python lags behind, so a
+        # slow test process never makes the (depth 10, keep-last) writers drop samples for it
+        deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+        for ns in namespaces:
+            for topic in topics:
+                mod, name, _ = self.TOPICS[topic]
+                typ = getattr(importlib.import_module(mod), name)
+                full = (ns.rstrip('/') + '/' + topic) if ns else topic
+                key = (ns, topic)
+                self.data[key] = []
+                raw = topic in ('cmd/wrench', 'controller/position_error')
+                self.subs[key] = self.node.create_subscription(
+                    typ, full, (lambda m, k=key: self.data[k].append(m)), deep, raw=raw)
+
+    def wait_for(self, namespace: str = '') -> str:
+        """The simulator's ``wait_for`` (relative topics of its namespace) so that it starts only
+        once this collector is in the graph."""
+        out = []
+        for (ns, topic) in self.subs:
+            if topic.endswith('status') or ns != namespace:
+                continue
+            n = 2 if topic == 'cmd/wrench' else 1           # the simulator listens to cmd/wrench too
+            out.append(f'{topic}={n}')
+        return ','.join(out)
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def wrenches(self, ns: str = '') -> dict:
+        """stamp ns -> raw CDR bytes of the cmd/wrench answering it."""
+        out = {}
+        for b in self.data[(ns, 'cmd/wrench')]:
+            out[cdr.header(b)[0]] = bytes(b)
+        return out
+
+    def errors(self, ns: str = '') -> dict:
+        """stamp ns -> |e| (m) from controller/position_error."""
+        out = {}
+        for b in self.data[(ns, 'controller/position_error')]:
+            t, (x, y, z) = cdr.unpack_vector3_stamped(b)
+            out[t] = math.sqrt(x * x + y * y + z * z)
+        return out
+
+    def status(self, ns: str = '', topic: str = 'controller/status') -> dict:
+        msgs = self.data[(ns, topic)]
+        if not msgs:
+            return {}
+        return {kv.key: kv.value for kv in msgs[-1].status[0].values}
+
+    def close(self) -> None:
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+        finally:
+            self.rclpy.try_shutdown(context=self.context)
+
+
+def start_matched(collector: Collector, config, env, log_dir, namespace: str = '', mode: str = 'lockstep',
+                  duration: float = 0.0, extra: dict | None = None, executables: dict | None = None,
+                  timeout: float = 60.0) -> dict:
+    """Start trajectory_generator and controller, wait until the collector is matched with the
+    controller's outputs, then start the simulator (so nothing from t = 0 on is missed)."""
+    extra = {k: dict(v) for k, v in (extra or {}).items()}
+    sim_extra = extra.setdefault('simulator', {})
+    sim_extra.setdefault('wait_for', collector.wait_for(namespace or ''))
+    sim_extra.setdefault('wrench_timeout', 20.0)
+    log_dir = Path(log_dir)
+    procs = start_vehicle(config, env, log_dir, namespace or None, mode, duration, extra,
+                          executables=executables, nodes=('trajectory_generator', 'controller'))
+    subs = [sub for (ns, topic), sub in collector.subs.items()
+            if ns == (namespace or '') and topic in ('cmd/wrench', 'controller/position_error', 'controller/status')]
+    ok = collector.spin_until(lambda: all(s.get_publisher_count() >= 1 for s in subs)
+                              or any(p.poll() is not None for p in procs.values()), timeout)
+    collector.spin(0.2)
+    if not ok or any(p.poll() is not None for p in procs.values()):
+        stop_processes(procs)
+        raise AssertionError('controller did not come up:\n' + procs['controller'].log_tail(30))
+    procs.update(start_vehicle(config, env, log_dir, namespace or None, mode, duration, extra,
+                               executables=executables, nodes=('simulator',)))
+    return procs
+
+
+def run_lockstep(config, env, log_dir, duration: float, collector: Collector, namespace: str = '',
+                 extra: dict | None = None, timeout: float = 240.0, mode: str = 'lockstep',
+                 executables: dict | None = None):
+    """Start one vehicle, wait for its simulator to reach ``duration`` and exit; stop the rest.
+
+    Returns (simulator exit code, processes). The processes are always stopped.
+    """
+    procs = start_matched(collector, config, env, log_dir, namespace, mode, duration, extra, executables)
+    try:
+        sim = procs['simulator']
+        collector.spin_until(lambda: sim.poll() is not None, timeout)
+        collector.spin(0.3)  # the last messages in flight
+        rc = sim.poll()
+    finally:
+        codes = stop_processes(procs)
+    for name, code in codes.items():
+        assert code == 0, f'{name} exited with {code}:\n{procs[name].log_tail(30)}'
+    return rc, procs
+
+
+def value_at(series: dict, t: float) -> float:
+    """Value of a stamp-keyed series at the stamp nearest t (s)."""
+    k = min(series, key=lambda s: abs(s * 1e-9 - t))
+    assert abs(k * 1e-9 - t) < 0.05, f'no sample near t = {t} s'
+    return series[k]

@@ -1,0 +1,147 @@
+"""Fault injection: bad inputs are rejected, not propagated; lockstep never hangs."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vtol_tracking.launcher import node_command, start_node, stop_processes
+from vtol_tracking.ros import cdr, qos
+
+from .harness import CONFIG, Collector
+
+
+class FakeSensors:
+    """The test process in the simulator's place: publishes pose and imu, reads cmd/wrench."""
+
+    def __init__(self, collector: Collector):
+        from geometry_msgs.msg import PoseStamped, WrenchStamped
+        from sensor_msgs.msg import Imu
+        self.c = collector
+        n = collector.node
+        self.p_pose = n.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
+        self.p_imu = n.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
+        from rosgraph_msgs.msg import Clock
+        self.p_clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
+        self.k_clock = cdr.ClockPacker()
+        self.k_pose = cdr.StampedPacker('world', 7)
+        self.k_imu = cdr.ImuPacker('base_link')
+        self.wrench = {}
+        n.create_subscription(WrenchStamped, 'cmd/wrench',
+                              lambda b: self.wrench.__setitem__(*cdr.unpack_wrench_stamped(b)), qos.RELIABLE, raw=True)
+
+    def send(self, ns: int, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(0.0, 0.0, 0.0)) -> None:
+        self.p_imu.publish(self.k_imu.pack(ns, pose[3:], gyro, (0.0, 0.0, 9.8)))
+        self.p_pose.publish(self.k_pose.pack(ns, *pose))
+        self.p_clock.publish(self.k_clock.pack(ns))      # the trajectory generator follows /clock
+
+    def answered(self, ns: int, timeout: float = 10.0, resend=None) -> bool:
+        """Wait for the wrench stamped ns (re-sending the sample, as the lockstep simulator does)."""
+        for _ in range(int(timeout / 0.2)):
+            if self.c.spin_until(lambda: ns in self.wrench, 0.2):
+                return True
+            if resend:
+                resend()
+        return ns in self.wrench
+
+
+@pytest.fixture
+def controller_alone(ros_env, in_process_ros, tmp_path):
+    """controller + trajectory_generator (lockstep, sim time); the test plays the simulator."""
+    procs = {n: start_node(n, node_command(n, CONFIG / 'paper.yaml', params={'lookahead': 0.05} if n[0] == 't'
+                                           else {}), ros_env, tmp_path)
+             for n in ('trajectory_generator', 'controller')}
+    c = Collector(topics=('controller/status',))
+    fake = FakeSensors(c)
+    assert c.spin_until(lambda: fake.p_pose.get_subscription_count() and fake.p_imu.get_subscription_count()
+                        and fake.p_clock.get_subscription_count() >= 2            # controller, trajectory_generator
+                        and c.node.count_publishers('reference/snap'), 30.0)
+    try:
+        yield fake
+    finally:
+        c.close()
+        codes = stop_processes(procs)
+        assert all(v == 0 for v in codes.values()), {n: procs[n].log_tail() for n in codes}
+
+
+def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
+    fake = controller_alone
+    ms = 1_000_000
+    assert fake.answered(0, resend=lambda: fake.send(0))
+    nan = float('nan')
+    fake.send(2 * ms, pose=(nan, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0))        # NaN position
+    fake.send(4 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 0.0))        # zero quaternion
+    fake.send(6 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(math.inf, 0.0, 0.0))  # bad gyro
+    fake.send(8 * ms)
+    assert fake.answered(8 * ms)
+    fake.send(7 * ms)                                                     # backwards: ignored
+    fake.send(10 * ms)
+    assert fake.answered(10 * ms)
+    fake.c.spin(0.3)
+    # 2 ms (NaN) and 4 ms (degenerate) got no answer; 6 ms waited for an imu sample at or after
+    # its stamp (its own was dropped) and was computed with the last good gyro (4 ms)
+    assert sorted(fake.wrench) == [0, 6 * ms, 8 * ms, 10 * ms]
+    for vals in fake.wrench.values():
+        assert all(math.isfinite(v) for v in vals)
+    assert fake.c.spin_until(lambda: fake.c.status().get('rejected_stale') == '1', 5.0), fake.c.status()
+    st = fake.c.status()
+    assert st['rejected_nonfinite'] == '2' and st['rejected_imu'] == '1', st
+
+
+def test_simulator_stops_when_no_wrench_answers_in_lockstep(ros_env, in_process_ros, tmp_path):
+    """A controller that matches but never answers: the simulator reports it and exits 3."""
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from sensor_msgs.msg import Imu
+    c = Collector(topics=())
+    n = c.node
+    n.create_subscription(PoseStamped, 'pose', lambda m: None, qos.SENSOR_IN)
+    n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
+    mute = n.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
+    argv = node_command('simulator', CONFIG / 'paper.yaml',
+                        params={'wrench_timeout': 1.0, 'wait_for_reference': False, 'start_timeout': 30.0})
+    sim = start_node('simulator', argv, ros_env, tmp_path)
+    try:
+        assert c.spin_until(lambda: sim.poll() is not None, 60.0)
+    finally:
+        stop_processes({'simulator': sim})
+        c.close()
+        del mute
+    assert sim.poll() == 3
+    log = sim.log_text()
+    assert 'no cmd/wrench answered the pose at t = 0.000000 s' in log
+    assert 'Traceback' not in log
+
+
+def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(ros_env, in_process_ros, tmp_path):
+    """The test answers each pose; one answer is NaN. The plant holds the last input instead."""
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from sensor_msgs.msg import Imu
+    c = Collector(topics=())
+    n = c.node
+    k_w = cdr.StampedPacker('base_link', 6)
+    pub = n.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
+    poses = []
+
+    def on_pose(buf):
+        ns, vals = cdr.unpack_pose_stamped(buf)
+        if poses and poses[-1][0] == ns:
+            return
+        poses.append((ns, vals))
+        T = float('nan') if len(poses) == 3 else 29.4
+        pub.publish(k_w.pack(ns, 0.0, 0.0, T, 0.0, 0.0, 0.0))
+
+    n.create_subscription(PoseStamped, 'pose', on_pose, qos.SENSOR_IN, raw=True)
+    n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
+    argv = node_command('simulator', CONFIG / 'paper.yaml',
+                        params={'stop_time': 0.05, 'wait_for_reference': False, 'wrench_timeout': 10.0})
+    sim = start_node('simulator', argv, ros_env, tmp_path)
+    try:
+        assert c.spin_until(lambda: sim.poll() is not None, 60.0), sim.log_tail()
+    finally:
+        stop_processes({'simulator': sim})
+        c.close()
+    assert sim.poll() == 0, sim.log_tail()
+    assert len(poses) == 26 and poses[-1][0] == 50_000_000
+    for _, vals in poses:
+        assert all(math.isfinite(v) for v in vals)
+    assert 'rejected a non-finite wrench at stamp 0.004000 s' in sim.log_text()

@@ -1,0 +1,92 @@
+"""The three nodes as processes on real DDS, lockstep: the ROS loop is the offline loop."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vtol_tracking.config import load_scenario
+from vtol_tracking.core.simulate import simulate
+from vtol_tracking.ros import cdr
+
+from .harness import CONFIG, Collector, run_lockstep, value_at
+
+
+@pytest.fixture
+def collector(in_process_ros):
+    c = Collector()
+    yield c
+    c.close()
+
+
+def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tmp_path):
+    """Paper scenario, 500 Hz, 20 s: |e| at t = 5, 10, 20 s within 2 % of core.simulate."""
+    cfg = CONFIG / 'paper.yaml'
+    rc, _ = run_lockstep(cfg, ros_env, tmp_path, 20.0, collector)
+    assert rc == 0
+    trace = simulate(load_scenario(cfg), duration=20.0)
+    errors = collector.errors()
+    wrenches = collector.wrenches()
+    assert max(wrenches) == 10000 * 2_000_000          # every step answered, up to t = 20 s
+    for t in (5.0, 10.0, 20.0):
+        offline = float(np.linalg.norm(trace.e[trace.at(t)]))
+        ros = value_at(errors, t)
+        assert ros == pytest.approx(offline, rel=0.02), (t, ros, offline)
+    # and the commands themselves: thrust and torque of the same step agree closely
+    k = trace.at(10.0)
+    _, (fx, fy, fz, tx, ty, tz) = cdr.unpack_wrench_stamped(wrenches[10_000_000_000])
+    assert fz == pytest.approx(trace.thrust[k], rel=1e-6)
+    assert np.allclose([tx, ty, tz], trace.tau[k], rtol=1e-5, atol=1e-9)
+
+
+def test_lockstep_is_deterministic(ros_env, in_process_ros, tmp_path):
+    """Two lockstep runs of one config publish the identical cmd/wrench sequence (bit-exact)."""
+    runs = []
+    for i in range(2):
+        c = Collector()
+        try:
+            rc, _ = run_lockstep(CONFIG / 'paper.yaml', ros_env, tmp_path / f'run{i}', 2.5, c)
+            assert rc == 0
+            runs.append(c.wrenches())
+        finally:
+            c.close()
+    a, b = runs
+    grid = set(range(0, 2_500_000_001, 2_000_000))
+    for run in runs:
+        missing = sorted(grid - set(run))
+        assert not missing, f'{len(missing)} wrenches not received, first {missing[:5]}'
+    common = sorted(set(a) & set(b))
+    assert len(common) == 1251                          # 2.5 s at 500 Hz
+    assert common[-1] == 2_500_000_000
+    diff = [t for t in common if a[t] != b[t]]
+    assert not diff, f'{len(diff)} wrenches differ, first at t = {diff[0] * 1e-9} s'
+
+
+def test_two_namespaced_vehicles_fly_side_by_side_without_interference(ros_env, in_process_ros, tmp_path):
+    """uav1 (paper helix) and uav2 (figure eight) in one domain, each with its own /clock:
+    each matches its own offline simulation, so neither saw the other's topics."""
+    from vtol_tracking.launcher import stop_processes
+
+    from .harness import start_matched
+    c = Collector(namespaces=('/uav1', '/uav2'))
+    cfgs = {'/uav1': CONFIG / 'paper.yaml', '/uav2': CONFIG / 'figure_eight.yaml'}
+    procs = {}
+    duration = 3.0
+    try:
+        for ns, cfg in cfgs.items():
+            for name, p in start_matched(c, cfg, ros_env, tmp_path, ns, 'lockstep', duration).items():
+                procs[f'{ns}/{name}'] = p
+        sims = [p for n, p in procs.items() if n.endswith('simulator')]
+        c.spin_until(lambda: all(s.poll() is not None for s in sims), 240.0)
+        c.spin(0.3)
+    finally:
+        codes = stop_processes(procs)
+    for name, code in codes.items():
+        assert code == 0, f'{name}: {code}\n{procs[name].log_tail(30)}'
+    for ns, cfg in cfgs.items():
+        trace = simulate(load_scenario(cfg), duration=duration)
+        errors = c.errors(ns)
+        for t in (1.0, 3.0):
+            assert value_at(errors, t) == pytest.approx(float(np.linalg.norm(trace.e[trace.at(t)])), rel=0.02), (ns, t)
+        w = c.wrenches(ns)
+        assert max(w) == int(duration * 1e9)
+    c.close()

@@ -1,0 +1,73 @@
+"""Message <-> core conversions go through core.frames and agree with it."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip('geometry_msgs')
+from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+
+from vtol_tracking.core import frames, rotation  # noqa: E402
+from vtol_tracking.ros import convert  # noqa: E402
+
+
+def test_pose_roundtrip_through_paper_frame():
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        p = rng.normal(size=3)
+        Q = rotation.normalize(rng.normal(size=4))
+        m = PoseStamped()
+        convert.set_pose_paper(m.pose, tuple(p), tuple(Q))
+        assert np.allclose([m.pose.position.x, m.pose.position.y, m.pose.position.z], frames.vec_paper_to_ros(p))
+        p2, Q2 = convert.pose_to_paper(m.pose)
+        assert np.allclose(p2, p) and np.allclose(Q2, Q)
+
+
+def test_degenerate_or_nonfinite_pose_is_refused():
+    assert convert.pose_values_to_paper((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) is None
+    assert convert.pose_values_to_paper((float('nan'), 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)) is None
+    assert convert.pose_values_to_paper((0.0, 0.0, float('inf'), 0.0, 0.0, 0.0, 1.0)) is None
+    assert convert.pose_values_to_paper((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)) is not None
+
+
+def test_wrench_is_body_flu_thrust_along_z():
+    m = WrenchStamped()
+    convert.set_wrench(m, 29.4, (0.1, 0.2, 0.3))
+    assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (0.0, 0.0, 29.4)
+    assert np.allclose([m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z],
+                       frames.vec_paper_to_ros([0.1, 0.2, 0.3]))
+    T, tau = convert.wrench_to_paper(m)
+    assert T == 29.4 and np.allclose(tau, (0.1, 0.2, 0.3))
+    assert convert.wrench_values(29.4, (0.1, 0.2, 0.3)) == (0.0, 0.0, 29.4, *frames.vec_paper_to_ros([0.1, 0.2, 0.3]))
+
+
+def test_odometry_twist_is_in_the_child_frame():
+    """nav_msgs/Odometry: twist in child_frame_id (body). Rotating it back gives the world velocity."""
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        Q = tuple(rotation.normalize(rng.normal(size=4)))
+        v = tuple(rng.normal(size=3))
+        m = Odometry()
+        convert.set_odometry_paper(m, (0.0, 0.0, 0.0), v, Q, (0.0, 0.0, 0.0))
+        body = [m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z]
+        assert np.allclose(body, frames.vec_paper_to_ros(rotation.rotation(Q) @ np.array(v)))
+        assert np.allclose(convert.odometry_world_velocity(m), frames.vec_paper_to_ros(v))
+
+
+def test_grid_stamps_are_exact():
+    assert [convert.grid_ns(k, 500.0) for k in (0, 1, 2500)] == [0, 2_000_000, 5_000_000_000]
+    assert convert.grid_ns(3, 300.0) == 10_000_000
+    assert convert.period_ns(1000.0) == 1_000_000
+
+
+def test_grid_is_exact_for_wall_clock_stamps():
+    k = 449_299_000_123
+    assert convert.grid_ns(k, 250.0) == k * 4_000_000
+    assert convert.grid_ns(k, 500.0) == k * 2_000_000
+    ns = 1_797_196_703_188_926_233
+    k = convert.grid_index_at_or_after(ns, 250.0)
+    assert convert.grid_ns(k, 250.0) >= ns > convert.grid_ns(k - 1, 250.0)
+    assert convert.grid_index_at_or_after(0, 500.0) == 0
+    assert convert.grid_index_at_or_after(2_000_000, 500.0) == 1
+    assert convert.grid_index_at_or_after(2_000_001, 500.0) == 2

@@ -1,0 +1,179 @@
+"""The paper's figures as PNGs from plain series (a bag's or an offline trace's).
+
+``plot_series(series, out_dir, frame='ros')`` takes a dict of numpy arrays with the keys of
+``vtol_tracking.core.simulate.Trace.series()`` / :func:`vtol_tracking.bag.inspect.tracking_series`:
+``t`` (s, required) and any of e, ev, qe (vector part of Q~), omega, omega_d, p, p_d, vhat, v
+((N, 3) each), thrust (N,), tau (N, 3). Figures whose keys are missing are skipped:
+
+  fig2_position_error.png    e          (Fig. 2)
+  fig3_velocity_error.png    v~         (Fig. 3)
+  fig4_attitude_error.png    q~         (Fig. 4)
+  fig5_angular_velocity.png  omega, omega_d (Fig. 5)
+  fig6_trajectory.png        p vs p_d in 3-D and its three plane projections (Fig. 6)
+  velocity_estimate.png      v_hat vs v
+  thrust_torque.png          thrust and tau
+
+``series_frame`` is the frame the arrays are in and ``frame`` the one to draw: 'ros'
+(REP-103: world z up, body FLU) or 'paper' (z down), mapped through vtol_tracking.core.frames.
+Matplotlib runs headless (Agg).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..core import frames
+
+FRAMES = ('ros', 'paper')
+_VECTOR_KEYS = ('e', 'ev', 'qe', 'omega', 'omega_d', 'p', 'p_d', 'vhat', 'v', 'v_d', 'tau')
+_QUAT_KEYS = ('q', 'q_d')
+
+
+def to_frame(series: dict, frame: str, series_frame: str = 'ros') -> dict:
+    """A copy of ``series`` with vectors and quaternions expressed in ``frame``."""
+    if frame not in FRAMES or series_frame not in FRAMES:
+        raise ValueError(f"frames must be one of {FRAMES}, got frame={frame!r}, series_frame={series_frame!r}")
+    out = dict(series)
+    if frame == series_frame:
+        return out
+    vec = frames.vec_ros_to_paper if frame == 'paper' else frames.vec_paper_to_ros
+    quat = frames.quat_ros_to_paper if frame == 'paper' else frames.quat_paper_to_ros
+    for k in _VECTOR_KEYS:
+        if out.get(k) is not None:
+            out[k] = vec(out[k])   # qe, the vector part of Q~, maps like a body vector
+    for k in _QUAT_KEYS:
+        if out.get(k) is not None:
+            out[k] = quat(out[k])
+    return out
+
+
+def _have(s: dict, *keys) -> bool:
+    return all(s.get(k) is not None and np.size(s[k]) for k in keys)
+
+
+def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', series_frame: str = 'ros',
+                title: str = '', dpi: int = 110) -> list[Path]:
+    """Write the figures of ``series`` into ``out_dir``; returns the PNG paths written."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    if series.get('t') is None:
+        raise ValueError("series needs a time vector 't' (s)")
+    s = to_frame(series, frame, series_frame)
+    t = np.asarray(s['t'], dtype=float)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    where = 'REP-103: world z up, body FLU' if frame == 'ros' else 'paper frame: world z down, body FRD'
+    axes_names = ('x', 'y', 'z') if frame == 'ros' else ('1', '2', '3')
+    written: list[Path] = []
+
+    def save(fig, name):
+        if title:
+            fig.suptitle(f'{title}  ({where})', fontsize=10)
+        else:
+            fig.suptitle(where, fontsize=9)
+        p = out / f'{prefix}{name}.png'
+        fig.savefig(p, dpi=dpi)
+        plt.close(fig)
+        written.append(p)
+
+    def components(key, label, unit, fig_name, with_norm=True):
+        if not _have(s, key):
+            return
+        x = np.asarray(s[key], dtype=float)
+        fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+        for i in range(3):
+            ax.plot(t, x[:, i], lw=1.2, label=f'{label}$_{axes_names[i]}$')
+        if with_norm:
+            ax.plot(t, np.linalg.norm(x, axis=1), 'k--', lw=0.9, label=f'|{label}|')
+        ax.set_xlabel('t (s)')
+        ax.set_ylabel(f'{label} ({unit})' if unit else label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right', fontsize=8)
+        save(fig, fig_name)
+
+    components('e', 'e', 'm', 'fig2_position_error')
+    components('ev', r'$\tilde v$', 'm/s', 'fig3_velocity_error')
+    components('qe', r'$\tilde q$', '', 'fig4_attitude_error')
+
+    if _have(s, 'omega') or _have(s, 'omega_d'):
+        fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+        for i, ax in enumerate(axs):
+            if _have(s, 'omega'):
+                ax.plot(t, s['omega'][:, i], lw=1.2, label=rf'$\omega_{axes_names[i]}$')
+            if _have(s, 'omega_d'):
+                ax.plot(t, s['omega_d'][:, i], '--', lw=1.0, label=rf'$\omega_{{d,{axes_names[i]}}}$')
+            ax.set_ylabel('rad/s')
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc='upper right', fontsize=8)
+        axs[-1].set_xlabel('t (s)')
+        save(fig, 'fig5_angular_velocity')
+
+    if _have(s, 'p'):
+        p = np.asarray(s['p'], dtype=float)
+        pd = np.asarray(s['p_d'], dtype=float) if _have(s, 'p_d') else None
+        fig = plt.figure(figsize=(10, 9), constrained_layout=True)
+        ax3 = fig.add_subplot(2, 2, 1, projection='3d')
+        ax3.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label='p')
+        if pd is not None:
+            ax3.plot(pd[:, 0], pd[:, 1], pd[:, 2], '--', lw=1.0, label=r'$p_d$')
+        ax3.scatter(*p[0], marker='o', color='C0', s=20)
+        ax3.set_xlabel(axes_names[0])
+        ax3.set_ylabel(axes_names[1])
+        ax3.set_zlabel(axes_names[2])
+        ax3.legend(fontsize=8)
+        for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+            ax = fig.add_subplot(2, 2, k + 2)
+            ax.plot(p[:, i], p[:, j], lw=1.2, label='p')
+            if pd is not None:
+                ax.plot(pd[:, i], pd[:, j], '--', lw=1.0, label=r'$p_d$')
+            ax.plot(p[0, i], p[0, j], 'o', color='C0', ms=4)
+            ax.set_xlabel(f'{axes_names[i]} (m)')
+            ax.set_ylabel(f'{axes_names[j]} (m)')
+            ax.set_aspect('equal', adjustable='datalim')
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+        save(fig, 'fig6_trajectory')
+
+    if _have(s, 'vhat') or _have(s, 'v'):
+        fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+        for i, ax in enumerate(axs):
+            if _have(s, 'v'):
+                ax.plot(t, s['v'][:, i], lw=1.2, label=f'v$_{axes_names[i]}$ (truth)')
+            if _have(s, 'vhat'):
+                ax.plot(t, s['vhat'][:, i], '--', lw=1.0, label=rf'$\hat v_{axes_names[i]}$ (estimate)')
+            ax.set_ylabel('m/s')
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc='upper right', fontsize=8)
+        axs[-1].set_xlabel('t (s)')
+        save(fig, 'velocity_estimate')
+
+    if _have(s, 'thrust') or _have(s, 'tau'):
+        fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+        if _have(s, 'thrust'):
+            axs[0].plot(t, np.asarray(s['thrust'], dtype=float), lw=1.2, label='T')
+            axs[0].legend(loc='upper right', fontsize=8)
+        axs[0].set_ylabel('thrust T (N)')
+        axs[0].grid(True, alpha=0.3)
+        if _have(s, 'tau'):
+            for i in range(3):
+                axs[1].plot(t, s['tau'][:, i], lw=1.0, label=rf'$\tau_{axes_names[i]}$')
+            axs[1].legend(loc='upper right', fontsize=8)
+        axs[1].set_ylabel(r'torque $\tau$ (N m)')
+        axs[1].set_xlabel('t (s)')
+        axs[1].grid(True, alpha=0.3)
+        save(fig, 'thrust_torque')
+    return written
+
+
+def plot_bag(bag, out_dir, frame: str = 'ros', names=None, prefix: str = '', odom_twist_frame: str = 'body') -> list[Path]:
+    """Read ``bag`` and write its figures (see :func:`plot_series`)."""
+    from .inspect import load, tracking_series
+    data, roles = load(bag, names)
+    series = tracking_series(data, roles, odom_twist_frame)
+    return plot_series(series, out_dir, frame=frame, prefix=prefix, title=Path(bag).name)
+
+
+__all__ = ['plot_series', 'plot_bag', 'to_frame', 'FRAMES']

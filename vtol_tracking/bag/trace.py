@@ -1,0 +1,179 @@
+"""Write an offline simulation trace as a bag laid out like a recorded run (same topics/types).
+
+    from vtol_tracking.bag.trace import write_trace_bag
+    write_trace_bag(trace, 'bags/offline-paper', profile='compact')
+
+Every contract topic (vtol_tracking.bag.contract) gets one message per control step, stamped
+with the sim time of the step (``/clock`` too); log times are the stamps, plus
+``command_latency_s`` for the controller's outputs (they answer the pose). The trace must be
+in REP-103 frames (``trace.frame == 'ros'``, what ``core.simulate`` returns). Signals the trace
+does not hold are derived: reference accel/jerk/snap by finite differences of v_d, imu
+linear acceleration as the specific force R(q)^T (dv/dt + g e_z) in the body frame,
+ground_truth/odom's twist in the body (child) frame as nav_msgs specifies.
+
+Used by the tests (a bag whose metrics are known from the trace) and to compare recorded
+runs with offline ones by the same tools (``vtol-tracking inspect``, ``plot``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import contract
+from . import metrics as bm
+from .write import BagWriter, WriterOptions, jazzy_typestore, make_qos
+
+GRAVITY = 9.8
+
+
+def _ns(t) -> np.ndarray:
+    return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
+def decimate_mask(stamps_ns, period_ns: int) -> np.ndarray:
+    """The recorder's rate limit, vectorized: keep the first message of each period bucket."""
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    if not period_ns:
+        return np.ones(stamps_ns.size, dtype=bool)
+    b = stamps_ns // int(period_ns)
+    keep = np.ones(b.size, dtype=bool)
+    keep[1:] = b[1:] != b[:-1]
+    return keep
+
+
+def trace_messages(trace, world_frame: str = 'world', body_frame: str = 'base_link',
+                   command_latency_s: float = 2e-4, status_period_s: float = 0.5):
+    """Yield (topic, log time ns, stamp ns, rosbags message) for every contract topic of a trace."""
+    if getattr(trace, 'frame', 'ros') != 'ros':
+        raise ValueError(f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')")
+    ts = jazzy_typestore()
+    T = ts.types
+    Time = T['builtin_interfaces/msg/Time']
+    Header = T['std_msgs/msg/Header']
+    V3 = T['geometry_msgs/msg/Vector3']
+    Pt = T['geometry_msgs/msg/Point']
+    Qt = T['geometry_msgs/msg/Quaternion']
+    Pose = T['geometry_msgs/msg/Pose']
+    Twist = T['geometry_msgs/msg/Twist']
+    Accel = T['geometry_msgs/msg/Accel']
+    Wrench = T['geometry_msgs/msg/Wrench']
+    PoseStamped = T['geometry_msgs/msg/PoseStamped']
+    TwistStamped = T['geometry_msgs/msg/TwistStamped']
+    AccelStamped = T['geometry_msgs/msg/AccelStamped']
+    Vector3Stamped = T['geometry_msgs/msg/Vector3Stamped']
+    QuaternionStamped = T['geometry_msgs/msg/QuaternionStamped']
+    WrenchStamped = T['geometry_msgs/msg/WrenchStamped']
+    Imu = T['sensor_msgs/msg/Imu']
+    Odometry = T['nav_msgs/msg/Odometry']
+    PoseWithCovariance = T['geometry_msgs/msg/PoseWithCovariance']
+    TwistWithCovariance = T['geometry_msgs/msg/TwistWithCovariance']
+    Path_ = T['nav_msgs/msg/Path']
+    Clock = T['rosgraph_msgs/msg/Clock']
+    DiagnosticArray = T['diagnostic_msgs/msg/DiagnosticArray']
+    DiagnosticStatus = T['diagnostic_msgs/msg/DiagnosticStatus']
+    KeyValue = T['diagnostic_msgs/msg/KeyValue']
+
+    t = np.asarray(trace.t, dtype=float)
+    ns = _ns(t)
+    lat = int(round(command_latency_s * 1e9))
+    v_d = np.asarray(trace.v_d, dtype=float)
+    a_d = np.gradient(v_d, t, axis=0)
+    j_d = np.gradient(a_d, t, axis=0)
+    s_d = np.gradient(j_d, t, axis=0)
+    q = np.asarray(trace.q, dtype=float)
+    v = np.asarray(trace.v, dtype=float)
+    acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, GRAVITY])
+    f_body = bm.quat_rotate(bm.quat_conj(q), acc)        # specific force in the body frame
+    v_body = bm.quat_rotate(bm.quat_conj(q), v)          # nav_msgs/Odometry twist: child frame
+    zero9 = np.zeros(9)
+    zero36 = np.zeros(36)
+    sat = np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int))
+
+    def hdr(k, frame):
+        s, n = divmod(int(ns[k]), 1_000_000_000)
+        return Header(Time(s, n), frame)
+
+    def v3(x):
+        return V3(float(x[0]), float(x[1]), float(x[2]))
+
+    def quat(x):
+        return Qt(float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+
+    def pose(k, p, qq):
+        return Pose(Pt(float(p[0]), float(p[1]), float(p[2])), quat(qq))
+
+    ident = np.array([0.0, 0.0, 0.0, 1.0])
+    path_idx = np.linspace(0, t.size - 1, min(t.size, 200)).astype(int)
+    yield ('reference/path', int(ns[0]), int(ns[0]),
+           Path_(hdr(0, world_frame), [PoseStamped(hdr(i, world_frame), pose(i, trace.p_d[i], ident))
+                                       for i in path_idx]))
+    next_status = 0.0
+    for k in range(t.size):
+        st = int(ns[k])
+        h_w, h_b = hdr(k, world_frame), hdr(k, body_frame)
+        yield '/clock', st, st, Clock(h_w.stamp)
+        yield 'reference/pose', st, st, PoseStamped(h_w, pose(k, trace.p_d[k], ident))
+        yield 'reference/twist', st, st, TwistStamped(h_w, Twist(v3(v_d[k]), v3((0, 0, 0))))
+        yield 'reference/accel', st, st, AccelStamped(h_w, Accel(v3(a_d[k]), v3((0, 0, 0))))
+        yield 'reference/jerk', st, st, Vector3Stamped(h_w, v3(j_d[k]))
+        yield 'reference/snap', st, st, Vector3Stamped(h_w, v3(s_d[k]))
+        yield 'pose', st, st, PoseStamped(h_w, pose(k, trace.p[k], q[k]))
+        yield 'imu', st, st, Imu(h_b, quat(q[k]), zero9, v3(trace.omega[k]), zero9, v3(f_body[k]), zero9)
+        yield 'ground_truth/odom', st, st, Odometry(
+            h_w, body_frame, PoseWithCovariance(pose(k, trace.p[k], q[k]), zero36),
+            TwistWithCovariance(Twist(v3(v_body[k]), v3(trace.omega[k])), zero36))
+        yield 'cmd/wrench', st + lat, st, WrenchStamped(
+            h_b, Wrench(v3((0.0, 0.0, trace.thrust[k])), v3(trace.tau[k])))
+        yield 'controller/velocity_estimate', st + lat, st, TwistStamped(h_w, Twist(v3(trace.vhat[k]), v3((0, 0, 0))))
+        yield 'controller/attitude_setpoint', st + lat, st, QuaternionStamped(h_w, quat(trace.q_d[k]))
+        yield 'controller/angular_velocity_setpoint', st + lat, st, Vector3Stamped(h_b, v3(trace.omega_d[k]))
+        yield 'controller/position_error', st + lat, st, Vector3Stamped(h_w, v3(trace.e[k]))
+        if t[k] >= next_status or k == t.size - 1:
+            next_status = t[k] + status_period_s
+            e = float(np.linalg.norm(trace.e[k]))
+            status = DiagnosticStatus(0, 'controller', 'offline trace', 'vtol_tracking', [
+                KeyValue('steps', str(k + 1)), KeyValue('position_error_m', f'{e:.6g}'),
+                KeyValue('saturated_steps', str(int(sat[k])))])
+            yield 'controller/status', st + lat, st, DiagnosticArray(h_w, [status])
+
+
+def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = None,
+                    options: WriterOptions | None = None, namespace: str = '') -> Path:
+    """Write ``trace`` as a bag (see the module docstring); ``profile``/``rates`` rate-limit
+    topics exactly as the recorder does (on header stamps). Returns the bag path."""
+    ts = jazzy_typestore()
+    table = dict(contract.RATE_PROFILES[profile])
+    table.update(rates or {})
+    import fnmatch
+    specs = {s.name: s for s in contract.CONTRACT}
+    ns = namespace.rstrip('/')
+
+    def full(name):
+        return name if name.startswith('/') else f'{ns}/{name}'
+
+    periods = {}
+    for name in specs:
+        hz = next((r for g, r in table.items() if fnmatch.fnmatchcase(name, g) or fnmatch.fnmatchcase(full(name), g)), 0)
+        periods[name] = int(round(1e9 / hz)) if hz else 0
+    last_bucket: dict = {}
+    with BagWriter(path, options, {'vtol_tracking.source': 'offline trace',
+                                   'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table.items()) or 'none'}) as w:
+        conns = {}
+        for topic, log_ns, stamp_ns, msg in trace_messages(trace):
+            per = periods[topic]
+            if per:
+                b = stamp_ns // per
+                if last_bucket.get(topic) == b:
+                    continue
+                last_bucket[topic] = b
+            c = conns.get(topic)
+            if c is None:
+                spec = specs[topic]
+                c = conns[topic] = w.add_topic(full(topic), spec.msgtype, [make_qos(
+                    reliable=True, transient_local=spec.qos == 'latched' or topic.startswith('reference/'))])
+            w.write(c, int(log_ns), bytes(ts.serialize_cdr(msg, type(msg).__msgtype__)))
+    return Path(path)
+
+
+__all__ = ['write_trace_bag', 'trace_messages', 'decimate_mask']

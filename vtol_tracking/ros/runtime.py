@@ -1,0 +1,117 @@
+"""Process lifetime of a node: init, executor choice, spin, clean shutdown (like ros2/demos).
+
+* Ctrl-C (SIGINT) and SIGTERM end the spin loop through a flag set by a Python signal handler
+  (rclpy's own handlers are not installed): no exception is raised inside a callback, so no
+  traceback; the process exits 0. A context shut down from elsewhere
+  (ExternalShutdownException) also exits 0.
+* A :class:`~vtol_tracking.ros.params.ParameterError` while the node sets up is printed as one
+  line naming the parameter, and the process exits 2.
+* The executor is a parameter (``executor``): ``events`` = rclpy.experimental.EventsExecutor
+  (callbacks dispatched from C++; several times less overhead per message) or ``single`` =
+  SingleThreadedExecutor. Both are driven by ``spin_once(timeout)`` so the loop can notice
+  signals and the node's own ``done`` flag.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import traceback
+
+#: Exit codes of the node processes.
+EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
+
+
+def make_executor(kind: str, context=None):
+    """'events' -> EventsExecutor, 'single' -> SingleThreadedExecutor."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+class _Stop:
+    def __init__(self):
+        self.signal = None
+
+    def __call__(self, signum, _frame):
+        self.signal = signum
+
+
+def run(node_cls, args=None, name: str | None = None) -> int:
+    """Create ``node_cls()``, call its ``setup()``, spin until a signal or ``node.done``.
+
+    The node class may define ``done`` (bool), ``exit_code`` (int), ``executor_kind`` (str) and
+    ``on_shutdown()`` (called once before the node is destroyed).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from .params import ParameterError
+
+    label = name or getattr(node_cls, 'NODE_NAME', node_cls.__name__)
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    rc = EXIT_OK
+    node = executor = None
+    try:
+        rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+        node = node_cls()
+        try:
+            node.setup()
+        except ParameterError as exc:
+            print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
+            return EXIT_BAD_PARAMETER
+        except (ValueError, FileNotFoundError) as exc:
+            print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
+            return EXIT_BAD_PARAMETER
+        kind = getattr(node, 'executor_kind', 'events')
+        executor = make_executor(kind)
+        executor.add_node(node)
+        ok = rclpy.ok
+        if kind == 'events':
+            # stay in the C++ event loop for up to 0.1 s per call (a future that never completes):
+            # no return to Python per message; signals and node.done are seen within 0.1 s
+            from rclpy.task import Future
+            never = Future()
+            spin = executor.spin_until_future_complete
+            while stop.signal is None and not getattr(node, 'done', False) and ok():
+                spin(never, timeout_sec=0.1)
+        else:
+            spin_once = executor.spin_once
+            while stop.signal is None and not getattr(node, 'done', False) and ok():
+                spin_once(timeout_sec=0.1)
+        rc = int(getattr(node, 'exit_code', EXIT_OK))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rc = EXIT_OK
+    except Exception:  # a bug: show it, exit non-zero
+        traceback.print_exc()
+        rc = EXIT_ERROR
+    finally:
+        if node is not None:
+            try:
+                hook = getattr(node, 'on_shutdown', None)
+                if hook is not None:
+                    hook()
+            except Exception:
+                traceback.print_exc()
+        if executor is not None:
+            try:
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:
+                pass
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:
+                pass
+        try:
+            rclpy.try_shutdown()
+        except Exception:
+            pass
+        for s, h in old.items():
+            signal.signal(s, h)
+    return rc

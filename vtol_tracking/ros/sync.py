@@ -1,0 +1,136 @@
+"""Stamp-keyed input buffers of the controller (no ROS imports: unit-testable).
+
+* :class:`ReferenceAssembler` joins the four reference topics of one trajectory-generator tick
+  (``reference/pose``, ``reference/accel``, ``reference/jerk``, ``reference/snap``; identical
+  stamps) into one paper-frame :class:`~vtol_tracking.core.trajectory.Reference`. The velocity
+  p_dot_d is *estimated* from consecutive samples (``velocity_from_samples``): the controller
+  never subscribes to ``reference/twist`` (it only feeds the v_hat diagnostic anyway).
+* :class:`ImuBuffer` keeps the latest body rates by stamp.
+
+Both answer "the sample for stamp t" deterministically: the latest sample with stamp <= t
+(extrapolated to t with its derivatives when the stamps differ). ``ready(t)`` says whether that
+answer is final - some sample with stamp >= t has arrived, and each topic is delivered in
+order - which is what lockstep mode waits for instead of racing on arrival order.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from ..core import frames
+from ..core.trajectory import Reference, extrapolate, velocity_from_samples
+
+POSE, ACCEL, JERK, SNAP = range(4)
+_ZERO3 = np.zeros(3)
+
+
+class ReferenceAssembler:
+    """Assemble reference samples by stamp (int ns); keep the complete ones in stamp order."""
+
+    def __init__(self, maxlen: int = 4096, max_partial: int = 256):
+        self._partial: dict = {}       # ns -> [p, yaw, a, j, s]
+        self._ready: deque = deque(maxlen=maxlen)   # (ns, paper Reference)
+        self._prev_ros: Reference | None = None
+        self._max_partial = max_partial
+        self.last_ns = -1              # stamp of the newest complete sample
+        self.completed = 0
+        self.dropped = 0               # incomplete samples given up (a component was lost)
+
+    def __len__(self) -> int:
+        return len(self._ready)
+
+    def add(self, ns: int, slot: int, value, yaw: float = 0.0) -> bool:
+        """Add one component (tuple of 3 floats, REP-103 world) of the sample at ``ns``.
+
+        Returns True when this completed the sample. Components of samples older than the
+        newest complete one are ignored (duplicates from a transient-local replay).
+        """
+        if ns <= self.last_ns:
+            return False
+        entry = self._partial.get(ns)
+        if entry is None:
+            if len(self._partial) >= self._max_partial:
+                self._gc(max(self._partial))
+            entry = self._partial[ns] = [None, 0.0, None, None, None]
+        if slot == POSE:
+            entry[0] = value
+            entry[1] = yaw
+        else:
+            entry[slot + 1] = value
+        if entry[0] is None or entry[2] is None or entry[3] is None or entry[4] is None:
+            return False
+        del self._partial[ns]
+        self._complete(ns, entry)
+        return True
+
+    def _gc(self, upto_ns: int) -> None:
+        for k in [k for k in self._partial if k <= upto_ns]:
+            del self._partial[k]
+            self.dropped += 1
+
+    def _complete(self, ns: int, entry) -> None:
+        t = ns * 1e-9
+        p, yaw, a, j, s = entry
+        cur = Reference(t, np.array(p, dtype=float), _ZERO3, np.array(a, dtype=float),
+                        np.array(j, dtype=float), np.array(s, dtype=float), float(yaw))
+        prev = self._prev_ros
+        v = velocity_from_samples(prev, cur) if prev is not None and cur.t > prev.t else _ZERO3
+        cur = Reference(t, cur.p, np.asarray(v, dtype=float), cur.a, cur.j, cur.s, cur.yaw)
+        self._prev_ros = cur
+        self._ready.append((ns, frames.reference_ros_to_paper(cur)))
+        self.last_ns = ns
+        self.completed += 1
+        if self._partial:
+            self._gc(ns)  # anything older that is still incomplete lost a component
+
+    def ready(self, ns: int) -> bool:
+        """The answer of :meth:`lookup` for ``ns`` can no longer change."""
+        return self.last_ns >= ns
+
+    def lookup(self, ns: int):
+        """(sample stamp ns, paper Reference at ns) or None when nothing has arrived.
+
+        Uses the latest sample with stamp <= ns, extrapolated to ns when the stamps differ
+        (the earliest sample, extrapolated backwards, when all are newer). Samples older than
+        that one are discarded: pose stamps only increase.
+        """
+        r = self._ready
+        while len(r) >= 2 and r[1][0] <= ns:
+            r.popleft()
+        if not r:
+            return None
+        sns, ref = r[0]
+        if sns == ns:
+            return sns, ref
+        return sns, extrapolate(ref, ns * 1e-9)
+
+
+class ImuBuffer:
+    """Latest body rates (paper body frame) by stamp."""
+
+    def __init__(self, maxlen: int = 256):
+        self._buf: deque = deque(maxlen=maxlen)
+        self.last_ns = -1
+
+    def add(self, ns: int, omega) -> bool:
+        if ns <= self.last_ns:
+            return False
+        self._buf.append((ns, omega))
+        self.last_ns = ns
+        return True
+
+    def ready(self, ns: int) -> bool:
+        return self.last_ns >= ns
+
+    def latest(self):
+        """(stamp, omega) of the newest sample, or None (realtime: the freshest gyro, whatever
+        the clock of its source)."""
+        return self._buf[-1] if self._buf else None
+
+    def lookup(self, ns: int):
+        """(stamp, omega) of the latest sample with stamp <= ns (else the earliest), or None."""
+        b = self._buf
+        while len(b) >= 2 and b[1][0] <= ns:
+            b.popleft()
+        return b[0] if b else None
