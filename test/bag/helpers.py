@@ -57,12 +57,17 @@ class Proc:
         self._fh.close()
 
 
-def start_recorder(env, log_dir, output, params: dict | None = None, namespace: str = '', name: str = 'recorder') -> Proc:
+def start_recorder(env, log_dir, output, params: dict | None = None, namespace: str = '', name: str = 'recorder',
+                   params_file=None) -> Proc:
     """The recorder node as a process: ``python -m vtol_tracking.nodes.recorder --ros-args ...``."""
     argv = [sys.executable, '-m', 'vtol_tracking.nodes.recorder', '--ros-args']
     if namespace:
         argv += ['-r', f'__ns:={namespace}']
-    p = {'output': str(output), 'discovery_period': 0.1, 'status_period': 0.2}
+    if params_file:
+        argv += ['--params-file', str(params_file)]
+    p = {'discovery_period': 0.1, 'status_period': 0.2}
+    if output:
+        p['output'] = str(output)
     p.update(params or {})
     for k, v in p.items():
         if isinstance(v, bool):

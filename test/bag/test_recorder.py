@@ -24,14 +24,14 @@ def _full(topic: str, ns: str = '') -> str:
 
 
 def record(ros_env, tmp_path, loadgen_args, rec_params=None, namespace='', stop_signal=signal.SIGINT,
-           recorder_first=True):
+           recorder_first=True, params_file=None, out='bag'):
     """Run recorder + loadgen; return (bag path, loadgen result, recorder log)."""
-    out = tmp_path / 'bag'
+    out = tmp_path / out if out else None
     watcher = StatusWatcher(namespace)
     rec = gen = None
     try:
         if recorder_first:
-            rec = start_recorder(ros_env, tmp_path, out, rec_params, namespace)
+            rec = start_recorder(ros_env, tmp_path, out, rec_params, namespace, params_file=params_file)
             gen = start_matched_loadgen(ros_env, tmp_path, watcher, rec, loadgen_args, namespace)
         else:   # publishers already up when the recorder starts (it adapts to their QoS)
             held = HeldLoadgen(ros_env, tmp_path, loadgen_args, namespace)
@@ -226,3 +226,19 @@ def test_header_timestamps_when_asked(ros_env, in_process_ros, tmp_path):
     for s in d.series.values():
         assert list(s.t_log_ns) == list(s.t_ns) and len(s) == 30
     assert d.custom_data['vtol_tracking.timestamp_source'] == 'header'
+
+
+def test_a_scenario_params_file_names_the_default_bag_directory(ros_env, in_process_ros, tmp_path):
+    """Started with config/paper.yaml (as the launcher does): bags/paper-<UTC time>/, scenario in
+    custom_data, and the file's run 'duration' does not stop the recorder."""
+    import re
+
+    from vtol_tracking.bag.read import read_bag
+
+    from .helpers import REPO
+    _, res, log = record(ros_env, tmp_path, ['--rate', '100', '--count', '20', '--content', 'template',
+                                             '--topics', 'pose'], params_file=REPO / 'config' / 'paper.yaml', out='')
+    bags = list((tmp_path / 'bags').iterdir())
+    assert len(bags) == 1 and re.fullmatch(r'paper-\d{8}T\d{6}Z', bags[0].name), bags
+    d = read_bag(bags[0])
+    assert d.custom_data['vtol_tracking.scenario'] == 'paper' and len(d.series['/pose']) == 20

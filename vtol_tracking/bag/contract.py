@@ -14,6 +14,8 @@ recorder adapts to what the publishers offer, see :func:`vtol_tracking.nodes.rec
 """
 from __future__ import annotations
 
+import fnmatch
+import math
 from dataclasses import dataclass
 
 QOS_KINDS = ('sensor', 'reliable', 'latched')
@@ -84,3 +86,37 @@ def lookup(name: str) -> TopicSpec | None:
         if not spec.name.startswith('/') and name.endswith('/' + spec.name):
             return spec
     return None
+
+
+def parse_rates(entries, profile: str = 'full') -> tuple[tuple[str, float], ...]:
+    """(glob, Hz) pairs: the ``glob=Hz`` entries first (in order), then the profile's table.
+
+    Lookups take the first matching glob (:func:`max_rate`), so an entry overrides the profile
+    even where the profile has a broader glob (``reference/path=0`` beats ``reference/*``).
+    ``entries`` may also be a mapping glob -> Hz.
+    """
+    if profile not in RATE_PROFILES:
+        raise ValueError(f'profile must be one of {sorted(RATE_PROFILES)}, got {profile!r}')
+    if isinstance(entries, dict):
+        entries = [f'{g}={hz}' for g, hz in entries.items()]
+    user: list[tuple[str, float]] = []
+    for entry in entries or ():
+        glob, sep, hz = str(entry).partition('=')
+        try:
+            rate = float(hz)
+        except ValueError:
+            rate = float('nan')
+        if not sep or not glob.strip() or not (rate >= 0.0) or math.isinf(rate):
+            raise ValueError(f"max_rates entry {entry!r}: expected 'topic_glob=Hz' with Hz >= 0 "
+                             "(0 = unlimited), e.g. 'reference/*=50'")
+        user.append((glob.strip(), rate))
+    given = {g for g, _ in user}
+    return tuple(user) + tuple((g, hz) for g, hz in RATE_PROFILES[profile].items() if g not in given)
+
+
+def max_rate(table, *names: str) -> float:
+    """Rate limit (Hz, 0 = none) for a topic known by any of ``names``: the first glob that matches."""
+    for glob, hz in table:
+        if any(fnmatch.fnmatchcase(n, glob) for n in names):
+            return hz
+    return 0.0

@@ -436,7 +436,8 @@ def format_text(summary: dict) -> str:
         f"thrust    : {val('thrust_min_N', ' N')} .. {val('thrust_max_N', ' N')}",
         f"torque    : min {val('torque_min_Nm', ' N m')}, max {val('torque_max_Nm', ' N m')}, "
         f"peak |tau| {val('peak_torque_Nm', ' N m')}",
-        f"saturated : {val('saturated_steps')}" + (f" ({M['saturation_source']})" if M.get('saturation_source') else ''),
+        f"saturated : {val('saturated_steps')}"
+        + (f" ({M['saturation_source']})" if M.get('saturation_source') else ''),
         f"pose      : {val('pose_rate_hz', ' Hz')}, largest gap {val('pose_largest_gap_s', ' s')}, "
         f"{val('pose_gaps_over_2x_median')} gaps > 2x median",
         f"commands  : missing {val('commands_missing')}, late {val('commands_late')}"

@@ -168,7 +168,8 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
     return written
 
 
-def plot_bag(bag, out_dir, frame: str = 'ros', names=None, prefix: str = '', odom_twist_frame: str = 'body') -> list[Path]:
+def plot_bag(bag, out_dir, frame: str = 'ros', names=None, prefix: str = '',
+             odom_twist_frame: str = 'body') -> list[Path]:
     """Read ``bag`` and write its figures (see :func:`plot_series`)."""
     from .inspect import load, tracking_series
     data, roles = load(bag, names)

@@ -184,12 +184,14 @@ def _stamp_ns(stamp) -> int:
 
 
 _EXTRACT = {
-    'geometry_msgs/msg/PoseStamped': lambda m: {'position': _xyz(m.pose.position), 'orientation': _xyzw(m.pose.orientation)},
+    'geometry_msgs/msg/PoseStamped': lambda m: {'position': _xyz(m.pose.position),
+                                                'orientation': _xyzw(m.pose.orientation)},
     'geometry_msgs/msg/PoseWithCovarianceStamped': lambda m: {'position': _xyz(m.pose.pose.position),
                                                               'orientation': _xyzw(m.pose.pose.orientation)},
     'geometry_msgs/msg/TransformStamped': lambda m: {'position': _xyz(m.transform.translation),
                                                      'orientation': _xyzw(m.transform.rotation)},
-    'nav_msgs/msg/Odometry': lambda m: {'position': _xyz(m.pose.pose.position), 'orientation': _xyzw(m.pose.pose.orientation),
+    'nav_msgs/msg/Odometry': lambda m: {'position': _xyz(m.pose.pose.position),
+                                        'orientation': _xyzw(m.pose.pose.orientation),
                                         'linear': _xyz(m.twist.twist.linear), 'angular': _xyz(m.twist.twist.angular)},
     'geometry_msgs/msg/PointStamped': lambda m: {'position': _xyz(m.point)},
     'geometry_msgs/msg/TwistStamped': lambda m: {'linear': _xyz(m.twist.linear), 'angular': _xyz(m.twist.angular)},

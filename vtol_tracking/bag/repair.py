@@ -20,7 +20,6 @@ import shutil
 import struct
 import zlib
 from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
 
 from rosbags.rosbag2.metadata import parse_qos

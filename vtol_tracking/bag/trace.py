@@ -143,9 +143,7 @@ def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = 
     """Write ``trace`` as a bag (see the module docstring); ``profile``/``rates`` rate-limit
     topics exactly as the recorder does (on header stamps). Returns the bag path."""
     ts = jazzy_typestore()
-    table = dict(contract.RATE_PROFILES[profile])
-    table.update(rates or {})
-    import fnmatch
+    table = contract.parse_rates(rates or {}, profile)
     specs = {s.name: s for s in contract.CONTRACT}
     ns = namespace.rstrip('/')
 
@@ -154,11 +152,12 @@ def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = 
 
     periods = {}
     for name in specs:
-        hz = next((r for g, r in table.items() if fnmatch.fnmatchcase(name, g) or fnmatch.fnmatchcase(full(name), g)), 0)
+        hz = contract.max_rate(table, name, full(name))
         periods[name] = int(round(1e9 / hz)) if hz else 0
     last_bucket: dict = {}
-    with BagWriter(path, options, {'vtol_tracking.source': 'offline trace',
-                                   'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table.items()) or 'none'}) as w:
+    custom = {'vtol_tracking.source': 'offline trace',
+              'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table) or 'none'}
+    with BagWriter(path, options, custom) as w:
         conns = {}
         for topic, log_ns, stamp_ns, msg in trace_messages(trace):
             per = periods[topic]

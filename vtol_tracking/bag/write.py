@@ -30,7 +30,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -81,7 +81,7 @@ class WriterOptions:
             raise ValueError(f'chunk_size must be 1 KiB .. 1 GiB, got {self.chunk_size}')
 
 
-# --- stamps in CDR bytes ----
+# --- stamps in CDR bytes ------------------------------------------------------------------------
 _STAMP_LE = struct.Struct('<iI').unpack_from
 _STAMP_BE = struct.Struct('>iI').unpack_from
 
@@ -430,23 +430,6 @@ class BagWriter:
             self.abort()
 
 
-def write_messages(path, topics: Mapping[str, str], messages: Iterable[tuple[str, int, bytes]],
-                   options: WriterOptions | None = None, qos: Mapping[str, Qos] | None = None,
-                   custom_data: Mapping[str, str] | None = None) -> Path:
-    """Write a whole bag at once: ``topics`` name -> msgtype, ``messages`` (topic, ns, cdr)."""
-    qos = qos or {}
-    with BagWriter(path, options, custom_data) as w:
-        conns = {t: w.add_topic(t, mt, [qos.get(t, make_qos())]) for t, mt in topics.items()}
-        for topic, ns, data in messages:
-            w.write(conns[topic], int(ns), data)
-    return Path(path)
-
-
-def serialize(msg, msgtype: str, typestore=None) -> bytes:
-    """A rosbags message object -> CDR bytes (for writing bags without rclpy)."""
-    ts = typestore or jazzy_typestore()
-    return bytes(ts.serialize_cdr(msg, msgtype))
-
-
-__all__ = ['header_stamp_ns', 'starts_with_stamp', 'BagWriter', 'BagWriteError', 'WriterOptions', 'DurableMcapStorage', 'qos_from_rclpy',
-           'make_qos', 'write_messages', 'serialize', 'jazzy_typestore', 'BAG_VERSION']
+__all__ = ['header_stamp_ns', 'starts_with_stamp', 'BagWriter', 'BagWriteError', 'WriterOptions',
+           'DurableMcapStorage', 'qos_from_rclpy',
+           'make_qos', 'jazzy_typestore', 'BAG_VERSION']

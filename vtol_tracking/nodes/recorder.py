@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import fnmatch
 import importlib
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -54,6 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ..bag import contract
+from ..bag.contract import parse_rates  # noqa: F401  (re-exported: the config's rate syntax)
 from ..bag.write import (BagWriter, WriterOptions, header_stamp_ns, jazzy_typestore, qos_from_rclpy,
                          starts_with_stamp)
 
@@ -87,35 +87,13 @@ class TopicRequest:
         return TopicRequest(name, msgtype or None)
 
 
-def parse_rates(entries, profile: str) -> tuple[tuple[str, float], ...]:
-    """(glob, Hz) pairs: the ``glob=Hz`` entries first (in order), then the profile's table.
-
-    Lookups take the first matching glob, so an entry overrides the profile even when the
-    profile has a broader glob (``reference/path=0`` beats the profile's ``reference/*``).
-    """
-    if profile not in contract.RATE_PROFILES:
-        raise ValueError(f'profile must be one of {sorted(contract.RATE_PROFILES)}, got {profile!r}')
-    user: list[tuple[str, float]] = []
-    for entry in entries or ():
-        glob, sep, hz = str(entry).partition('=')
-        try:
-            rate = float(hz)
-        except ValueError:
-            rate = float('nan')
-        if not sep or not glob.strip() or not (rate >= 0.0) or math.isinf(rate):
-            raise ValueError(f"max_rates entry {entry!r}: expected 'topic_glob=Hz' with Hz >= 0 "
-                             "(0 = unlimited), e.g. 'reference/*=50'")
-        user.append((glob.strip(), rate))
-    given = {g for g, _ in user}
-    return tuple(user) + tuple((g, hz) for g, hz in contract.RATE_PROFILES[profile].items() if g not in given)
-
-
 @dataclass(frozen=True)
 class RecorderConfig:
     """Everything the recorder does, validated on construction (units in the names).
 
     output: bag directory ('' = bags/<scenario>-<UTC time>); rates: (topic glob, max Hz) with
-    0 = unlimited, the first matching glob wins (see :func:`parse_rates`); flush_interval_s: longest a received message waits in memory before its chunk
+    0 = unlimited, the first matching glob wins (see :func:`vtol_tracking.bag.contract.parse_rates`);
+    flush_interval_s: longest a received message waits in memory before its chunk
     is written (bounds what SIGKILL can lose); queue_depth: subscription history (messages)
     that absorbs scheduling hiccups.
     """
@@ -153,7 +131,7 @@ class RecorderConfig:
         if not 0.05 <= self.status_period_s <= 3600:
             raise ValueError(f'status_period must be 0.05 .. 3600 s, got {self.status_period_s}')
         if not self.duration_s >= 0:
-            raise ValueError(f'duration must be >= 0 s (0 = until SIGINT/SIGTERM), got {self.duration_s}')
+            raise ValueError(f'max_duration must be >= 0 s (0 = until SIGINT/SIGTERM), got {self.duration_s}')
         names = [t.name for t in self.topics]
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
@@ -161,10 +139,7 @@ class RecorderConfig:
 
     def max_rate(self, *names: str) -> float:
         """Rate limit (Hz, 0 = none) of a topic known by any of ``names`` (first glob that matches)."""
-        for glob, hz in self.rates:
-            if any(fnmatch.fnmatchcase(n, glob) for n in names):
-                return hz
-        return 0.0
+        return contract.max_rate(self.rates, *names)
 
     def excluded(self, *names: str) -> bool:
         return any(fnmatch.fnmatchcase(n, g) for g in self.exclude for n in names)
@@ -201,7 +176,8 @@ _PARAMS = (
     ('queue_depth', 1000, 'history depth of each subscription, messages'),
     ('discovery_period', 0.5, 's between graph scans for new publishers and topics'),
     ('status_period', 1.0, 's between recorder/status messages'),
-    ('duration', 0.0, 's of recording (ROS time) after which the recorder stops; 0 = until a signal'),
+    # not 'duration': the scenario files set that for the whole run (/** ros__parameters)
+    ('max_duration', 0.0, 's of recording (ROS time) after which the recorder stops; 0 = until a signal'),
     ('executor', 'events', "'events' (rclpy.experimental.EventsExecutor) or 'single'"),
 )
 
@@ -233,7 +209,7 @@ def config_from_parameters(v: dict) -> RecorderConfig:
         queue_depth=int(v.get('queue_depth', 1000)),
         discovery_period_s=float(v.get('discovery_period', 0.5)),
         status_period_s=float(v.get('status_period', 1.0)),
-        duration_s=float(v.get('duration', 0.0)),
+        duration_s=float(v.get('max_duration', 0.0)),
         executor=str(v.get('executor', 'events')),
     )
 
