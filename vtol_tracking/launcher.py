@@ -47,7 +47,10 @@ def node_command(name: str, config, namespace: str | None = None, params: dict |
     ``executable`` is an installed console script (install/<pkg>/lib/<pkg>/<name>); without it
     the node runs as ``sys.executable -m vtol_tracking.nodes.<name>``.
     """
-    argv = [executable] if executable else [sys.executable, '-m', f'vtol_tracking.nodes.{name}']
+    # -P (3.11+): do not put the working directory on sys.path, so a stray glob.py there cannot
+    # shadow the standard library inside the nodes
+    safe = ['-P'] if sys.version_info >= (3, 11) else []
+    argv = [executable] if executable else [sys.executable, *safe, '-m', f'vtol_tracking.nodes.{name}']
     argv += ['--ros-args']
     if config is not None:
         argv += ['--params-file', str(config)]
@@ -140,7 +143,7 @@ def start_node(name: str, argv: list, env: dict, log_dir: Path, tag: str = '') -
 
 def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None, mode: str | None = None,
                   duration: float | None = None, extra: dict | None = None, executables: dict | None = None,
-                  nodes=NODE_NAMES, record: str | None = None) -> dict:
+                  nodes=NODE_NAMES, record: str | None = None, record_profile: str = 'compact') -> dict:
     """Start the nodes of one vehicle (trajectory generator, controller, then simulator).
 
     ``extra`` maps node name -> {param: value} (``'*'`` for all). ``executables`` maps node
@@ -158,8 +161,12 @@ def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None
             p['stop_time'] = float(duration)
         if name == RECORDER:
             p['output'] = record
+            p.setdefault('profile', record_profile)
+            # header stamps: decimation then keeps the same stamps on every topic, whatever the load
+            p.setdefault('timestamp_source', 'header')
         if name == 'simulator' and record is not None:
-            p.setdefault('wait_for', 'cmd/wrench=2')   # start the plant once the recorder listens
+            # start the plant once the recorder listens too (controller + recorder on each)
+            p.setdefault('wait_for', 'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1')
         p.update(extra.get(name, {}))
         argv = node_command(name, config, namespace, p, executable=(executables or {}).get(name))
         procs[name] = start_node(name, argv, env, log_dir, tag)
@@ -372,7 +379,8 @@ def cmd_sim(args) -> int:
     wall0 = time.monotonic()
     tty = sys.stderr.isatty()
     try:
-        procs = start_vehicle(cfg, env, log_dir, ns or None, mode, duration, extra, record=record)
+        procs = start_vehicle(cfg, env, log_dir, ns or None, mode, duration, extra, record=record,
+                              record_profile=args.profile)
         monitor = Monitor(ns, domain_id)
         sim = procs['simulator']
         last_draw = 0.0
@@ -428,6 +436,8 @@ def cmd_sim(args) -> int:
         path = Path(record)
         if path.exists():
             print(f'bag       : {path} ({_human(_dir_size(path))})')
+            if not args.no_report:
+                _report_bag(path, args.settle_tol)
         else:
             print(f'bag       : {path} was not written (see {procs[RECORDER].log_path})')
     if stop.hit:
@@ -436,8 +446,31 @@ def cmd_sim(args) -> int:
 
 
 def _default_bag_dir(name: str, ns: str) -> str:
-    stamp = time.strftime('%Y%m%d_%H%M%S')
-    return str(Path('bags') / f'{name}{("_" + ns.strip("/").replace("/", "_")) if ns else ""}_{stamp}')
+    """bags/<scenario>[_<ns>]-<UTC YYYYmmddTHHMMSSZ>, as the recorder names its own default."""
+    stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+    return str(Path('bags') / f'{name}{("_" + ns.strip("/").replace("/", "_")) if ns else ""}-{stamp}')
+
+
+def _report_bag(path: Path, settle_tol: float) -> None:
+    """The demo's tail: `vtol-tracking inspect` metrics of the bag and the paper's figures beside it."""
+    try:
+        from .bag.inspect import summarize
+        from .bag.plot import plot_bag
+    except ImportError as exc:  # bag tools need mcap and rosbags
+        print(f'report    : skipped ({exc})')
+        return
+    try:
+        m = summarize(path, tol_m=settle_tol)['metrics']
+        def fmt(key, unit):
+            v = m.get(key)
+            return 'absent' if v is None else f'{v:.4g} {unit}'.rstrip()
+        print(f"inspect   : settle {fmt('settle_time_s', 's')}, final |e| {fmt('final_e_m', 'm')}, "
+              f"|v~| {fmt('final_ev_mps', 'm/s')}, |v_hat - v| {fmt('final_vhat_err_mps', 'm/s')}, "
+              f"peak thrust {fmt('peak_thrust_N', 'N')}")
+        figs = plot_bag(path, path / 'figures', frame='paper')
+        print(f'figures   : {path / "figures"} ({len(figs)} PNGs, paper frame)')
+    except Exception as exc:  # a report failure must not hide the run's result
+        print(f'report    : failed: {exc}')
 
 
 def _clear(tty: bool) -> None:
@@ -509,7 +542,12 @@ def register(subparsers) -> None:
     s.add_argument('--namespace', help='ROS namespace of the vehicle, e.g. uav1 (also remaps /clock)')
     s.add_argument('--mode', choices=('lockstep', 'realtime'), help="default: the config's mode (lockstep)")
     s.add_argument('--record', nargs='?', const='', metavar='DIR',
-                   help='also run the recorder; DIR defaults to bags/<scenario>_<time>')
+                   help='also run the recorder; DIR defaults to bags/<scenario>-<UTC time>; then inspect '
+                        'the bag and write the paper\'s figures into DIR/figures')
+    s.add_argument('--profile', choices=('compact', 'full'), default='compact',
+                   help="recorder rate profile (compact: a 40 s paper run in a few MB)")
+    s.add_argument('--no-report', action='store_true', help='with --record: skip inspect and figures')
+    s.add_argument('--settle-tol', type=float, default=0.05, help='settle tolerance on |e| for the report, m')
     s.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID to use as is (default: reserve a free one)')
     s.add_argument('--network', action='store_true', help='discover beyond localhost (default: localhost only)')
     s.add_argument('--executor', choices=('events', 'single'), help='rclpy executor of the nodes')

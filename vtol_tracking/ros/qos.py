@@ -18,13 +18,14 @@ SENSOR_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 
-#: pose / imu publishers of the simulator: reliable (a reliable subscriber may listen too).
-SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+#: pose / imu publishers of the simulator: reliable; depth 1000 (2 s at 500 Hz) rides out a
+#: starved subscriber such as a recorder sharing the cores.
+SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
 #: reference/{pose,twist,accel,jerk,snap}: reliable, depth 10, transient local.
-REFERENCE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+REFERENCE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -38,14 +39,14 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: cmd/wrench, controller/*, ground_truth/odom, status: reliable, depth 10.
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+#: cmd/wrench, controller/*, ground_truth/odom, status: reliable, depth 1000 (see SENSOR_OUT).
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
 #: /clock as published by the simulator (rclpy's TimeSource subscribes best effort, depth 1,
 #: which matches; the trajectory generator subscribes reliable so it never misses a tick).
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 
