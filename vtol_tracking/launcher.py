@@ -36,6 +36,9 @@ from pathlib import Path
 
 NODE_NAMES = ('trajectory_generator', 'controller', 'simulator')
 RECORDER = 'recorder'
+#: The simulator waits for a subscriber here; the launcher subscribes once the recorder has
+#: matched the publishers of every recorded topic (DDS discovery is one-sided for a moment).
+RECORD_GATE = 'vtol_tracking_sim/record_gate'
 
 
 # --- processes -----------------------------------------------------------------------------------
@@ -164,9 +167,11 @@ def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None
             p.setdefault('profile', record_profile)
             # header stamps: decimation then keeps the same stamps on every topic, whatever the load
             p.setdefault('timestamp_source', 'header')
+            p.setdefault('status_period', 0.2)   # the drain at the end watches its counts
         if name == 'simulator' and record is not None:
             # start the plant once the recorder listens too (controller + recorder on each)
-            p.setdefault('wait_for', 'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1')
+            # and once the launcher opens RECORD_GATE: the recorder has matched every publisher
+            p.setdefault('wait_for', f'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1,{RECORD_GATE}=1')
         p.update(extra.get(name, {}))
         argv = node_command(name, config, namespace, p, executable=(executables or {}).get(name))
         procs[name] = start_node(name, argv, env, log_dir, tag)
@@ -229,6 +234,33 @@ class Monitor:
         self.node.create_subscription(Vector3Stamped, 'controller/position_error', self._on_err, qos.RELIABLE)
         self.node.create_subscription(TwistStamped, 'controller/velocity_estimate', self._on_vhat, qos.RELIABLE)
         self.node.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, qos.RELIABLE)
+        self.rec_status: dict = {}
+        self.rec_updates = 0
+        self.node.create_subscription(DiagnosticArray, 'recorder/status', self._on_rec, qos.RELIABLE)
+
+    def _on_rec(self, msg):
+        self.rec_status = self._values(msg)
+        self.rec_updates += 1
+
+    def recorder_ready(self) -> bool:
+        """The recorder reports >= 1 matched publisher on every topic that has one on the graph."""
+        if not self.rec_status:
+            return False
+        for key, v in self.rec_status.items():
+            if key.startswith('publishers:') and v == '0':
+                topic = key.split(':', 1)[1]
+                if self.node.count_publishers(topic) > 0:
+                    return False
+        return any(k.startswith('publishers:') for k in self.rec_status)
+
+    def open_gate(self) -> None:
+        from std_msgs.msg import Empty
+        if getattr(self, '_gate', None) is None:
+            self._gate = self.node.create_subscription(Empty, RECORD_GATE, lambda _m: None, 1)
+
+    def recorded_count(self) -> int:
+        """Messages the recorder has written so far (sum of its count:<topic> values)."""
+        return sum(int(v) for k, v in self.rec_status.items() if k.startswith('count:') and v.isdigit())
 
     @staticmethod
     def _values(msg) -> dict:
@@ -384,8 +416,15 @@ def cmd_sim(args) -> int:
         monitor = Monitor(ns, domain_id)
         sim = procs['simulator']
         last_draw = 0.0
+        gate_deadline = time.monotonic() + 20.0 if record is not None else None
         while not stop.hit:
             monitor.spin(0.05)
+            if gate_deadline is not None and (monitor.recorder_ready() or time.monotonic() > gate_deadline):
+                if not monitor.recorder_ready():
+                    print('vtol-tracking sim: the recorder has not matched every publisher after 20 s; '
+                          'starting anyway', file=sys.stderr)
+                monitor.open_gate()
+                gate_deadline = None
             dead = [p for p in procs.values() if p.poll() is not None]
             if sim.poll() is not None:
                 break
@@ -419,7 +458,15 @@ def cmd_sim(args) -> int:
                     except ValueError:
                         pass
     finally:
-        codes = stop_processes(procs) if procs else {}
+        if record is not None and RECORDER in procs and monitor is not None:
+            # the simulator has stopped, so the vehicle is idle: let the recorder drain what is still
+            # on its way while the publishers live (their writers hold it), then stop the vehicle
+            if not stop.hit:
+                _drain_recorder(monitor, procs[RECORDER])
+            codes = stop_processes({k: v for k, v in procs.items() if k != RECORDER})
+            codes.update(stop_processes({RECORDER: procs[RECORDER]}))
+        else:
+            codes = stop_processes(procs) if procs else {}
         summary = _summary(monitor, duration, time.monotonic() - wall0, procs, scen) if monitor else None
         if monitor is not None:
             monitor.close()
@@ -443,6 +490,19 @@ def cmd_sim(args) -> int:
     if stop.hit:
         return 0
     return rc or (1 if bad else 0)
+
+
+def _drain_recorder(monitor: Monitor, proc, timeout: float = 10.0) -> None:
+    """Wait until the recorder's written-message count stops growing (two status periods)."""
+    end = time.monotonic() + timeout
+    last, seen, stable = -1, monitor.rec_updates, 0
+    while time.monotonic() < end and proc.poll() is None and stable < 2:
+        monitor.spin(0.05)
+        if monitor.rec_updates != seen:
+            seen = monitor.rec_updates
+            n = monitor.recorded_count()
+            stable = stable + 1 if n == last else 0
+            last = n
 
 
 def _default_bag_dir(name: str, ns: str) -> str:

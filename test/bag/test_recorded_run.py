@@ -1,0 +1,53 @@
+"""`inspect` on a paper run recorded from the ROS nodes agrees with the offline simulation."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vtol_tracking.bag.inspect import summarize
+from vtol_tracking.config import load_scenario
+from vtol_tracking.core.metrics import norms, settle_time
+from vtol_tracking.core.simulate import simulate
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = REPO / 'config' / 'paper.yaml'
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    bag = tmp_path_factory.mktemp('run') / 'paper'
+    exe = Path(sys.executable).parent / 'vtol-tracking'
+    p = subprocess.run([str(exe), 'sim', '--config', str(PAPER), '--duration', '10', '--record', str(bag)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert f'bag       : {bag}' in p.stdout and 'figures' in p.stdout
+    return bag, p.stdout
+
+
+def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
+    """Every signal inspect computes, at every stamp the bag holds, equals the offline run of the
+    same config; and so do the summary metrics that do not depend on which samples were kept."""
+    from vtol_tracking.bag.inspect import load, tracking_series
+    bag, _ = recorded
+    m = summarize(bag, tol_m=0.5)['metrics']
+    off = simulate(load_scenario(PAPER), duration=10.0, control_rate=500.0)
+    assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 0.5), abs=0.05)
+    assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
+    s = tracking_series(*load(bag))
+    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps (error ~ a dt^2/8);
+    # v_hat needs p_dot_d, which the controller estimates from two reference samples: skip t = 0
+    for key, ref, t_from, atol in (('e', off.e, 0.0, 1e-4), ('ev', off.ev, 0.0, 1e-4), ('qe', off.qe, 0.0, 1e-6),
+                                   ('vhat', off.vhat, 0.01, 1e-4)):  # p_dot_d estimated from samples
+        ok = np.all(np.isfinite(s[key]), axis=1) & (s['t'] >= t_from)
+        assert ok.sum() > 500, f'{key}: only {ok.sum()} samples in the bag'
+        idx = [off.at(t) for t in s['t'][ok]]
+        np.testing.assert_allclose(s[key][ok], ref[idx], rtol=0, atol=atol, err_msg=key)
+
+
+def test_demo_recording_writes_the_papers_figures_beside_the_bag(recorded):
+    bag, out = recorded
+    figs = sorted(p.name for p in (bag / 'figures').glob('*.png'))
+    assert len(figs) == 7 and 'fig2_position_error.png' in figs and 'fig6_trajectory.png' in figs
+    assert 'inspect   : settle' in out
