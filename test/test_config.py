@@ -74,3 +74,11 @@ def test_file_errors_say_which_file_and_what_is_wrong(tmp_path):
         load_scenario(bad)
     with pytest.raises(FileNotFoundError, match='does not exist'):
         load_scenario(tmp_path / 'missing.yaml')
+
+
+def test_readme_lists_every_parameter():
+    from vtol_tracking.ros import params
+    readme = (REPO / 'README.md').read_text()
+    for row in params.parameter_table():
+        name = row[0] if isinstance(row, (list, tuple)) else row['name']
+        assert f'`{name}`' in readme, f'README parameter table lacks {name}'
