@@ -36,9 +36,10 @@ def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
     assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 0.5), abs=0.05)
     assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
     s = tracking_series(*load(bag))
-    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps (error ~ a dt^2/8);
+    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps (error ~ a dt^2/8),
+    # and q~ interpolates the pose where a best-effort pose sample was dropped;
     # v_hat needs p_dot_d, which the controller estimates from two reference samples: skip t = 0
-    for key, ref, t_from, atol in (('e', off.e, 0.0, 1e-4), ('ev', off.ev, 0.0, 1e-4), ('qe', off.qe, 0.0, 1e-6),
+    for key, ref, t_from, atol in (('e', off.e, 0.0, 1e-4), ('ev', off.ev, 0.0, 1e-4), ('qe', off.qe, 0.0, 1e-4),
                                    ('vhat', off.vhat, 0.01, 1e-4)):  # p_dot_d estimated from samples
         ok = np.all(np.isfinite(s[key]), axis=1) & (s['t'] >= t_from)
         assert ok.sum() > 500, f'{key}: only {ok.sum()} samples in the bag'
