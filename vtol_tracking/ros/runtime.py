@@ -64,10 +64,12 @@ def run(node_cls, args=None, name: str | None = None) -> int:
             node.setup()
         except ParameterError as exc:
             print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
-            return EXIT_BAD_PARAMETER
+            rc = EXIT_BAD_PARAMETER
+            return rc
         except (ValueError, FileNotFoundError) as exc:
             print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
-            return EXIT_BAD_PARAMETER
+            rc = EXIT_BAD_PARAMETER
+            return rc
         kind = getattr(node, 'executor_kind', 'events')
         executor = make_executor(kind)
         executor.add_node(node)
@@ -98,6 +100,9 @@ def run(node_cls, args=None, name: str | None = None) -> int:
                     hook()
             except Exception:
                 traceback.print_exc()
+        # rclpy 7.1's EventsExecutor can deadlock in teardown; the node's work is done and flushed
+        # by now, so a watchdog ends the process with its exit code if teardown hangs
+        watchdog = _exit_watchdog(rc, TEARDOWN_TIMEOUT_S)
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)
@@ -112,6 +117,25 @@ def run(node_cls, args=None, name: str | None = None) -> int:
             rclpy.try_shutdown()
         except Exception:
             pass
+        watchdog.cancel()
         for s, h in old.items():
             signal.signal(s, h)
     return rc
+
+
+#: Longest wait for executor/node/context teardown before the process is ended anyway (s).
+TEARDOWN_TIMEOUT_S = 3.0
+
+
+def _exit_watchdog(rc: int, seconds: float):
+    import os
+    import threading
+
+    def force_exit():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    timer = threading.Timer(seconds, force_exit)
+    timer.daemon = True
+    timer.start()
+    return timer
