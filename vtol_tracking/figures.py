@@ -10,20 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .core import frames
-
-
-def to_frame(series: dict, frame: str) -> dict:
-    """The series in 'ros' (as given) or 'paper' frames (vectors mapped by core.frames)."""
-    if frame == 'ros':
-        return series
-    if frame != 'paper':
-        raise ValueError("frame must be 'ros' or 'paper'")
-    out = dict(series)
-    for k in ('e', 'ev', 'qe', 'omega', 'omega_d', 'p', 'p_d', 'vhat', 'v', 'tau'):
-        if k in out and out[k] is not None:
-            out[k] = frames.vec_ros_to_paper(out[k])
-    return out
+from .bag.plot import to_frame  # the one series frame map (through core.frames)
 
 
 def paper_figure(series: dict, path, frame: str = 'ros', title: str = '') -> Path:
@@ -33,7 +20,7 @@ def paper_figure(series: dict, path, frame: str = 'ros', title: str = '') -> Pat
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    s = to_frame(series, frame)
+    s = to_frame(series, frame, series_frame='ros')
     t = np.asarray(s['t'])
     fig = plt.figure(figsize=(16, 13), constrained_layout=True)
     gs = fig.add_gridspec(4, 4)

@@ -29,7 +29,6 @@ import time
 from collections import deque
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rcl_interfaces.msg import SetParametersResult
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -41,7 +40,7 @@ from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
 from ..core.gains import Gains, Vehicle, certificate
 from ..core.trajectory import from_spec
 from ..ros import cdr, convert, params, qos
-from ..ros.runtime import run
+from ..ros.runtime import RuntimeNode, run
 from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, ReferenceAssembler
 
 #: Lockstep: most pose samples kept waiting for their imu/reference (normally one).
@@ -66,14 +65,8 @@ class _Window:
         self.wall0 = time.monotonic()
 
 
-class ControllerNode(Node):
+class ControllerNode(RuntimeNode):
     NODE_NAME = 'controller'
-
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.done = False
-        self.exit_code = 0
-        self.executor_kind = 'events'
 
     # --- setup -----------------------------------------------------------------------------------
     def setup(self) -> None:

@@ -56,6 +56,7 @@ from ..bag import contract
 from ..bag.contract import parse_rates  # noqa: F401  (re-exported: the config's rate syntax)
 from ..bag.write import (BagWriter, WriterOptions, header_stamp_ns, jazzy_typestore, qos_from_rclpy,
                          starts_with_stamp)
+from ..ros.runtime import RuntimeNode, run
 
 NODE_NAME = 'recorder'
 STATUS_TOPIC = 'recorder/status'
@@ -273,15 +274,13 @@ class _Topic:
         self.use_header = False
 
 
-class Recorder(Node):
+class Recorder(RuntimeNode):
     """The recording node (see the module docstring). Built by :func:`vtol_tracking.ros.runtime.run`."""
 
     NODE_NAME = NODE_NAME
 
     def __init__(self):
-        super().__init__(NODE_NAME)
-        self.done = False
-        self.exit_code = 0
+        super().__init__()
         self.writer: BagWriter | None = None
 
     # runtime.run() calls setup() after construction; errors here become exit code 2.
@@ -527,7 +526,6 @@ def command(**kw) -> list[str]:
 
 
 def main(args=None) -> int:
-    from ..ros.runtime import run
     return run(Recorder, args=args, name=NODE_NAME)
 
 

@@ -30,7 +30,6 @@ import threading
 import time
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -41,19 +40,13 @@ from sensor_msgs.msg import Imu
 
 from ..core.plant import PlantParams, PlantState, RigidBodyPlant
 from ..ros import cdr, convert, params, qos
-from ..ros.runtime import run
+from ..ros.runtime import RuntimeNode, run
 
 EXIT_TIMEOUT = 3
 
 
-class SimulatorNode(Node):
+class SimulatorNode(RuntimeNode):
     NODE_NAME = 'simulator'
-
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.done = False
-        self.exit_code = 0
-        self.executor_kind = 'events'
 
     # --- setup -----------------------------------------------------------------------------------
     def setup(self) -> None:

@@ -24,7 +24,6 @@ import math
 import sys
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Path
@@ -33,19 +32,13 @@ from std_srvs.srv import Trigger
 
 from ..core.trajectory import from_spec
 from ..ros import cdr, convert, params, qos
-from ..ros.runtime import run
+from ..ros.runtime import RuntimeNode, run
 
 MAX_AUTO_PATH = 600.0   # s
 
 
-class TrajectoryGeneratorNode(Node):
+class TrajectoryGeneratorNode(RuntimeNode):
     NODE_NAME = 'trajectory_generator'
-
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.done = False
-        self.exit_code = 0
-        self.executor_kind = 'events'
 
     def setup(self) -> None:
         v = params.declare(self, params.TRAJECTORY_GENERATOR, trajectory='required')

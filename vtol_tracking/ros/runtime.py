@@ -17,8 +17,25 @@ import signal
 import sys
 import traceback
 
+from rclpy.node import Node
+
 #: Exit codes of the node processes.
 EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
+
+
+class RuntimeNode(Node):
+    """Base of the package's nodes: named ``NODE_NAME``, with the attributes :func:`run` reads.
+
+    Subclasses declare parameters in ``setup()`` (called by run(), so a ParameterError exits 2).
+    """
+
+    NODE_NAME = ''
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.done = False              # run() stops spinning once True
+        self.exit_code = EXIT_OK
+        self.executor_kind = 'events'  # setup() sets it from the ``executor`` parameter
 
 
 def make_executor(kind: str, context=None):
