@@ -45,6 +45,7 @@ class Collector:
         self.executor.add_node(self.node)
         self.data: dict = {}
         self.subs = {}
+        self._settled: set = set()
         # a deep reader queue: the DDS thread keeps acknowledging while Python lags behind, so a
         # slow test process never makes the (depth 10, keep-last) writers drop samples for it
         deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
@@ -82,6 +83,27 @@ class Collector:
                 return True
             self.executor.spin_once(timeout_sec=0.02)
         return predicate()
+
+    def call(self, client, request, timeout: float = 30.0, idempotent: bool = True):
+        """Call a service and return its response.
+
+        Fast DDS drops a reply when the server has not matched the client's reply reader within
+        100 ms of the request (ros2/rmw_fastrtps#390, #467), which a loaded machine can hit just
+        after ``service_is_ready()``. An idempotent request is re-sent when its reply is lost;
+        any other is sent once, after discovery has had a second more to settle.
+        """
+        end = time.monotonic() + timeout
+        assert self.spin_until(client.service_is_ready, timeout), f'service {client.srv_name} not available'
+        if not idempotent and id(client) not in self._settled:
+            self.spin(1.0)
+        self._settled.add(id(client))
+        while True:
+            fut = client.call_async(request)
+            left = max(0.0, end - time.monotonic())
+            if self.spin_until(fut.done, min(3.0, left) if idempotent else left):
+                return fut.result()
+            client.remove_pending_request(fut)
+            assert idempotent and time.monotonic() < end, f'no reply from {client.srv_name} within {timeout} s'
 
     def wrenches(self, ns: str = '') -> dict:
         """stamp ns -> raw CDR bytes of the cmd/wrench answering it."""

@@ -84,11 +84,8 @@ def _param_client(node, fqn):
             node.create_client(GetParameters, f'{fqn}/get_parameters'))
 
 
-def _call(collector, client, request, timeout=20.0):
-    assert collector.spin_until(lambda: client.service_is_ready(), timeout), 'service not available'
-    fut = client.call_async(request)
-    assert collector.spin_until(fut.done, timeout)
-    return fut.result()
+def _call(collector, client, request):
+    return collector.call(client, request)       # every request here is idempotent
 
 
 def test_gain_changes_are_checked_against_the_certificate(ros_env, in_process_ros, tmp_path):

@@ -25,6 +25,7 @@ class RefListener:
             c.node.create_subscription(getattr(g, typ), f'reference/{t}', self._cb(t), qos.REFERENCE, raw=True)
         self.path = []
         c.node.create_subscription(Path, 'reference/path', self.path.append, qos.LATCHED)
+        self.clients = {}
 
     def _cb(self, topic):
         def cb(buf):
@@ -34,11 +35,10 @@ class RefListener:
 
     def call(self, srv: str) -> tuple:
         from std_srvs.srv import Trigger
-        cli = self.c.node.create_client(Trigger, f'/trajectory_generator/{srv}')
-        assert self.c.spin_until(cli.service_is_ready, 20.0)
-        fut = cli.call_async(Trigger.Request())
-        assert self.c.spin_until(fut.done, 20.0)
-        r = fut.result()
+        if srv not in self.clients:
+            self.clients[srv] = self.c.node.create_client(Trigger, f'/trajectory_generator/{srv}')
+        # a second start or hold answers "already ...": never re-send
+        r = self.c.call(self.clients[srv], Trigger.Request(), idempotent=False)
         return r.success, r.message
 
 
