@@ -24,8 +24,10 @@ def _full(topic: str, ns: str = '') -> str:
 
 
 def record(ros_env, tmp_path, loadgen_args, rec_params=None, namespace='', stop_signal=signal.SIGINT,
-           recorder_first=True, params_file=None, out='bag'):
-    """Run recorder + loadgen; return (bag path, loadgen result, recorder log)."""
+           recorder_first=True, params_file=None, out='bag', before_stop=None):
+    """Run recorder + loadgen; return (bag path, loadgen result, recorder log).
+
+    ``before_stop(watcher)`` runs once every message has arrived, while the recorder lives."""
     out = tmp_path / out if out else None
     watcher = StatusWatcher(namespace)
     rec = gen = None
@@ -44,6 +46,8 @@ def record(ros_env, tmp_path, loadgen_args, rec_params=None, namespace='', stop_
         got = watcher.spin_until(lambda: all(watcher.counts().get(t, 0) >= n for t, n in want.items()),
                                  TIMEOUT, [rec])
         assert got, f'recorder counts {watcher.counts()} never reached {want}:\n{rec.text()[-3000:]}'
+        if before_stop is not None:
+            before_stop(watcher)
         assert stop(rec, stop_signal) == 0, rec.text()[-3000:]
         return out, res, rec.text()
     finally:
@@ -138,6 +142,26 @@ def test_best_effort_and_reliable_sensor_publishers_are_both_recorded(ros_env, i
     assert by['/pose']['message_count'] == by['/imu']['message_count'] == 40
     assert by['/pose']['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'best_effort'
     assert by['/cmd/wrench']['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'reliable'
+
+
+def _recorder_reliability(watcher, topic: str) -> set:
+    """Reliability of the recorder's live subscriptions on a topic, from the ROS graph."""
+    infos = watcher.node.get_subscriptions_info_by_topic(topic)
+    return {i.qos_profile.reliability.name for i in infos if i.node_name == 'recorder'}
+
+
+@pytest.mark.parametrize('best_effort', [False, True], ids=['reliable', 'best_effort'])
+def test_recorder_started_first_takes_the_sensor_qos_the_publishers_offer(ros_env, in_process_ros, tmp_path,
+                                                                          best_effort):
+    """pose is subscribed best effort until a publisher shows; a reliable one upgrades it
+    (nothing was received yet, so nothing is lost), and the status waits for the new match."""
+    seen = {}
+    record(ros_env, tmp_path, ['--rate', '100', '--count', '40', '--content', 'template', '--topics', 'pose,imu']
+           + (['--best-effort-sensors'] if best_effort else []),
+           before_stop=lambda w: seen.update(pose=_recorder_reliability(w, '/pose'),
+                                             imu=_recorder_reliability(w, '/imu')))
+    want = {'BEST_EFFORT'} if best_effort else {'RELIABLE'}
+    assert seen == {'pose': want, 'imu': want}
 
 
 def test_recorder_started_after_the_publishers_adapts_to_their_qos(ros_env, in_process_ros, tmp_path):

@@ -15,9 +15,10 @@ QoS: when publishers are already known the subscription adapts to what they offe
 ``ros2 bag record`` does (reliable only if all offer reliable, transient local only if all
 offer it); before that the contract's kind is used (pose, imu, /clock: best effort, which
 matches either kind of publisher; reference/path: reliable transient local; the rest
-reliable). A subscription that publishers appearing later cannot match (e.g. a best-effort
-cmd/wrench) is re-created with what they offer. The bag stores each publisher's *offered*
-profiles (as ``ros2 bag record`` does).
+reliable). When publishers appear later, a subscription that has received nothing yet, or
+that they cannot match (e.g. a best-effort cmd/wrench), is re-created with what they offer, so
+a recorder started first still records reliable pose and imu from the simulator. The bag
+stores each publisher's *offered* profiles (as ``ros2 bag record`` does).
 
 Timestamps (``timestamp_source``): ``receive`` = ROS time at reception (sim time under
 ``use_sim_time``) or ``header`` = the message's header stamp (``/clock``: its time; types
@@ -32,7 +33,7 @@ Output: ``output`` or ``bags/<scenario>-<UTC YYYYmmddTHHMMSSZ>/``. SIGINT/SIGTER
 bag (summary, footer, metadata.yaml). After SIGKILL, ``vtol-tracking bag repair DIR``.
 The recorder publishes ``recorder/status`` (diagnostic_msgs/DiagnosticArray: per-topic
 ``count:<topic>``, ``rate_limited:<topic>``, ``publishers:<topic>`` = publishers matched on the
-recorder's side, ``pending_bytes``) every ``status_period`` s; it never records that topic.
+recorder's side, 0 until its QoS is settled, ``pending_bytes``) every ``status_period`` s; it never records that topic.
 Start a run's publishers once ``publishers:`` is >= 1 for the topics that matter: DDS discovery
 is not symmetric, and what a publisher sends before the recorder has matched it is lost.
 """
@@ -445,9 +446,13 @@ class Recorder(RuntimeNode):
                     f'{st.resolved}: publishers offer {[(o.reliability.name, o.durability.name) for o in offers]}, '
                     'incompatible with the subscription; re-subscribing to match them')
                 self._subscribe(st, offers)
+            elif st.count == 0 and st.skipped == 0:
+                # Nothing received yet: take what they offer (best effort -> reliable), as
+                # `ros2 bag record` would have, at no cost. A launcher waits for the new match.
+                self._subscribe(st, offers)
             else:
-                # Compatible: keep it. Re-subscribing to "upgrade" (best effort -> reliable) would
-                # open a gap or duplicate messages while the new endpoint matches.
+                # Compatible and flowing: keep it. Re-subscribing to "upgrade" now would open a
+                # gap or duplicate messages while the new endpoint matches.
                 st.adapted = True
 
     # --- housekeeping ---------------------------------------------------------------------------
@@ -468,7 +473,9 @@ class Recorder(RuntimeNode):
                 vals[f'rate_limited:{st.resolved}'] = str(st.skipped)
             # matched publishers, seen from the recorder's side: a launcher can wait for these
             # before starting a run so that no first message is lost to discovery
-            vals[f'publishers:{st.resolved}'] = str(st.sub.get_publisher_count() if st.sub else 0)
+            # before the QoS is settled (adapted to the offers) the count says 0: the subscription
+            # may yet be re-created
+            vals[f'publishers:{st.resolved}'] = str(st.sub.get_publisher_count() if st.sub and st.adapted else 0)
         return vals
 
     def _publish_status(self) -> None:
