@@ -70,7 +70,7 @@ def test_definitions_hashes_and_qos_are_jazzy_typestore_ones(tmp_path):
             assert c.digest == ts.hash_rihs01(c.msgtype)
             assert c.ext.offered_qos_profiles == [make_qos()]
     meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert meta['version'] == 9
+    assert meta['version'] == 9 and meta['ros_distro'] == 'jazzy'
     q = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles'][0]
     assert q['deadline'] == {'sec': 9223372036, 'nsec': 854775807}   # rmw's "infinite", as Jazzy writes it
 
@@ -94,6 +94,18 @@ def test_mcap_statistics_match_metadata_and_every_crc_checks_out(tmp_path):
     data = f.read_bytes()
     _op, _len, summary_start, _sos, crc = struct.unpack('<BQQQI', data[-8 - 29:-8])
     assert crc and crc == zlib.crc32(data[summary_start:len(data) - 8 - 4])
+
+
+def test_the_mcap_metadata_record_says_what_metadata_yaml_says(tmp_path):
+    """rosbag2 embeds metadata.yaml in a 'rosbag2' Metadata record; ours names the Jazzy distro."""
+    from mcap.reader import make_reader
+    write(tmp_path / 'b')
+    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    with open(tmp_path / 'b' / 'b.mcap', 'rb') as fh:
+        recs = {m.name: m.metadata for m in make_reader(fh, validate_crcs=True).iter_metadata()}
+    embedded = yaml.safe_load(recs['rosbag2']['serialized_metadata'])
+    assert embedded['ros_distro'] == meta['ros_distro'] == 'jazzy'
+    assert embedded['message_count'] == meta['message_count']
 
 
 def test_a_corrupted_chunk_fails_crc_validation(tmp_path):

@@ -14,6 +14,8 @@ rosbag2 (Jazzy) write:
 * Chunk CRCs, the data-section CRC and the summary CRC are computed (rosbags writes 0, which
   the MCAP spec reads as "not computed"), so readers with CRC validation check the bytes and
   ``bag repair`` can tell a torn chunk from a good one.
+* ``ros_distro`` is ``jazzy`` in metadata.yaml and in the MCAP metadata record (rosbags
+  writes ``rosbags``).
 * Channels carry ``topic_type_hash`` beside ``offered_qos_profiles`` in their metadata, as
   rosbag2 Jazzy's MCAP plugin writes them.
 
@@ -23,6 +25,7 @@ the recorder); message bytes are CDR exactly as received.
 from __future__ import annotations
 
 import os
+import re
 import struct
 import time
 import zlib
@@ -42,6 +45,14 @@ from rosbags.typesys import Stores, get_typestore
 
 #: rosbag2's bag format version written (Jazzy writes 9).
 BAG_VERSION = 9
+#: metadata ``ros_distro``: rosbag2 writes $ROS_DISTRO; every definition here is Jazzy's
+#: (rosbags would write 'rosbags').
+ROS_DISTRO = 'jazzy'
+_DISTRO_LINE = re.compile(r'^(\s*ros_distro:) rosbags$', re.M)
+
+
+def _with_distro(metadata_yaml: str) -> str:
+    return _DISTRO_LINE.sub(rf'\1 {ROS_DISTRO}', metadata_yaml, count=1)
 COMPRESSIONS = ('none', 'zstd')
 #: Chunk size of rosbag2's MCAP writer (mcap::McapWriterOptions default, 768 KiB).
 DEFAULT_CHUNK_SIZE = 768 * 1024
@@ -292,7 +303,7 @@ class DurableMcapStorage(McapWriter):
     def close(self, version: int, metadata: str) -> None:
         """rosbags' summary + footer, then the data-section and summary CRCs patched in."""
         bio = self.bio
-        super().close(version, metadata)
+        super().close(version, _with_distro(metadata))
         _patch_crcs(self.path, bio.marks)
 
 
@@ -413,6 +424,10 @@ class BagWriter:
         self.closed = True
         self._w.close()
         self.storage = None  # type: ignore[assignment]
+        meta = self._w.metapath
+        tmp = meta.with_suffix('.yaml.tmp')
+        tmp.write_text(_with_distro(meta.read_text()))
+        os.replace(tmp, meta)
 
     def abort(self) -> None:
         """Close the file without summary or metadata.yaml (what a crash leaves; for tests)."""

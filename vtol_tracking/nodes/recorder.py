@@ -29,11 +29,17 @@ message of each 1/rate bucket of its header stamp (receive time for types withou
 topics stamped alike keep the same instants: pose k and the wrench answering it survive
 together.
 
+Polling: every 0.25 s, and once more before the bag closes, the recorder takes whatever still
+waits in its subscriptions' reader queues. rclpy's EventsExecutor takes only as many messages
+as the middleware announced; when Fast DDS announces fewer than arrived, the surplus would
+otherwise wait for the next message, and the last ones of a run would never be written.
+
 Output: ``output`` or ``bags/<scenario>-<UTC YYYYmmddTHHMMSSZ>/``. SIGINT/SIGTERM close the
 bag (summary, footer, metadata.yaml). After SIGKILL, ``vtol-tracking bag repair DIR``.
 The recorder publishes ``recorder/status`` (diagnostic_msgs/DiagnosticArray: per-topic
 ``count:<topic>``, ``rate_limited:<topic>``, ``publishers:<topic>`` = publishers matched on the
-recorder's side, 0 until its QoS is settled, ``pending_bytes``) every ``status_period`` s; it never records that topic.
+recorder's side, 0 until its QoS is settled, ``polled:<topic>`` = messages taken by
+the poll below, ``pending_bytes``) every ``status_period`` s; it never records that topic.
 Start a run's publishers once ``publishers:`` is >= 1 for the topics that matter: DDS discovery
 is not symmetric, and what a publisher sends before the recorder has matched it is lost.
 """
@@ -251,11 +257,16 @@ def _incompatible(sub_qos: QoSProfile, offers) -> bool:
                    and o.durability != DurabilityPolicy.TRANSIENT_LOCAL) for o in offers)
 
 
+def _same_qos(a: QoSProfile, b: QoSProfile) -> bool:
+    return a.reliability == b.reliability and a.durability == b.durability
+
+
 class _Topic:
     """Recording state of one topic (kept small: the callback touches it per message)."""
 
     __slots__ = ('request', 'resolved', 'msgtype', 'msg_cls', 'kind', 'sub', 'qos', 'adapted',
-                 'conn', 'count', 'skipped', 'period_ns', 'bucket', 'stamped', 'use_header')
+                 'conn', 'count', 'skipped', 'period_ns', 'bucket', 'stamped', 'use_header', 'callback',
+                 'polled')
 
     def __init__(self, request: TopicRequest, msgtype: str, kind: str):
         self.request = request
@@ -273,6 +284,8 @@ class _Topic:
         self.bucket = None
         self.stamped = starts_with_stamp(msgtype)
         self.use_header = False
+        self.callback = None
+        self.polled = 0
 
 
 class Recorder(RuntimeNode):
@@ -363,7 +376,8 @@ class Recorder(RuntimeNode):
         if st.sub is not None:
             self.destroy_subscription(st.sub)
         st.qos = qos
-        st.sub = self.create_subscription(st.msg_cls, st.request.name, self._callback(st), qos, raw=True)
+        st.callback = self._callback(st)
+        st.sub = self.create_subscription(st.msg_cls, st.request.name, st.callback, qos, raw=True)
 
     def _callback(self, st: _Topic):
         write = self._write
@@ -446,7 +460,7 @@ class Recorder(RuntimeNode):
                     f'{st.resolved}: publishers offer {[(o.reliability.name, o.durability.name) for o in offers]}, '
                     'incompatible with the subscription; re-subscribing to match them')
                 self._subscribe(st, offers)
-            elif st.count == 0 and st.skipped == 0:
+            elif st.count == 0 and st.skipped == 0 and not _same_qos(st.qos, adapted_qos(offers, 1)):
                 # Nothing received yet: take what they offer (best effort -> reliable), as
                 # `ros2 bag record` would have, at no cost. A launcher waits for the new match.
                 self._subscribe(st, offers)
@@ -456,7 +470,31 @@ class Recorder(RuntimeNode):
                 st.adapted = True
 
     # --- housekeeping ---------------------------------------------------------------------------
+    def _poll(self, limit: int = 100_000) -> int:
+        """Take what waits in the subscriptions' reader queues beyond their executor events.
+
+        rclpy's EventsExecutor takes as many messages as rmw reported; when Fast DDS reports
+        fewer than arrived, the rest waits in the reader until the next message (for the last
+        ones of a run: forever). Polling from the executor's own thread keeps each topic's order.
+        """
+        n = 0
+        for st in self.topics.values():
+            sub, cb = st.sub, st.callback
+            if sub is None or cb is None:
+                continue
+            with sub.handle:
+                take = sub.handle.take_message
+                while n < limit:
+                    got = take(st.msg_cls, True)
+                    if got is None:
+                        break
+                    cb(got[0])
+                    st.polled += 1
+                    n += 1
+        return n
+
     def _flush(self) -> None:
+        self._poll()
         if self.writer is not None and not self.writer.closed:
             self.writer.flush_if_older(self.cfg.flush_interval_s)
         if self.cfg.duration_s and self._now() - self.started_ns >= self.cfg.duration_s * 1e9:
@@ -471,6 +509,8 @@ class Recorder(RuntimeNode):
             vals[f'count:{st.resolved}'] = str(st.count)
             if st.skipped:
                 vals[f'rate_limited:{st.resolved}'] = str(st.skipped)
+            if st.polled:
+                vals[f'polled:{st.resolved}'] = str(st.polled)
             # matched publishers, seen from the recorder's side: a launcher can wait for these
             # before starting a run so that no first message is lost to discovery
             # before the QoS is settled (adapted to the offers) the count says 0: the subscription
@@ -492,11 +532,17 @@ class Recorder(RuntimeNode):
         """Close the bag (called by runtime.run on SIGINT/SIGTERM, duration reached, or error)."""
         if self.writer is None or self.writer.closed:
             return
+        try:
+            self._poll()        # what already arrived belongs in the bag
+        except Exception as exc:  # noqa: BLE001 - e.g. the context is gone: close the bag anyway
+            self.get_logger().warn(f'could not take the last queued messages: {exc}')
         self.writer.close()
         lines = [f'[recorder] closed {self.out}: {self.writer.message_count} messages, '
                  f'{sum(p.stat().st_size for p in self.out.iterdir()) / 1e6:.2f} MB']
         for st in self.topics.values():
             extra = f' ({st.skipped} rate-limited)' if st.skipped else ''
+            if st.polled:
+                extra += f' ({st.polled} taken by polling)'
             lines.append(f'[recorder]   {st.count:8d}  {st.resolved}{extra}')
         print('\n'.join(lines), flush=True)
 
