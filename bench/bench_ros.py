@@ -27,6 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from vtol_tracking.launcher import start_vehicle, stop_processes  # noqa: E402
+from vtol_tracking.ros.dds import profile_env  # noqa: E402
 from vtol_tracking.ros.domain import reserve_domain  # noqa: E402
 
 SUMMARY = re.compile(r'stop_time reached: t = ([\d.]+) s after (\d+) steps, ([\d.]+|nan)x real time'
@@ -34,10 +35,12 @@ SUMMARY = re.compile(r'stop_time reached: t = ([\d.]+) s after (\d+) steps, ([\d
 
 
 def run_case(config, mode: str, rate: float, seconds: float, executor: str, log_root: Path,
-             extra_sim: dict | None = None, timeout: float = 300.0) -> dict:
+             extra_sim: dict | None = None, timeout: float = 300.0, dds_profile: bool = True) -> dict:
     """One run; returns speed / latency figures and CPU % per node."""
     with reserve_domain() as lease:
         env = lease.env()
+        if dds_profile:                       # what `vtol-tracking sim` runs with
+            env.update(profile_env(env))
         log_dir = Path(tempfile.mkdtemp(prefix=f'{mode}_{int(rate)}_{executor}_', dir=log_root))
         extra = {'*': {'executor': executor, 'control_rate': float(rate), 'reference_rate': float(rate)},
                  'simulator': {'imu_rate': float(rate), 'plant_rate': float(max(2 * rate, 1000.0)),
@@ -81,16 +84,20 @@ def main(argv=None) -> int:
     ap.add_argument('--realtime-seconds', type=float, default=10.0, help='seconds of the realtime run')
     ap.add_argument('--executors', default='events,single')
     ap.add_argument('--json', action='store_true')
+    ap.add_argument('--no-dds-profile', action='store_true',
+                    help="Fast DDS's defaults instead of config/fastdds_profile.xml")
     args = ap.parse_args(argv)
     log_root = Path(tempfile.mkdtemp(prefix='bench_ros_'))
     results = []
     executors = [e for e in args.executors.split(',') if e]
     for ex in executors:
         for rate in (500.0, 1000.0):
-            results.append(run_case(args.config, 'lockstep', rate, args.seconds, ex, log_root))
+            results.append(run_case(args.config, 'lockstep', rate, args.seconds, ex, log_root,
+                                    dds_profile=not args.no_dds_profile))
             _print(results[-1])
     for ex in executors:
-        results.append(run_case(args.config, 'realtime', 500.0, args.realtime_seconds, ex, log_root))
+        results.append(run_case(args.config, 'realtime', 500.0, args.realtime_seconds, ex, log_root,
+                                dds_profile=not args.no_dds_profile))
         _print(results[-1])
     if args.json:
         print(json.dumps(results, indent=2))

@@ -13,7 +13,10 @@ Arguments
   record     true: also start the recorder (MCAP bag)          (default: false)
   bag        the recorder's output directory (default: the recorder's own default)
   executor   events | single (default: the config's / the nodes' default, events)
-Every node runs with use_sim_time: true; the simulator owns /clock.
+Every node runs with use_sim_time: true; the simulator owns /clock. Unless
+FASTRTPS_DEFAULT_PROFILES_FILE is set, the nodes get the package's Fast DDS profile
+(config/fastdds_profile.xml: 100 ms heartbeats, so a lost sample of a 500 Hz stream is resent
+at once).
 """
 import os
 
@@ -40,6 +43,15 @@ def resolve_config(value: str) -> str:
     raise RuntimeError(f"config '{value}' is neither a file nor one of {sorted(os.listdir(share))} in {share}")
 
 
+def dds_env() -> dict:
+    """The package's Fast DDS profile (config/fastdds_profile.xml) unless the user set one."""
+    try:
+        from vtol_tracking.ros.dds import profile_env
+    except ImportError:
+        return {}
+    return profile_env()
+
+
 def _truthy(value: str) -> bool:
     return value.strip().lower() in ('1', 'true', 'yes', 'on')
 
@@ -57,12 +69,13 @@ def _nodes(context):
     if executor:
         common['executor'] = executor
     remaps = [('/clock', f'/{ns}/clock')] if ns else []
+    env = dds_env()
 
     def node(executable, extra=None):
         params = [config, dict(common, **(extra or {}))]
         return Node(package=PACKAGE, executable=executable, name=executable, namespace=ns or None,
                     parameters=params, remappings=remaps, output='screen', emulate_tty=True,
-                    sigterm_timeout='5')
+                    sigterm_timeout='5', additional_env=env or None)
 
     mode_params = {'mode': mode} if mode else {}
     sim_params = dict(mode_params, **({'stop_time': duration} if duration > 0 else {}))

@@ -23,6 +23,7 @@ def test_colcon_installs_executables_config_launch_and_the_ament_marker(colcon_i
         assert os.access(pkg / 'lib' / 'vtol_tracking' / exe, os.X_OK), exe
     share = pkg / 'share' / 'vtol_tracking'
     assert (share / 'package.xml').exists() and (share / 'config' / 'paper.yaml').exists()
+    assert (share / 'config' / 'fastdds_profile.xml').exists(), 'the Fast DDS profile of sim.launch.py'
     assert (pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'vtol_tracking').exists()
     assert list((share / 'launch').glob('*.launch.py')), 'launch files must be installed to share/'
 

@@ -199,6 +199,23 @@ def stop_processes(procs, sigint_timeout: float = 8.0, sigterm_timeout: float = 
     return {n: p.poll() for n, p in items}
 
 
+def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
+    """Stream topics of a recorder status whose latest header stamp is before stamp_ns: {topic: s}.
+
+    Status topics and the latched reference/path are not streams (their stamps lag by design).
+    """
+    out = {}
+    for key, v in rec_status.items():
+        if not key.startswith('last_stamp:'):
+            continue
+        topic = key.split(':', 1)[1]
+        if topic.endswith('/status') or topic.endswith('/reference/path') or not v.isdigit():
+            continue
+        if int(v) < stamp_ns:
+            out[topic] = int(v) * 1e-9
+    return out
+
+
 # --- monitoring ------------------------------------------------------------------------------------
 class Monitor:
     """A small rclpy node in the launcher: reads the vehicle's status and decimated outputs."""
@@ -257,6 +274,9 @@ class Monitor:
         from std_msgs.msg import Empty
         if getattr(self, '_gate', None) is None:
             self._gate = self.node.create_subscription(Empty, RECORD_GATE, lambda _m: None, 1)
+
+    def recorder_behind(self, stamp_ns: int) -> dict:
+        return streams_behind(self.rec_status, stamp_ns)
 
     def recorded_count(self) -> int:
         """Messages the recorder has written so far (sum of its count:<topic> values)."""
@@ -392,6 +412,8 @@ def cmd_sim(args) -> int:
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.pop('ROS_LOCALHOST_ONLY', None)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if args.network else 'LOCALHOST'
+    from .ros.dds import profile_env
+    env.update(profile_env(env))         # fast heartbeats for the reliable streams
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     log_dir = Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix='vtol_tracking_sim_'))
@@ -462,7 +484,11 @@ def cmd_sim(args) -> int:
             # the simulator has stopped, so the vehicle is idle: let the recorder drain what is still
             # on its way while the publishers live (their writers hold it), then stop the vehicle
             if not stop.hit:
-                _drain_recorder(monitor, procs[RECORDER])
+                behind = _drain_recorder(monitor, procs[RECORDER], duration if procs['simulator'].poll() == 0 else None)
+                if behind:
+                    print('vtol-tracking sim: the recorder never got the end of ' + ', '.join(
+                        f'{t} (last {s:.3f} s)' for t, s in sorted(behind.items())) + ': lost in transport',
+                        file=sys.stderr)
             codes = stop_processes({k: v for k, v in procs.items() if k != RECORDER})
             codes.update(stop_processes({RECORDER: procs[RECORDER]}))
         else:
@@ -492,17 +518,33 @@ def cmd_sim(args) -> int:
     return rc or (1 if bad else 0)
 
 
-def _drain_recorder(monitor: Monitor, proc, timeout: float = 10.0) -> None:
-    """Wait until the recorder's written-message count stops growing (two status periods)."""
+def _drain_recorder(monitor: Monitor, proc, end_s: float | None, timeout: float = 10.0) -> dict:
+    """Wait until the recorder holds the end of the run; return the topics still short of it.
+
+    With ``end_s`` (the simulator reached its stop time): until every stream topic's latest
+    header stamp is within 0.1 s of it. A reliable sample lost on the way is resent only at its
+    writer's next heartbeat (Fast DDS: every 3 s) and holds back every later one, so counts can
+    stand still for seconds before the tail arrives. Without: until counts stop growing.
+    """
     end = time.monotonic() + timeout
     last, seen, stable = -1, monitor.rec_updates, 0
-    while time.monotonic() < end and proc.poll() is None and stable < 2:
+    behind: dict = {}
+    while time.monotonic() < end and proc.poll() is None:
         monitor.spin(0.05)
-        if monitor.rec_updates != seen:
-            seen = monitor.rec_updates
+        if monitor.rec_updates == seen:
+            continue
+        seen = monitor.rec_updates
+        if end_s is not None:
+            behind = monitor.recorder_behind(int(round((end_s - 0.1) * 1e9)))
+            if not behind:
+                return {}
+        else:
             n = monitor.recorded_count()
             stable = stable + 1 if n == last else 0
             last = n
+            if stable >= 2:
+                return {}
+    return behind
 
 
 def _default_bag_dir(name: str, ns: str) -> str:

@@ -23,7 +23,7 @@ def recorded(tmp_path_factory):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     assert f'bag       : {bag}' in p.stdout and 'figures' in p.stdout
-    return bag, p.stdout
+    return bag, p.stdout + p.stderr
 
 
 def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
@@ -52,3 +52,17 @@ def test_demo_recording_writes_the_papers_figures_beside_the_bag(recorded):
     figs = sorted(p.name for p in (bag / 'figures').glob('*.png'))
     assert len(figs) == 7 and 'fig2_position_error.png' in figs and 'fig6_trajectory.png' in figs
     assert 'inspect   : settle' in out
+
+
+def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
+    """The launcher stops the nodes only once the recorder has the last samples of every stream
+    (the tail of a reliable stream can arrive seconds late after a lost datagram)."""
+    from vtol_tracking.bag.read import read_bag
+    bag, out = recorded
+    d = read_bag(bag)
+    streams = {k: s for k, s in d.series.items() if not k.endswith('/status') and k != '/reference/path'}
+    assert {'/pose', '/imu', '/cmd/wrench', '/controller/position_error', '/ground_truth/odom',
+            '/reference/snap', '/clock'} <= set(streams)
+    ends = {k: float(s.t[-1]) for k, s in streams.items()}
+    assert all(t == pytest.approx(10.0, abs=1e-9) for t in ends.values()), ends
+    assert 'never got the end' not in out

@@ -266,3 +266,46 @@ def test_a_scenario_params_file_names_the_default_bag_directory(ros_env, in_proc
     assert len(bags) == 1 and re.fullmatch(r'paper-\d{8}T\d{6}Z', bags[0].name), bags
     d = read_bag(bags[0])
     assert d.custom_data['vtol_tracking.scenario'] == 'paper' and len(d.series['/pose']) == 20
+
+
+def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, tmp_path):
+    """The recorder's poll takes what waits in its reader queues: here nothing ever spins, so
+    every message reaches the bag only through the poll (and the one before closing)."""
+    import time
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rosbags.rosbag2 import Reader
+
+    from vtol_tracking.nodes.recorder import Recorder
+    from vtol_tracking.ros import qos
+
+    out = tmp_path / 'bag'
+    rclpy.init(args=['test', '--ros-args', '-p', f'output:={out}',
+                     '-p', "topics:=['pose:geometry_msgs/msg/PoseStamped']"])
+    try:
+        rec = Recorder()
+        rec.setup()
+        pub_node = rclpy.create_node('test_poll_publisher')
+        pub = pub_node.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() >= 1
+        msg = PoseStamped()
+        for k in range(60):
+            msg.header.stamp.nanosec = k * 1_000_000
+            pub.publish(msg)
+        polled = 0
+        while polled < 40 and time.monotonic() < deadline:
+            polled += rec._poll()
+            time.sleep(0.02)
+        rec.on_shutdown()                       # takes the rest, then closes the bag
+        assert rec.topics['pose'].polled == 60
+        pub_node.destroy_node()
+        rec.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    with Reader(out) as r:
+        stamps = [int.from_bytes(raw[8:12], 'little') for _c, _t, raw in r.messages()]
+    assert stamps == [k * 1_000_000 for k in range(60)]

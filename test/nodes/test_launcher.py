@@ -71,3 +71,17 @@ def test_record_starts_the_recorder(tmp_path):
     assert p.returncode == 0, err
     assert f'bag       : {bag}' in out, out
     assert bag.exists()
+
+
+def test_the_drain_waits_for_every_stream_topic_to_reach_the_end():
+    """The end of the run is in the bag once every stream's latest stamp is within 0.1 s of it;
+    status topics and the latched path do not count."""
+    from vtol_tracking.launcher import streams_behind
+    end = 39_900_000_000
+    status = {'count:/pose': '4001', 'last_stamp:/pose': '40000000000',
+              'last_stamp:/controller/position_error': '37760000000',
+              'last_stamp:/controller/status': '39000000000', 'last_stamp:/reference/path': '0',
+              'last_stamp:/uav1/simulator/status': '1', 'publishers:/pose': '1'}
+    assert streams_behind(status, end) == {'/controller/position_error': pytest.approx(37.76)}
+    status['last_stamp:/controller/position_error'] = '39990000000'
+    assert streams_behind(status, end) == {}

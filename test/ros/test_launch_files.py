@@ -72,12 +72,16 @@ def _nodes(actions):
 
 
 def test_sim_launch(monkeypatch):
+    for v in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE', 'RMW_IMPLEMENTATION'):
+        monkeypatch.delenv(v, raising=False)
     mod = _load('sim.launch.py', monkeypatch)
     monkeypatch.setattr(mod, 'resolve_config', lambda v: str(CONFIG / (v if v.endswith('.yaml') else v + '.yaml')))
     defaults, actions = _run(mod, config='paper', namespace='uav1', record='true', duration='12', mode='lockstep')
     assert defaults['config'] == 'paper.yaml' and defaults['record'] == 'false'
     nodes = _nodes(actions)
     assert set(nodes) == {'trajectory_generator', 'controller', 'simulator', 'recorder'}
+    for n in nodes.values():            # the package's Fast DDS profile, as `vtol-tracking sim` uses
+        assert Path(n['additional_env']['FASTRTPS_DEFAULT_PROFILES_FILE']).name == 'fastdds_profile.xml'
     for n in nodes.values():
         assert n['package'] == 'vtol_tracking' and n['namespace'] == 'uav1'
         assert n['parameters'][0] == str(CONFIG / 'paper.yaml') and n['parameters'][1]['use_sim_time'] is True

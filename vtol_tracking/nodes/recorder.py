@@ -39,7 +39,8 @@ bag (summary, footer, metadata.yaml). After SIGKILL, ``vtol-tracking bag repair 
 The recorder publishes ``recorder/status`` (diagnostic_msgs/DiagnosticArray: per-topic
 ``count:<topic>``, ``rate_limited:<topic>``, ``publishers:<topic>`` = publishers matched on the
 recorder's side, 0 until its QoS is settled, ``polled:<topic>`` = messages taken by
-the poll below, ``pending_bytes``) every ``status_period`` s; it never records that topic.
+the poll below, ``last_stamp:<topic>`` = header stamp (ns) of the latest message received,
+``pending_bytes``) every ``status_period`` s; it never records that topic.
 Start a run's publishers once ``publishers:`` is >= 1 for the topics that matter: DDS discovery
 is not symmetric, and what a publisher sends before the recorder has matched it is lost.
 """
@@ -266,7 +267,7 @@ class _Topic:
 
     __slots__ = ('request', 'resolved', 'msgtype', 'msg_cls', 'kind', 'sub', 'qos', 'adapted',
                  'conn', 'count', 'skipped', 'period_ns', 'bucket', 'stamped', 'use_header', 'callback',
-                 'polled')
+                 'polled', 'last_stamp')
 
     def __init__(self, request: TopicRequest, msgtype: str, kind: str):
         self.request = request
@@ -286,6 +287,7 @@ class _Topic:
         self.use_header = False
         self.callback = None
         self.polled = 0
+        self.last_stamp = 0
 
 
 class Recorder(RuntimeNode):
@@ -389,12 +391,14 @@ class Recorder(RuntimeNode):
 
         # The hot path: timestamp, optional rate limit, append to the pending chunk (a few us).
         def on_message(data) -> None:
-            t = stamp(data) if use_header else now()
+            hs = stamp(data) if stamped else 0
+            t = hs if use_header else now()
+            st.last_stamp = hs
             if period:
                 # Keep the first message of each period bucket of the *header stamp* (receive
                 # time if there is none): topics stamped alike (pose and the wrench answering
                 # it) keep the same samples, whatever the receive jitter.
-                b = (stamp(data) if stamped else t) // period
+                b = (hs if stamped else t) // period
                 if b == st.bucket:
                     st.skipped += 1
                     return
@@ -511,6 +515,8 @@ class Recorder(RuntimeNode):
                 vals[f'rate_limited:{st.resolved}'] = str(st.skipped)
             if st.polled:
                 vals[f'polled:{st.resolved}'] = str(st.polled)
+            if st.stamped and (st.count or st.skipped):
+                vals[f'last_stamp:{st.resolved}'] = str(st.last_stamp)
             # matched publishers, seen from the recorder's side: a launcher can wait for these
             # before starting a run so that no first message is lost to discovery
             # before the QoS is settled (adapted to the offers) the count says 0: the subscription

@@ -18,14 +18,18 @@ SENSOR_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 
-#: pose / imu publishers of the simulator: reliable; depth 1000 (2 s at 500 Hz) rides out a
-#: starved subscriber such as a recorder sharing the cores.
-SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Publisher history of the streams (5 s at 500 Hz). A reliable sample lost on the way (a
+#: starved reader's full shared-memory port) is resent only when the writer's next heartbeat
+#: (Fast DDS: every 3 s) brings the reader's NACK, so the history must outlast that.
+STREAM_DEPTH = 2500
+
+#: pose / imu publishers of the simulator: reliable, STREAM_DEPTH deep.
+SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
 #: reference/{pose,twist,accel,jerk,snap}: reliable, depth 10, transient local.
-REFERENCE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+REFERENCE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -39,14 +43,14 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: cmd/wrench, controller/*, ground_truth/odom, status: reliable, depth 1000 (see SENSOR_OUT).
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: cmd/wrench, controller/*, ground_truth/odom, status: reliable, STREAM_DEPTH deep.
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
 #: /clock as published by the simulator (rclpy's TimeSource subscribes best effort, depth 1,
 #: which matches; the trajectory generator subscribes reliable so it never misses a tick).
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 
