@@ -18,10 +18,12 @@ SENSOR_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 
-#: Publisher history of the streams (5 s at 500 Hz). A reliable sample lost on the way (a
-#: starved reader's full shared-memory port) is resent only when the writer's next heartbeat
-#: (Fast DDS: every 3 s) brings the reader's NACK, so the history must outlast that.
-STREAM_DEPTH = 2500
+#: Publisher history of the streams (2 s at 500 Hz). A reliable sample lost on the way (a
+#: starved reader's full shared-memory port) is resent when the writer's next heartbeat brings
+#: the reader's NACK: every 100 ms with config/fastdds_profile.xml, which the launcher and
+#: sim.launch.py use; with Fast DDS's default 3 s a 500 Hz stream can lose it from this history.
+#: Deeper costs speed: 2500 made lockstep 10 % slower.
+STREAM_DEPTH = 1000
 
 #: pose / imu publishers of the simulator: reliable, STREAM_DEPTH deep.
 SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
