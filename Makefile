@@ -5,8 +5,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vtol_tracking-installed
+# mcap-ros2-support (Foxglove's MCAP ROS 2 decoder) is for the tests only: a second, independent
+# reader of the bags' embedded message definitions.
 DEPS   := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy pyyaml mcap rosbags matplotlib \
-          pytest colcon-core colcon-ros
+          pytest colcon-core colcon-ros mcap-ros2-support
 
 .PHONY: demo test simulate bench venv clean
 

@@ -23,6 +23,7 @@ integration tests and bench/bench_ros.py use.
 from __future__ import annotations
 
 import argparse
+import collections
 import ctypes
 import math
 import os
@@ -235,22 +236,27 @@ class Monitor:
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         ns = normalize_namespace(namespace) or '/'
         self.node = Node('vtol_tracking_sim_monitor', namespace=ns, context=self.context)
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # EventsExecutor: its per-message cost is a fraction of SingleThreadedExecutor's, which
+        # took a quarter of a core here for ~300 messages/s (the nodes need that core)
+        from .ros.runtime import make_executor
+        self.executor = make_executor('events', context=self.context)
         self.executor.add_node(self.node)
         self.ctrl_status: dict = {}
         self.sim_status: dict = {}
-        self.t = 0.0
-        self.e = float('nan')
-        self.vhat: dict = {}
-        self.vtrue: dict = {}
+        # The 100 Hz streams are kept as CDR bytes and decoded only when shown: the launcher
+        # shares the cores with the nodes, and deserializing every message cost it 30 % of one.
+        self._err = None
+        self._vhat = collections.deque(maxlen=200)
+        self._odom = collections.deque(maxlen=200)
         self.first_wall = None
         self.first_t = None
         self.node.create_subscription(DiagnosticArray, 'controller/status', self._on_ctrl, qos.RELIABLE)
         self.node.create_subscription(DiagnosticArray, 'simulator/status', self._on_sim, qos.RELIABLE)
-        self.node.create_subscription(Vector3Stamped, 'controller/position_error', self._on_err, qos.RELIABLE)
-        self.node.create_subscription(TwistStamped, 'controller/velocity_estimate', self._on_vhat, qos.RELIABLE)
-        self.node.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, qos.RELIABLE)
+        self.node.create_subscription(Vector3Stamped, 'controller/position_error', self._on_err, qos.RELIABLE,
+                                      raw=True)
+        self.node.create_subscription(TwistStamped, 'controller/velocity_estimate', self._on_vhat,
+                                      qos.RELIABLE, raw=True)
+        self.node.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, qos.RELIABLE, raw=True)
         self.rec_status: dict = {}
         self.rec_updates = 0
         self.node.create_subscription(DiagnosticArray, 'recorder/status', self._on_rec, qos.RELIABLE)
@@ -292,28 +298,49 @@ class Monitor:
     def _on_sim(self, msg):
         self.sim_status = self._values(msg)
 
-    def _on_err(self, msg):
-        from .ros.convert import stamp_ns
-        self.t = stamp_ns(msg.header.stamp) * 1e-9
-        v = msg.vector
-        self.e = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+    def _on_err(self, buf):
+        self._err = buf
         if self.first_wall is None:
             self.first_wall, self.first_t = time.monotonic(), self.t
 
-    def _on_vhat(self, msg):
-        from .ros.convert import stamp_ns
-        v = msg.twist.linear
-        self.vhat[stamp_ns(msg.header.stamp)] = (v.x, v.y, v.z)
-        if len(self.vhat) > 400:
-            for k in sorted(self.vhat)[:200]:
-                del self.vhat[k]
+    def _on_vhat(self, buf):
+        self._vhat.append(buf)
 
-    def _on_odom(self, msg):
+    def _on_odom(self, buf):
+        self._odom.append(buf)
+
+    @property
+    def t(self) -> float:
+        """Sim time (s) of the latest controller/position_error."""
+        from .ros import cdr
+        return cdr.header(self._err)[0] * 1e-9 if self._err is not None else 0.0
+
+    @property
+    def e(self) -> float:
+        """|e| (m) of the latest controller/position_error."""
+        from .ros import cdr
+        if self._err is None:
+            return float('nan')
+        return math.sqrt(sum(x * x for x in cdr.unpack_vector3_stamped(self._err)[1]))
+
+    @property
+    def vhat(self) -> dict:
+        """stamp ns -> v_hat (world, m/s) of the latest controller/velocity_estimate samples."""
+        from .ros import cdr
+        return dict(cdr.unpack_vector3_stamped(b) for b in list(self._vhat))
+
+    @property
+    def vtrue(self) -> dict:
+        """stamp ns -> true world velocity (m/s) of the latest ground_truth/odom samples."""
+        from nav_msgs.msg import Odometry
+        from rclpy.serialization import deserialize_message
+
         from .ros.convert import odometry_world_velocity, stamp_ns
-        self.vtrue[stamp_ns(msg.header.stamp)] = tuple(odometry_world_velocity(msg).tolist())
-        if len(self.vtrue) > 400:
-            for k in sorted(self.vtrue)[:200]:
-                del self.vtrue[k]
+        out = {}
+        for b in list(self._odom):
+            msg = deserialize_message(bytes(b), Odometry)
+            out[stamp_ns(msg.header.stamp)] = tuple(odometry_world_velocity(msg).tolist())
+        return out
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -331,11 +358,12 @@ class Monitor:
 
     def velocity_error(self):
         """(stamp s, |v_hat - v|) at the newest stamp both topics have, or None."""
-        common = set(self.vhat) & set(self.vtrue)
+        vhat, vtrue = self.vhat, self.vtrue
+        common = set(vhat) & set(vtrue)
         if not common:
             return None
         k = max(common)
-        a, b = self.vhat[k], self.vtrue[k]
+        a, b = vhat[k], vtrue[k]
         return k * 1e-9, math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
 
     def close(self) -> None:
@@ -611,10 +639,11 @@ def _summary(m: Monitor, duration: float, wall: float, procs: dict, scen=None) -
     ve = m.velocity_error()
     rtf = m.rtf()
     track = ''
-    if m.vtrue and scen is not None:
-        k = max(m.vtrue)
+    vtrue = m.vtrue
+    if vtrue and scen is not None:
+        k = max(vtrue)
         vd = scen.make_trajectory().sample(k * 1e-9).v
-        dv = math.sqrt(sum((a - b) ** 2 for a, b in zip(m.vtrue[k], vd)))
+        dv = math.sqrt(sum((a - b) ** 2 for a, b in zip(vtrue[k], vd)))
         track = f', |v - v_d| = {dv:.4e} m/s'
     lines = ['summary',
              f'simulated : {t_end:.3f} s of {duration:g} s, {rtf:.2f}x real time '

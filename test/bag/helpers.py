@@ -203,6 +203,8 @@ def plain(obj):
                 if not f.name.startswith('_') and not f.name.isupper()}  # constants are UPPER_CASE
     if hasattr(obj, 'get_fields_and_field_types'):      # rclpy message
         return {k: plain(getattr(obj, k)) for k in obj.get_fields_and_field_types()}
+    if hasattr(type(obj), '__slots__'):                 # mcap_ros2 (Foxglove's decoder) message
+        return {k: plain(getattr(obj, k)) for k in type(obj).__slots__}
     raise TypeError(f'cannot flatten {type(obj)}')
 
 

@@ -1,0 +1,57 @@
+"""Bags decode with a second, independent reader: Foxglove's mcap-ros2-support, which parses the
+message definitions embedded in the MCAP file (no ROS install, no rosbags typestore), as
+Foxglove and other MCAP tools do. Every field must equal what rosbags reads."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from vtol_tracking.bag.write import WriterOptions, jazzy_typestore
+
+from .helpers import close_enough, plain
+from .test_write_format import write
+
+mcap_ros2 = pytest.importorskip('mcap_ros2.decoder', reason='make test installs mcap-ros2-support')
+
+SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample'
+
+
+def _decoded_by_foxglove(mcap_file: Path) -> list:
+    from mcap.reader import make_reader
+    with open(mcap_file, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[mcap_ros2.DecoderFactory()], validate_crcs=True)
+        return [(ch.topic, msg.log_time, schema.name, plain(dec))
+                for schema, ch, msg, dec in reader.iter_decoded_messages(log_time_order=False)]
+
+
+def _decoded_by_rosbags(bag: Path) -> list:
+    from rosbags.rosbag2 import Reader
+    ts = jazzy_typestore()
+    with Reader(bag) as r:
+        return [(c.topic, t, c.msgtype, plain(ts.deserialize_cdr(raw, c.msgtype)))
+                for c, t, raw in r.messages()]
+
+
+def _compare(bag: Path) -> set:
+    """(topics, message types) of the bag, once every message has been checked."""
+    ours = sorted(_decoded_by_rosbags(bag), key=lambda m: (m[1], m[0]))
+    theirs = sorted(_decoded_by_foxglove(next(bag.glob('*.mcap'))), key=lambda m: (m[1], m[0]))
+    assert len(ours) == len(theirs)
+    for a, b in zip(ours, theirs):
+        assert a[:3] == b[:3]
+        diff = close_enough(a[3], b[3])
+        assert not diff, (a[0], a[1], diff[:5])
+    return {m[0] for m in ours}, {m[2] for m in ours}
+
+
+def test_every_contract_type_decodes_identically_from_the_embedded_definitions(tmp_path):
+    write(tmp_path / 'b', WriterOptions(chunk_size=4096))
+    from vtol_tracking.bag import contract
+    _topics, types = _compare(tmp_path / 'b')
+    assert types == {s.msgtype for s in contract.CONTRACT}
+
+
+def test_the_committed_sample_bag_decodes_identically():
+    topics, _types = _compare(SAMPLE)
+    assert len(topics) == 17
