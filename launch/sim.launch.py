@@ -21,7 +21,8 @@ at once).
 import os
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler
+from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler,
+                            TimerAction)
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
@@ -86,14 +87,17 @@ def _nodes(context):
     ]
     if record:
         actions.append(node('recorder', {'output': bag} if bag else None))
-        # the simulator starts the plant once these listen too
-        sim_params.setdefault('wait_for', 'cmd/wrench=2')
+        # the simulator starts the plant once the recorder listens too (it subscribes pose and
+        # imu when it sees the simulator's publishers, with the QoS they offer)
+        sim_params.setdefault('wait_for', 'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1')
     simulator = node('simulator', sim_params)
     actions.append(simulator)
-    # when the simulator is done (stop_time reached, or a failure), end the launch
-    actions.append(RegisterEventHandler(OnProcessExit(
-        target_action=simulator,
-        on_exit=[EmitEvent(event=Shutdown(reason='the simulator has stopped'))])))
+    # when the simulator is done (stop_time reached, or a failure), end the launch; a recorder
+    # first gets 2 s to take what is still on its way (the publishers must live meanwhile)
+    on_exit = [EmitEvent(event=Shutdown(reason='the simulator has stopped'))]
+    if record:
+        on_exit = [TimerAction(period=2.0, actions=on_exit)]
+    actions.append(RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=on_exit)))
     return actions
 
 

@@ -290,6 +290,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
         pub = pub_node.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
         deadline = time.monotonic() + 30.0
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            rec._discover()                     # pose is subscribed once its publisher shows
             time.sleep(0.05)
         assert pub.get_subscription_count() >= 1
         msg = PoseStamped()

@@ -30,7 +30,8 @@ def _stub_modules(monkeypatch):
     launch = types.ModuleType('launch')
     launch.LaunchDescription = type('LaunchDescription', (_Action,), {})
     actions = types.ModuleType('launch.actions')
-    for n in ('DeclareLaunchArgument', 'EmitEvent', 'LogInfo', 'OpaqueFunction', 'RegisterEventHandler'):
+    for n in ('DeclareLaunchArgument', 'EmitEvent', 'LogInfo', 'OpaqueFunction', 'RegisterEventHandler',
+              'TimerAction'):
         setattr(actions, n, type(n, (_Action,), {}))
     handlers = types.ModuleType('launch.event_handlers')
     handlers.OnProcessExit = type('OnProcessExit', (_Action,), {})
@@ -88,10 +89,15 @@ def test_sim_launch(monkeypatch):
         assert ('/clock', '/uav1/clock') in n['remappings']
     assert nodes['simulator']['parameters'][1]['stop_time'] == 12.0
     assert nodes['controller']['parameters'][1]['mode'] == 'lockstep'
+    assert 'pose=2' in nodes['simulator']['parameters'][1]['wait_for']     # the recorder listens first
     handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
     assert handlers and type(handlers[0].args[0]).__name__ == 'OnProcessExit'
+    on_exit = handlers[0].args[0].kwargs['on_exit']
+    assert type(on_exit[0]).__name__ == 'TimerAction'               # the recorder drains before the end
     _, actions = _run(mod, config='paper')
     nodes = _nodes(actions)
+    handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
+    assert type(handlers[0].args[0].kwargs['on_exit'][0]).__name__ == 'EmitEvent'
     assert 'recorder' not in nodes and nodes['simulator']['namespace'] is None
     assert nodes['simulator']['remappings'] == []
 

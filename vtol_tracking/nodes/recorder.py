@@ -13,12 +13,12 @@ subscribed once the graph shows a publisher, with that publisher's type.
 
 QoS: when publishers are already known the subscription adapts to what they offer, as
 ``ros2 bag record`` does (reliable only if all offer reliable, transient local only if all
-offer it); before that the contract's kind is used (pose, imu, /clock: best effort, which
-matches either kind of publisher; reference/path: reliable transient local; the rest
-reliable). When publishers appear later, a subscription that has received nothing yet, or
-that they cannot match (e.g. a best-effort cmd/wrench), is re-created with what they offer, so
-a recorder started first still records reliable pose and imu from the simulator. The bag
-stores each publisher's *offered* profiles (as ``ros2 bag record`` does).
+offer it). Sensor topics (pose, imu, /clock), which may come best effort or reliable, are
+subscribed only once a publisher shows up, with what it offers. Other topics are subscribed at
+once with the contract's kind (reference/path: reliable transient local; the rest reliable);
+when publishers appear, a subscription that has received nothing yet, or that they cannot match
+(e.g. a best-effort cmd/wrench), is re-created with what they offer. The bag stores each
+publisher's *offered* profiles (as ``ros2 bag record`` does).
 
 Timestamps (``timestamp_source``): ``receive`` = ROS time at reception (sim time under
 ``use_sim_time``) or ``header`` = the message's header stamp (``/clock``: its time; types
@@ -361,7 +361,11 @@ class Recorder(RuntimeNode):
             st.period_ns = int(round(1e9 / hz))
         st.use_header = self.cfg.timestamp_source == 'header' and st.stamped
         self.topics[req.name] = st
-        self._subscribe(st, self._offers(st.resolved))
+        offers = self._offers(st.resolved)
+        if offers or st.kind != 'sensor':
+            self._subscribe(st, offers)
+        # else: subscribed at the first publisher's discovery, with what it offers (a best-effort
+        # guess now would have to be re-made, losing what it got meanwhile)
         return True
 
     def _offers(self, resolved: str):
@@ -458,7 +462,9 @@ class Recorder(RuntimeNode):
             offers = self._offers(st.resolved)
             if not offers:
                 continue
-            if _incompatible(st.qos, offers):
+            if st.sub is None:
+                self._subscribe(st, offers)
+            elif _incompatible(st.qos, offers):
                 # DDS will never match these: take what they offer (nothing was received from them).
                 self.get_logger().warn(
                     f'{st.resolved}: publishers offer {[(o.reliability.name, o.durability.name) for o in offers]}, '
