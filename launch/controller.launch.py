@@ -12,36 +12,18 @@ Arguments
   trajectory      true: also run the trajectory generator (default: true)
   use_sim_time    (default: false)
 """
-import os
-
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-PACKAGE = 'vtol_tracking'
-
-
-def resolve_config(value: str) -> str:
-    if os.path.isfile(value):
-        return os.path.abspath(value)
-    from ament_index_python.packages import get_package_share_directory
-    share = os.path.join(get_package_share_directory(PACKAGE), 'config')
-    for name in (value, value + '.yaml'):
-        path = os.path.join(share, os.path.basename(name))
-        if os.path.isfile(path):
-            return path
-    raise RuntimeError(f"config '{value}' is neither a file nor one of {sorted(os.listdir(share))} in {share}")
-
-
-def _truthy(value: str) -> bool:
-    return value.strip().lower() in ('1', 'true', 'yes', 'on')
+from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
 
 
 def _nodes(context):
     config = resolve_config(LaunchConfiguration('config').perform(context))
     ns = LaunchConfiguration('namespace').perform(context).strip('/') or None
-    sim_time = _truthy(LaunchConfiguration('use_sim_time').perform(context))
+    sim_time = truthy(LaunchConfiguration('use_sim_time').perform(context))
     remaps = []
     for arg, topic in (('pose_topic', 'pose'), ('imu_topic', 'imu'), ('wrench_topic', 'cmd/wrench')):
         target = LaunchConfiguration(arg).perform(context).strip()
@@ -50,7 +32,7 @@ def _nodes(context):
     params = [config, {'use_sim_time': sim_time}]
     actions = [Node(package=PACKAGE, executable='controller', name='controller', namespace=ns,
                     parameters=params, remappings=remaps, output='screen', emulate_tty=True)]
-    if _truthy(LaunchConfiguration('trajectory').perform(context)):
+    if truthy(LaunchConfiguration('trajectory').perform(context)):
         actions.append(Node(package=PACKAGE, executable='trajectory_generator', name='trajectory_generator',
                             namespace=ns, parameters=params, output='screen', emulate_tty=True))
     return actions

@@ -18,8 +18,6 @@ FASTRTPS_DEFAULT_PROFILES_FILE is set, the nodes get the package's Fast DDS prof
 (config/fastdds_profile.xml: 100 ms heartbeats, so a lost sample of a 500 Hz stream is resent
 at once).
 """
-import os
-
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler,
                             TimerAction)
@@ -28,33 +26,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-PACKAGE = 'vtol_tracking'
-
-
-def resolve_config(value: str) -> str:
-    """A params file as given, or a bare name in the package's share/config."""
-    if os.path.isfile(value):
-        return os.path.abspath(value)
-    from ament_index_python.packages import get_package_share_directory
-    share = os.path.join(get_package_share_directory(PACKAGE), 'config')
-    for name in (value, value + '.yaml'):
-        path = os.path.join(share, os.path.basename(name))
-        if os.path.isfile(path):
-            return path
-    raise RuntimeError(f"config '{value}' is neither a file nor one of {sorted(os.listdir(share))} in {share}")
-
-
-def dds_env() -> dict:
-    """The package's Fast DDS profile (config/fastdds_profile.xml) unless the user set one."""
-    try:
-        from vtol_tracking.ros.dds import profile_env
-    except ImportError:
-        return {}
-    return profile_env()
-
-
-def _truthy(value: str) -> bool:
-    return value.strip().lower() in ('1', 'true', 'yes', 'on')
+from vtol_tracking.launch_support import PACKAGE, dds_env, resolve_config, truthy
 
 
 def _nodes(context):
@@ -63,7 +35,7 @@ def _nodes(context):
     mode = LaunchConfiguration('mode').perform(context).strip()
     duration = float(LaunchConfiguration('duration').perform(context) or 0.0)
     executor = LaunchConfiguration('executor').perform(context).strip()
-    record = _truthy(LaunchConfiguration('record').perform(context))
+    record = truthy(LaunchConfiguration('record').perform(context))
     bag = LaunchConfiguration('bag').perform(context).strip()
 
     common = {'use_sim_time': True}

@@ -35,6 +35,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .ros.private import PrivateNode
+
 NODE_NAMES = ('trajectory_generator', 'controller', 'simulator')
 RECORDER = 'recorder'
 #: The simulator waits for a subscriber here; the launcher subscribes once the recorder has
@@ -218,29 +220,19 @@ def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
 
 
 # --- monitoring ------------------------------------------------------------------------------------
-class Monitor:
+class Monitor(PrivateNode):
     """A small rclpy node in the launcher: reads the vehicle's status and decimated outputs."""
 
     def __init__(self, namespace: str, domain_id: int):
-        import rclpy
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, Vector3Stamped
         from nav_msgs.msg import Odometry
 
         from .ros import qos
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        ns = normalize_namespace(namespace) or '/'
-        self.node = Node('vtol_tracking_sim_monitor', namespace=ns, context=self.context)
         # EventsExecutor: its per-message cost is a fraction of SingleThreadedExecutor's, which
         # took a quarter of a core here for ~300 messages/s (the nodes need that core)
-        from .ros.runtime import make_executor
-        self.executor = make_executor('events', context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('vtol_tracking_sim_monitor', namespace=normalize_namespace(namespace) or '/',
+                         domain_id=domain_id, executor='events')
         self.ctrl_status: dict = {}
         self.sim_status: dict = {}
         # The 100 Hz streams are kept as CDR bytes and decoded only when shown: the launcher
@@ -365,13 +357,6 @@ class Monitor:
         k = max(common)
         a, b = vhat[k], vtrue[k]
         return k * 1e-9, math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
-
-    def close(self) -> None:
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            self._rclpy.try_shutdown(context=self.context)
 
 
 # --- the command -----------------------------------------------------------------------------------

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vtol_tracking.ros.private import PrivateNode
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -129,21 +131,12 @@ def loadgen_result(proc: Proc) -> dict:
     raise AssertionError(f'loadgen printed no result:\n{proc.text()[-3000:]}')
 
 
-class StatusWatcher:
+class StatusWatcher(PrivateNode):
     """Reads recorder/status (per-topic counts) in the test process, in its own rclpy context."""
 
     def __init__(self, namespace: str = ''):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.experimental import EventsExecutor
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node('test_status_watcher', context=self.context)
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('test_status_watcher')
         self.last: dict = {}
         topic = (namespace.rstrip('/') + '/recorder/status') if namespace else 'recorder/status'
         self.node.create_subscription(DiagnosticArray, topic, self._on, 10)
@@ -175,12 +168,6 @@ class StatusWatcher:
             self.executor.spin_once(timeout_sec=0.05)
         return predicate()
 
-    def close(self) -> None:
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            self.rclpy.try_shutdown(context=self.context)
 
 
 def plain(obj):

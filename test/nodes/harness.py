@@ -13,12 +13,13 @@ from pathlib import Path
 
 from vtol_tracking.launcher import start_vehicle, stop_processes
 from vtol_tracking.ros import cdr
+from vtol_tracking.ros.private import PrivateNode
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / 'config'
 
 
-class Collector:
+class Collector(PrivateNode):
     """Raw subscriptions to a vehicle's outputs, keyed by (namespace, topic)."""
 
     TOPICS = {
@@ -32,17 +33,8 @@ class Collector:
     def __init__(self, namespaces=('',), topics=('cmd/wrench', 'controller/position_error', 'controller/status')):
         import importlib
 
-        import rclpy
-        from rclpy.experimental import EventsExecutor
-        from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node('test_collector', context=self.context)
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('test_collector')
         self.data: dict = {}
         self.subs = {}
         self._settled: set = set()
@@ -126,12 +118,6 @@ class Collector:
             return {}
         return {kv.key: kv.value for kv in msgs[-1].status[0].values}
 
-    def close(self) -> None:
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            self.rclpy.try_shutdown(context=self.context)
 
 
 def start_matched(collector: Collector, config, env, log_dir, namespace: str = '', mode: str = 'lockstep',
