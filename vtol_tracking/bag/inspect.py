@@ -143,9 +143,13 @@ def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
             out['p_d'] = bm.interp((path['path_t_ns'] - t0_ns) / 1e9, path['path_position'], t_abs)
     if 'p_d' in out:
         out['e'] = out['p'] - out['p_d']
-    tw = get('reference_twist', 'linear')
-    if tw is not None:
-        out['v_d'] = bm.interp(rel(tw), tw['linear'], t_abs)
+    def resample(key, role, fld):
+        """out[key] = the role's field at the pose stamps (linear interpolation), if recorded."""
+        x = get(role, fld)
+        if x is not None:
+            out[key] = bm.interp(rel(x), x[fld], t_abs)
+
+    resample('v_d', 'reference_twist', 'linear')
     od = get('odom', 'linear')
     if od is not None:
         v = od['linear']
@@ -154,20 +158,14 @@ def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
         out['v'] = bm.interp(rel(od), v, t_abs)
         if 'v_d' in out:
             out['ev'] = out['v'] - out['v_d']
-    vh = get('velocity_estimate', 'linear')
-    if vh is not None:
-        out['vhat'] = bm.interp(rel(vh), vh['linear'], t_abs)
+    resample('vhat', 'velocity_estimate', 'linear')
     att = get('attitude_setpoint', 'orientation')
     if att is not None:
         out['q_d'] = bm.interp_quat(rel(att), att['orientation'], t_abs)
         if 'q' in out:
             out['qe'] = bm.attitude_error(out['q'], out['q_d'])[:, :3]
-    imu = get('imu', 'angular_velocity')
-    if imu is not None:
-        out['omega'] = bm.interp(rel(imu), imu['angular_velocity'], t_abs)
-    wd = get('angular_velocity_setpoint', 'vector')
-    if wd is not None:
-        out['omega_d'] = bm.interp(rel(wd), wd['vector'], t_abs)
+    resample('omega', 'imu', 'angular_velocity')
+    resample('omega_d', 'angular_velocity_setpoint', 'vector')
     w = get('wrench', 'force')
     if w is not None:
         out['thrust'] = bm.hold(rel(w), w['force'][:, 2], t_abs)

@@ -98,18 +98,24 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
     components('ev', r'$\tilde v$', 'm/s', 'fig3_velocity_error')
     components('qe', r'$\tilde q$', '', 'fig4_attitude_error')
 
-    if _have(s, 'omega') or _have(s, 'omega_d'):
+    def measured_vs(key, label, key_dashed, label_dashed, unit, fig_name):
+        """Per axis: one signal solid, its counterpart (set point, estimate) dashed."""
+        if not (_have(s, key) or _have(s, key_dashed)):
+            return
         fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
         for i, ax in enumerate(axs):
-            if _have(s, 'omega'):
-                ax.plot(t, s['omega'][:, i], lw=1.2, label=rf'$\omega_{axes_names[i]}$')
-            if _have(s, 'omega_d'):
-                ax.plot(t, s['omega_d'][:, i], '--', lw=1.0, label=rf'$\omega_{{d,{axes_names[i]}}}$')
-            ax.set_ylabel('rad/s')
+            if _have(s, key):
+                ax.plot(t, s[key][:, i], lw=1.2, label=label(axes_names[i]))
+            if _have(s, key_dashed):
+                ax.plot(t, s[key_dashed][:, i], '--', lw=1.0, label=label_dashed(axes_names[i]))
+            ax.set_ylabel(unit)
             ax.grid(True, alpha=0.3)
             ax.legend(loc='upper right', fontsize=8)
         axs[-1].set_xlabel('t (s)')
-        save(fig, 'fig5_angular_velocity')
+        save(fig, fig_name)
+
+    measured_vs('omega', lambda a: rf'$\omega_{a}$', 'omega_d', lambda a: rf'$\omega_{{d,{a}}}$', 'rad/s',
+                'fig5_angular_velocity')
 
     if _have(s, 'p'):
         p = np.asarray(s['p'], dtype=float)
@@ -137,18 +143,8 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
             ax.legend(fontsize=8)
         save(fig, 'fig6_trajectory')
 
-    if _have(s, 'vhat') or _have(s, 'v'):
-        fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
-        for i, ax in enumerate(axs):
-            if _have(s, 'v'):
-                ax.plot(t, s['v'][:, i], lw=1.2, label=f'v$_{axes_names[i]}$ (truth)')
-            if _have(s, 'vhat'):
-                ax.plot(t, s['vhat'][:, i], '--', lw=1.0, label=rf'$\hat v_{axes_names[i]}$ (estimate)')
-            ax.set_ylabel('m/s')
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc='upper right', fontsize=8)
-        axs[-1].set_xlabel('t (s)')
-        save(fig, 'velocity_estimate')
+    measured_vs('v', lambda a: f'v$_{a}$ (truth)', 'vhat', lambda a: rf'$\hat v_{a}$ (estimate)', 'm/s',
+                'velocity_estimate')
 
     if _have(s, 'thrust') or _have(s, 'tau'):
         fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
