@@ -32,9 +32,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from vtol_tracking.bag.contract import is_stream  # noqa: E402
 from vtol_tracking.bag.read import read_bag  # noqa: E402
 
-NOT_STREAMS = ('/status', '/reference/path')
 PROCESSES = ('vtol-tracking sim', 'trajectory_generator', 'controller', 'simulator', 'recorder')
 
 
@@ -67,7 +67,7 @@ def stream_losses(bag: Path, end_s: float) -> dict:
     data = read_bag(bag, topics=())
     out = {}
     for name, s in data.series.items():
-        if name.endswith(NOT_STREAMS) or len(s.t_ns) < 3:
+        if not is_stream(name) or len(s.t_ns) < 3:
             continue
         t = np.unique(s.t_ns)
         period = int(np.median(np.diff(t)))

@@ -204,10 +204,8 @@ def main(argv=None) -> int:
     print(f'cpus: {os.cpu_count()}, python {sys.version.split()[0]}, recorder executor: {a.executor}')
     if not a.skip_callback:
         bench_callback()
-    from vtol_tracking.ros.dds import profile_env
     with reserve_domain() as lease:
-        env = lease.env()
-        env.update(profile_env(env))          # what `vtol-tracking sim` runs with
+        env = lease.env()                     # with the Fast DDS profile, as `vtol-tracking sim`
         for k, v in env.items():
             if k.startswith('ROS_'):
                 os.environ[k] = v

@@ -27,7 +27,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from vtol_tracking.launcher import start_vehicle, stop_processes  # noqa: E402
-from vtol_tracking.ros.dds import profile_env  # noqa: E402
 from vtol_tracking.ros.domain import reserve_domain  # noqa: E402
 
 SUMMARY = re.compile(r'stop_time reached: t = ([\d.]+) s after (\d+) steps, ([\d.]+|nan)x real time'
@@ -38,9 +37,7 @@ def run_case(config, mode: str, rate: float, seconds: float, executor: str, log_
              extra_sim: dict | None = None, timeout: float = 300.0, dds_profile: bool = True) -> dict:
     """One run; returns speed / latency figures and CPU % per node."""
     with reserve_domain() as lease:
-        env = lease.env()
-        if dds_profile:                       # what `vtol-tracking sim` runs with
-            env.update(profile_env(env))
+        env = lease.env(dds_profile=dds_profile)     # as `vtol-tracking sim` runs, by default
         log_dir = Path(tempfile.mkdtemp(prefix=f'{mode}_{int(rate)}_{executor}_', dir=log_root))
         extra = {'*': {'executor': executor, 'control_rate': float(rate), 'reference_rate': float(rate)},
                  'simulator': {'imu_rate': float(rate), 'plant_rate': float(max(2 * rate, 1000.0)),

@@ -26,7 +26,8 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from vtol_tracking.launch_support import PACKAGE, dds_env, resolve_config, truthy
+from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
+from vtol_tracking.ros.dds import profile_env
 
 
 def _nodes(context):
@@ -42,7 +43,7 @@ def _nodes(context):
     if executor:
         common['executor'] = executor
     remaps = [('/clock', f'/{ns}/clock')] if ns else []
-    env = dds_env()
+    env = profile_env()       # config/fastdds_profile.xml, unless the user chose a profile
 
     def node(executable, extra=None):
         params = [config, dict(common, **(extra or {}))]

@@ -14,30 +14,23 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture
 def ros_domain():
-    """A reserved ROS_DOMAIN_ID; yields the lease (``lease.env()`` gives an isolated environ)."""
+    """A reserved ROS_DOMAIN_ID; yields the lease (``lease.env()`` gives an isolated environ,
+    with the Fast DDS profile `vtol-tracking sim` uses)."""
     from vtol_tracking.ros.domain import reserve_domain
     with reserve_domain() as lease:
         yield lease
 
 
-def _isolated_env(lease) -> dict:
-    """A private domain, localhost only, and the Fast DDS profile `vtol-tracking sim` uses."""
-    from vtol_tracking.ros.dds import profile_env
-    env = lease.env()
-    env.update(profile_env(env))
-    return env
-
-
 @pytest.fixture
 def ros_env(ros_domain):
     """os.environ isolated to a private domain and localhost; for subprocesses."""
-    return _isolated_env(ros_domain)
+    return ros_domain.env()
 
 
 @pytest.fixture
 def in_process_ros(ros_domain, monkeypatch):
     """Isolate this test process itself (for tests that call rclpy.init here)."""
-    for k, v in _isolated_env(ros_domain).items():
+    for k, v in ros_domain.env().items():
         if k.startswith('ROS_') or k.startswith('FASTRTPS_'):
             monkeypatch.setenv(k, v)
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)

@@ -26,9 +26,3 @@ def truthy(value: str) -> bool:
     """A launch argument read as a boolean ('true', '1', 'yes', 'on')."""
     return value.strip().lower() in ('1', 'true', 'yes', 'on')
 
-
-def dds_env() -> dict:
-    """The package's Fast DDS profile (config/fastdds_profile.xml) for the nodes, unless the
-    user set one or chose another middleware (see :mod:`vtol_tracking.ros.dds`)."""
-    from .ros.dds import profile_env
-    return profile_env()

@@ -203,16 +203,15 @@ def stop_processes(procs, sigint_timeout: float = 8.0, sigterm_timeout: float = 
 
 
 def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
-    """Stream topics of a recorder status whose latest header stamp is before stamp_ns: {topic: s}.
-
-    Status topics and the latched reference/path are not streams (their stamps lag by design).
-    """
+    """Stream topics (:func:`vtol_tracking.bag.contract.is_stream`) of a recorder status whose
+    latest header stamp is before stamp_ns: {topic: s}."""
+    from .bag.contract import is_stream
     out = {}
     for key, v in rec_status.items():
         if not key.startswith('last_stamp:'):
             continue
         topic = key.split(':', 1)[1]
-        if topic.endswith('/status') or topic.endswith('/reference/path') or not v.isdigit():
+        if not is_stream(topic) or not v.isdigit():
             continue
         if int(v) < stamp_ns:
             out[topic] = int(v) * 1e-9
@@ -397,7 +396,7 @@ class _Interrupted:
 
 def cmd_sim(args) -> int:
     from .config import load_scenario, parameters_from_yaml
-    from .ros.domain import reserve_domain
+    from .ros.domain import isolated_env, reserve_domain
 
     cfg = _resolve(args.config)
     scen = load_scenario(cfg)   # validates the file before any process starts (errors name the parameter)
@@ -421,12 +420,7 @@ def cmd_sim(args) -> int:
     else:
         lease = reserve_domain()
         domain_id = lease.domain_id
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if args.network else 'LOCALHOST'
-    from .ros.dds import profile_env
-    env.update(profile_env(env))         # fast heartbeats for the reliable streams
+    env = isolated_env(domain_id, network=args.network)   # with fast heartbeats for the streams
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     log_dir = Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix='vtol_tracking_sim_'))

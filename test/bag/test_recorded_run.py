@@ -57,10 +57,11 @@ def test_demo_recording_writes_the_papers_figures_beside_the_bag(recorded):
 def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
     """The launcher stops the nodes only once the recorder has the last samples of every stream
     (the tail of a reliable stream can arrive seconds late after a lost datagram)."""
+    from vtol_tracking.bag.contract import is_stream
     from vtol_tracking.bag.read import read_bag
     bag, out = recorded
     d = read_bag(bag)
-    streams = {k: s for k, s in d.series.items() if not k.endswith('/status') and k != '/reference/path'}
+    streams = {k: s for k, s in d.series.items() if is_stream(k)}
     assert {'/pose', '/imu', '/cmd/wrench', '/controller/position_error', '/ground_truth/odom',
             '/reference/snap', '/clock'} <= set(streams)
     ends = {k: float(s.t[-1]) for k, s in streams.items()}

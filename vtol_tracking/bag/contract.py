@@ -3,11 +3,11 @@
 Names are relative, so a recorder started in a namespace (``__ns:=/uav1``) records that
 vehicle. Frames on every topic are REP-103: world ENU-like (z up), body FLU.
 
-``qos`` is the subscription used before any publisher has been discovered (afterwards the
-recorder adapts to what the publishers offer, see :func:`vtol_tracking.nodes.recorder`):
+``qos`` is how the recorder subscribes before any publisher has been discovered (afterwards it
+adapts to what the publishers offer, see :func:`vtol_tracking.nodes.recorder`):
 
-* ``sensor``: best effort, volatile - matches best-effort *and* reliable publishers (pose and
-  imu may come from a driver that publishes either way).
+* ``sensor``: not at all - pose, imu and /clock may come best effort or reliable, so they are
+  subscribed at their first publisher, with what it offers.
 * ``reliable``: reliable, volatile - matches reliable publishers of any durability.
 * ``latched``: reliable, transient local - gets the last sample a transient-local publisher
   holds (reference/path is published once).
@@ -61,6 +61,12 @@ CONTRACT: tuple[TopicSpec, ...] = (
 )
 
 CONTRACT_BY_NAME = {s.name: s for s in CONTRACT}
+
+
+def is_stream(name: str) -> bool:
+    """A topic with one message per step or decimated step of a run (not a status, not the
+    latched reference/path): a whole run has its last sample at the run's end."""
+    return not any(name == n or name.endswith('/' + n) for n in ('status', 'reference/path'))
 
 #: Rate limits (Hz, by topic glob) of the ``compact`` profile: a 40 s paper run at 500 Hz fits
 #: in a few MB (measured in test/bag/test_size.py) and still shows the fast attitude transient.

@@ -49,13 +49,14 @@ BAG_VERSION = 9
 #: (rosbags would write 'rosbags').
 ROS_DISTRO = 'jazzy'
 _DISTRO_LINE = re.compile(r'^(\s*ros_distro:) rosbags$', re.M)
-
-
-def _with_distro(metadata_yaml: str) -> str:
-    return _DISTRO_LINE.sub(rf'\1 {ROS_DISTRO}', metadata_yaml, count=1)
 COMPRESSIONS = ('none', 'zstd')
 #: Chunk size of rosbag2's MCAP writer (mcap::McapWriterOptions default, 768 KiB).
 DEFAULT_CHUNK_SIZE = 768 * 1024
+
+
+def _with_distro(metadata_yaml: str) -> str:
+    """rosbags' metadata YAML with ``ros_distro: jazzy`` in place of ``rosbags``."""
+    return _DISTRO_LINE.sub(rf'\1 {ROS_DISTRO}', metadata_yaml, count=1)
 
 _typestore = None
 

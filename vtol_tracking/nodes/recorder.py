@@ -245,9 +245,9 @@ def adapted_qos(offers, depth: int) -> QoSProfile | None:
 
 
 def fallback_qos(kind: str, depth: int) -> QoSProfile:
-    """Subscription QoS of a contract kind (see vtol_tracking.bag.contract) before discovery."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.BEST_EFFORT if kind == 'sensor' else ReliabilityPolicy.RELIABLE,
+    """Subscription QoS of a 'reliable' or 'latched' contract kind before discovery ('sensor'
+    topics wait for a publisher instead; see vtol_tracking.bag.contract)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if kind == 'latched' else DurabilityPolicy.VOLATILE)
 
 

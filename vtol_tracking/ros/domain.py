@@ -17,6 +17,21 @@ from pathlib import Path
 DOMAIN_MIN, DOMAIN_MAX = 1, 232
 
 
+def isolated_env(domain_id: int, base: dict | None = None, network: bool = False,
+                 dds_profile: bool = True) -> dict:
+    """A copy of ``base`` (default os.environ) for nodes of one run: its own domain, discovery on
+    localhost (the subnet with ``network``), and the package's Fast DDS profile unless the user
+    has one (:func:`vtol_tracking.ros.dds.profile_env`)."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET' if network else 'LOCALHOST'
+    env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above replaces it
+    if dds_profile:
+        from .dds import profile_env
+        env.update(profile_env(env))
+    return env
+
+
 @dataclass
 class DomainLease:
     """A reserved domain id; keep the object alive while the domain is in use."""
@@ -24,13 +39,9 @@ class DomainLease:
     domain_id: int
     _fd: int
 
-    def env(self, base: dict | None = None) -> dict:
-        """A copy of ``base`` (default os.environ) isolated to this domain and to localhost."""
-        env = dict(os.environ if base is None else base)
-        env['ROS_DOMAIN_ID'] = str(self.domain_id)
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above replaces it
-        return env
+    def env(self, base: dict | None = None, dds_profile: bool = True) -> dict:
+        """:func:`isolated_env` of this domain, localhost only."""
+        return isolated_env(self.domain_id, base, dds_profile=dds_profile)
 
     def release(self) -> None:
         if self._fd >= 0:

@@ -30,7 +30,7 @@ SENSOR_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
-#: reference/{pose,twist,accel,jerk,snap}: reliable, depth 10, transient local.
+#: reference/{pose,twist,accel,jerk,snap}: reliable, STREAM_DEPTH deep, transient local.
 REFERENCE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
