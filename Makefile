@@ -8,9 +8,9 @@ STAMP  := $(VENV)/.vtol_tracking-installed
 # mcap-ros2-support (Foxglove's MCAP ROS 2 decoder) is for the tests only: a second, independent
 # reader of the bags' embedded message definitions.
 DEPS   := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy pyyaml mcap rosbags matplotlib \
-          pytest colcon-core colcon-ros mcap-ros2-support
+          pytest colcon-core colcon-ros mcap-ros2-support ruff
 
-.PHONY: demo test simulate bench venv clean
+.PHONY: demo test lint simulate bench venv clean
 
 venv: $(STAMP)
 
@@ -28,6 +28,9 @@ simulate: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do $(PY) $$b || exit 1; done

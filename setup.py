@@ -1,4 +1,5 @@
 """vtol_tracking: ament_python package (colcon) that also installs with pip."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

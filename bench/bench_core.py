@@ -1,7 +1,8 @@
 """Core benchmarks: controller step time and offline simulation speed. Prints figures.
 
-    python bench/bench_core.py [--steps 20000]
+python bench/bench_core.py [--steps 20000]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,7 +31,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    return (
+        f'{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, '
+        f'numpy {np.__version__}'
+    )
 
 
 def bench_step(fast: bool, steps: int) -> tuple:
@@ -55,15 +59,20 @@ def main() -> None:
     ap.add_argument('--steps', type=int, default=20000)
     ap.add_argument('--duration', type=float, default=40.0)
     args = ap.parse_args()
-    print(f"machine: {machine()}")
+    print(f'machine: {machine()}')
     for fast in (True, False):
         med, p99 = bench_step(fast, args.steps if fast else args.steps // 10)
-        print(f"controller step ({'float form, default' if fast else 'numpy reference form'}): "
-              f"median {med:.1f} us, p99 {p99:.1f} us")
+        print(
+            f'controller step ({"float form, default" if fast else "numpy reference form"}): '
+            f'median {med:.1f} us, p99 {p99:.1f} us'
+        )
     scen = load_scenario(REPO / 'config' / 'paper.yaml')
     tr = simulate(scen, duration=args.duration, control_rate=1000.0, plant_rate=1000.0)
-    print(f"offline simulation (1 kHz control, RK4 plant 1 kHz, {args.duration:g} s paper scenario): "
-          f"{args.duration / tr.wall_time:.1f} simulated s per wall s ({tr.wall_time:.2f} s wall)")
+    print(
+        f'offline simulation (1 kHz control, RK4 plant 1 kHz, '
+        f'{args.duration:g} s paper scenario): '
+        f'{args.duration / tr.wall_time:.1f} simulated s per wall s ({tr.wall_time:.2f} s wall)'
+    )
 
 
 if __name__ == '__main__':

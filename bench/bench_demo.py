@@ -15,6 +15,7 @@ Prints, per run and as a summary:
 
 Asserts nothing. Each run has its own DDS domain (the launcher reserves one), localhost only.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,7 +42,7 @@ PROCESSES = ('vtol-tracking sim', 'trajectory_generator', 'controller', 'simulat
 def _cpu_ticks(pid: int) -> int | None:
     try:
         fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-        return int(fields[11]) + int(fields[12])       # utime + stime
+        return int(fields[11]) + int(fields[12])  # utime + stime
     except (OSError, IndexError, ValueError):
         return None
 
@@ -80,16 +81,30 @@ def run_once(args, out_dir: Path) -> dict:
     bag = out_dir / 'bag'
     env = dict(os.environ)
     if args.no_dds_profile:
-        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(out_dir / 'none.xml')   # an empty profile
-        (out_dir / 'none.xml').write_text('<?xml version="1.0" encoding="UTF-8" ?>\n'
-                                          '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n')
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(out_dir / 'none.xml')  # an empty profile
+        (out_dir / 'none.xml').write_text(
+            '<?xml version="1.0" encoding="UTF-8" ?>\n'
+            '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n'
+        )
     exe = Path(sys.executable).parent / 'vtol-tracking'
-    argv = [str(exe), 'sim', '--config', args.config, '--duration', str(args.duration),
-            '--record', str(bag), '--profile', args.profile, '--log-dir', str(out_dir / 'logs')]
+    argv = [
+        str(exe),
+        'sim',
+        '--config',
+        args.config,
+        '--duration',
+        str(args.duration),
+        '--record',
+        str(bag),
+        '--profile',
+        args.profile,
+        '--log-dir',
+        str(out_dir / 'logs'),
+    ]
     t0 = time.monotonic()
     with open(out_dir / 'launcher.log', 'w') as log:
         p = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=out_dir)
-        time.sleep(args.duration / 8 + 3.0)            # past start-up and discovery
+        time.sleep(args.duration / 8 + 3.0)  # past start-up and discovery
         procs = _processes(p.pid)
         a = {n: _cpu_ticks(pid) for n, pid in procs.items()}
         ta = time.monotonic()
@@ -99,7 +114,11 @@ def run_once(args, out_dir: Path) -> dict:
         rc = p.wait(timeout=600)
     wall = time.monotonic() - t0
     hz = os.sysconf('SC_CLK_TCK')
-    cpu = {n: 100.0 * (b[n] - a[n]) / hz / (tb - ta) for n in procs if a.get(n) is not None and b.get(n) is not None}
+    cpu = {
+        n: 100.0 * (b[n] - a[n]) / hz / (tb - ta)
+        for n in procs
+        if a.get(n) is not None and b.get(n) is not None
+    }
     text = (out_dir / 'launcher.log').read_text()
     rtf = float('nan')
     for line in text.splitlines():
@@ -119,8 +138,11 @@ def main(argv=None) -> int:
     ap.add_argument('--duration', type=float, default=40.0)
     ap.add_argument('--config', default=str(REPO / 'config' / 'paper.yaml'))
     ap.add_argument('--profile', choices=('full', 'compact'), default='full')
-    ap.add_argument('--no-dds-profile', action='store_true',
-                    help="Fast DDS's defaults (3 s heartbeats) instead of config/fastdds_profile.xml")
+    ap.add_argument(
+        '--no-dds-profile',
+        action='store_true',
+        help="Fast DDS's defaults (3 s heartbeats) instead of config/fastdds_profile.xml",
+    )
     ap.add_argument('--keep', action='store_true', help='keep the bags and logs')
     args = ap.parse_args(argv)
     root = Path(tempfile.mkdtemp(prefix='bench_demo_'))
@@ -133,8 +155,12 @@ def main(argv=None) -> int:
             results.append(r)
             lost = {t: m for t, (_n, m) in r['losses'].items() if m}
             cpu = ', '.join(f'{n} {c:.0f} %' for n, c in r['cpu'].items())
-            print(f"run {k}: rc {r['rc']}, {r['rtf']:.2f}x real time, {r['wall_s']:.1f} s wall; CPU: {cpu}; "
-                  f"lost: {sum(lost.values())} {lost if lost else ''}", flush=True)
+            print(
+                f'run {k}: rc {r["rc"]}, {r["rtf"]:.2f}x real time, '
+                f'{r["wall_s"]:.1f} s wall; CPU: {cpu}; '
+                f'lost: {sum(lost.values())} {lost if lost else ""}',
+                flush=True,
+            )
             if 'error' in r:
                 print(r['error'])
         ok = [r for r in results if r['rc'] == 0]
@@ -143,10 +169,13 @@ def main(argv=None) -> int:
             lossy = sum(1 for r in ok if any(m for _n, m in r['losses'].values()))
             total = sum(n for r in ok for n, _m in r['losses'].values())
             lost = sum(m for r in ok for _n, m in r['losses'].values())
-            print(f"{len(ok)} runs ({args.profile} profile, Fast DDS profile "
-                  f"{'off' if args.no_dds_profile else 'on'}): real-time factor median {statistics.median(rtfs):.2f} "
-                  f"(min {min(rtfs):.2f}); {lost} of {total + lost} stream messages lost; "
-                  f"{lossy} runs with losses; {os.cpu_count()} CPUs")
+            print(
+                f'{len(ok)} runs ({args.profile} profile, Fast DDS profile '
+                f'{"off" if args.no_dds_profile else "on"}): '
+                f'real-time factor median {statistics.median(rtfs):.2f} '
+                f'(min {min(rtfs):.2f}); {lost} of {total + lost} stream messages lost; '
+                f'{lossy} runs with losses; {os.cpu_count()} CPUs'
+            )
     finally:
         if args.keep:
             print(f'(bags and logs in {root})')

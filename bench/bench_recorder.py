@@ -17,6 +17,7 @@ Everything runs in a private DDS domain (vtol_tracking.ros.domain), localhost on
 2-core machine the publisher and the recorder share the CPU, so saturation figures are a
 lower bound of the recorder alone.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,7 +54,7 @@ def bench_callback(n: int = 200_000) -> None:
                 if mode == 'direct':
                     for _ in range(n):
                         write(conn, now(), raw)
-                elif mode == 'rate-limited':   # 1 of 5 kept; the stamp is parsed for each
+                elif mode == 'rate-limited':  # 1 of 5 kept; the stamp is parsed for each
                     for i in range(n):
                         b = (header_stamp_ns(raw) + i * 2_000_000) // period
                         if b == bucket[0]:
@@ -72,8 +73,11 @@ def bench_callback(n: int = 200_000) -> None:
                         write(conn, t, d)
                 dt = time.perf_counter() - t0
             size = sum(f.stat().st_size for f in (tmp / mode).iterdir())
-            print(f'  {mode:<13} {n / dt:>10,.0f} msg/s  {n * len(raw) / dt / 1e6:6.1f} MB/s of CDR in  '
-                  f'{size / 1e6:6.2f} MB on disk  ({1e6 * dt / n:.2f} us/msg)')
+            print(
+                f'  {mode:<13} {n / dt:>10,.0f} msg/s  '
+                f'{n * len(raw) / dt / 1e6:6.1f} MB/s of CDR in  '
+                f'{size / 1e6:6.2f} MB on disk  ({1e6 * dt / n:.2f} us/msg)'
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -86,11 +90,13 @@ class Watcher:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
+
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('bench_status', context=self.ctx)
         from rclpy.experimental import EventsExecutor
+
         self.ex = EventsExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.last: dict = {}
@@ -122,27 +128,63 @@ def _cpu_s(pid: int) -> float:
         return float('nan')
 
 
-def run_recording(label: str, gen_args: list, env: dict, executor: str, topics_csv: str = 'all') -> None:
+def run_recording(
+    label: str, gen_args: list, env: dict, executor: str, topics_csv: str = 'all'
+) -> None:
     from vtol_tracking.bag.read import read_bag
+
     tmp = Path(tempfile.mkdtemp(prefix='bench_rec_'))
     out = tmp / 'bag'
-    rec = subprocess.Popen([sys.executable, '-m', 'vtol_tracking.nodes.recorder', '--ros-args',
-                            '-p', f'output:={out}', '-p', f'executor:={executor}', '-p', 'status_period:=0.2',
-                            '-p', 'discovery_period:=0.1'],
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rec = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'vtol_tracking.nodes.recorder',
+            '--ros-args',
+            '-p',
+            f'output:={out}',
+            '-p',
+            f'executor:={executor}',
+            '-p',
+            'status_period:=0.2',
+            '-p',
+            'discovery_period:=0.1',
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     watcher = Watcher()
     gen = None
     go = tmp / 'go'
     try:
-        gen = subprocess.Popen([sys.executable, '-m', 'vtol_tracking.bag.loadgen', '--topics', topics_csv,
-                                '--content', 'template', '--go-file', str(go), *gen_args], env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        gen = subprocess.Popen(
+            [
+                sys.executable,
+                '-m',
+                'vtol_tracking.bag.loadgen',
+                '--topics',
+                topics_csv,
+                '--content',
+                'template',
+                '--go-file',
+                str(go),
+                *gen_args,
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
         # publish only once the recorder has matched every publisher (discovery is asymmetric)
         from vtol_tracking.bag.loadgen import TOPICS
+
         names = TOPICS if topics_csv == 'all' else topics_csv.split(',')
         want = [t if t.startswith('/') else '/' + t for t in names]
         end = time.monotonic() + 60
-        while time.monotonic() < end and not all(int(watcher.last.get(f'publishers:{t}', 0)) >= 1 for t in want):
+        while time.monotonic() < end and not all(
+            int(watcher.last.get(f'publishers:{t}', 0)) >= 1 for t in want
+        ):
             watcher.spin(0.05)
         go.touch()
         out_text, _ = gen.communicate(timeout=600)
@@ -167,7 +209,11 @@ def run_recording(label: str, gen_args: list, env: dict, executor: str, topics_c
         drops = {}
         for topic, n in res['published'].items():
             s = d.series.get(topic if topic.startswith('/') else '/' + topic)
-            got = set() if s is None else set(((s.t_ns - res['start_ns']) // res['period_ns']).tolist())
+            got = (
+                set()
+                if s is None
+                else set(((s.t_ns - res['start_ns']) // res['period_ns']).tolist())
+            )
             lost = sorted(set(range(n)) - got)
             if lost:
                 drops[topic] = f'{len(lost)} (k = {lost[:3]}{"..." if len(lost) > 3 else ""})'
@@ -176,13 +222,23 @@ def run_recording(label: str, gen_args: list, env: dict, executor: str, topics_c
         lo = min(int(s.t_log_ns.min()) for s in d.series.values() if len(s))
         hi = max(int(s.t_log_ns.max()) for s in d.series.values() if len(s))
         rate = recorded / max(1e-9, (hi - lo) / 1e9)
-        print(f'  {label}: published {published} msgs in {wall:.2f} s ({published / wall:,.0f} msg/s, '
-              f'{len(res["published"])} topics)')
-        print(f'    recorded {recorded} ({rate:,.0f} msg/s sustained over {(hi - lo) / 1e9:.2f} s of receive times), '
-              f'{size / 1e6:.2f} MB on disk ({size / wall / 1e6:.2f} MB/s), recorder CPU {cpu:.2f} s '
-              f'({1e6 * cpu / max(1, recorded):.1f} us/msg incl. DDS)')
-        print(f'    dropped {published - recorded} ({100 * (published - recorded) / max(1, published):.2f} %)'
-              + (f': {drops}' if drops else ''))
+        print(
+            f'  {label}: published {published} msgs in {wall:.2f} s '
+            f'({published / wall:,.0f} msg/s, '
+            f'{len(res["published"])} topics)'
+        )
+        print(
+            f'    recorded {recorded} ({rate:,.0f} msg/s sustained over '
+            f'{(hi - lo) / 1e9:.2f} s of receive times), '
+            f'{size / 1e6:.2f} MB on disk ({size / wall / 1e6:.2f} MB/s), '
+            f'recorder CPU {cpu:.2f} s '
+            f'({1e6 * cpu / max(1, recorded):.1f} us/msg incl. DDS)'
+        )
+        print(
+            f'    dropped {published - recorded} '
+            f'({100 * (published - recorded) / max(1, published):.2f} %)'
+            + (f': {drops}' if drops else '')
+        )
     finally:
         watcher.close()
         if gen is not None and gen.poll() is None:
@@ -194,28 +250,52 @@ def run_recording(label: str, gen_args: list, env: dict, executor: str, topics_c
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--duration', type=float, default=10.0, help='s at the demo rates (500 Hz per topic)')
-    ap.add_argument('--saturation', type=float, default=5.0, help='s of publishing as fast as possible')
+    ap.add_argument(
+        '--duration', type=float, default=10.0, help='s at the demo rates (500 Hz per topic)'
+    )
+    ap.add_argument(
+        '--saturation', type=float, default=5.0, help='s of publishing as fast as possible'
+    )
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--skip-callback', action='store_true')
     a = ap.parse_args(argv)
 
     from vtol_tracking.ros.domain import reserve_domain
-    print(f'cpus: {os.cpu_count()}, python {sys.version.split()[0]}, recorder executor: {a.executor}')
+
+    print(
+        f'cpus: {os.cpu_count()}, python {sys.version.split()[0]}, recorder executor: {a.executor}'
+    )
     if not a.skip_callback:
         bench_callback()
     with reserve_domain() as lease:
-        env = lease.env()                     # with the Fast DDS profile, as `vtol-tracking sim`
+        env = lease.env()  # with the Fast DDS profile, as `vtol-tracking sim`
         for k, v in env.items():
             if k.startswith('ROS_'):
                 os.environ[k] = v
-        print(f'== demo rates: every contract topic at 500 Hz for {a.duration:g} s (domain {lease.domain_id})')
-        run_recording('500 Hz x 17 topics', ['--rate', '500', '--duration', str(a.duration)], env, a.executor)
+        print(
+            f'== demo rates: every contract topic at 500 Hz for {a.duration:g} s '
+            f'(domain {lease.domain_id})'
+        )
+        run_recording(
+            '500 Hz x 17 topics', ['--rate', '500', '--duration', str(a.duration)], env, a.executor
+        )
         print(f'== 20 k msg/s paced: every contract topic at 1200 Hz for {a.duration:g} s')
-        run_recording('1200 Hz x 17 topics', ['--rate', '1200', '--duration', str(a.duration)], env, a.executor)
+        run_recording(
+            '1200 Hz x 17 topics',
+            ['--rate', '1200', '--duration', str(a.duration)],
+            env,
+            a.executor,
+        )
         print(f'== saturation: publish as fast as possible for {a.saturation:g} s')
-        run_recording('all topics, round robin', ['--rate', '0', '--duration', str(a.saturation)], env, a.executor)
-        run_recording('pose only', ['--rate', '0', '--duration', str(a.saturation)], env, a.executor, 'pose')
+        run_recording(
+            'all topics, round robin',
+            ['--rate', '0', '--duration', str(a.saturation)],
+            env,
+            a.executor,
+        )
+        run_recording(
+            'pose only', ['--rate', '0', '--duration', str(a.saturation)], env, a.executor, 'pose'
+        )
     return 0
 
 

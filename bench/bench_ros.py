@@ -10,8 +10,10 @@ Prints
 
 Targets on 2 cores: lockstep >= 2x real time at 500 Hz; realtime <= 1 % late, p99 <= 2 ms.
 
-    python bench/bench_ros.py [--config config/paper.yaml] [--seconds 10] [--executors events,single]
+    python bench/bench_ros.py [--config config/paper.yaml] [--seconds 10]
+                              [--executors events,single]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,23 +31,43 @@ sys.path.insert(0, str(REPO))
 from vtol_tracking.launcher import start_vehicle, stop_processes  # noqa: E402
 from vtol_tracking.ros.domain import reserve_domain  # noqa: E402
 
-SUMMARY = re.compile(r'stop_time reached: t = ([\d.]+) s after (\d+) steps, ([\d.]+|nan)x real time'
-                     r'(?:, latency p50 ([\d.]+|nan) ms p99 ([\d.]+|nan) ms, late ([\d.]+))?')
+SUMMARY = re.compile(
+    r'stop_time reached: t = ([\d.]+) s after (\d+) steps, ([\d.]+|nan)x real time'
+    r'(?:, latency p50 ([\d.]+|nan) ms p99 ([\d.]+|nan) ms, late ([\d.]+))?'
+)
 
 
-def run_case(config, mode: str, rate: float, seconds: float, executor: str, log_root: Path,
-             extra_sim: dict | None = None, timeout: float = 300.0, dds_profile: bool = True) -> dict:
+def run_case(
+    config,
+    mode: str,
+    rate: float,
+    seconds: float,
+    executor: str,
+    log_root: Path,
+    extra_sim: dict | None = None,
+    timeout: float = 300.0,
+    dds_profile: bool = True,
+) -> dict:
     """One run; returns speed / latency figures and CPU % per node."""
     with reserve_domain() as lease:
-        env = lease.env(dds_profile=dds_profile)     # as `vtol-tracking sim` runs, by default
+        env = lease.env(dds_profile=dds_profile)  # as `vtol-tracking sim` runs, by default
         log_dir = Path(tempfile.mkdtemp(prefix=f'{mode}_{int(rate)}_{executor}_', dir=log_root))
-        extra = {'*': {'executor': executor, 'control_rate': float(rate), 'reference_rate': float(rate)},
-                 'simulator': {'imu_rate': float(rate), 'plant_rate': float(max(2 * rate, 1000.0)),
-                               **(extra_sim or {})}}
+        extra = {
+            '*': {
+                'executor': executor,
+                'control_rate': float(rate),
+                'reference_rate': float(rate),
+            },
+            'simulator': {
+                'imu_rate': float(rate),
+                'plant_rate': float(max(2 * rate, 1000.0)),
+                **(extra_sim or {}),
+            },
+        }
         procs = start_vehicle(config, env, log_dir, mode=mode, duration=seconds, extra=extra)
         sim = procs['simulator']
         t0 = time.monotonic()
-        samples = []   # (wall, {name: cpu})
+        samples = []  # (wall, {name: cpu})
         try:
             while sim.poll() is None and time.monotonic() - t0 < timeout:
                 cpu = {n: p.cpu_seconds() for n, p in procs.items()}
@@ -77,24 +99,49 @@ def run_case(config, mode: str, rate: float, seconds: float, executor: str, log_
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--config', default=str(REPO / 'config' / 'paper.yaml'))
-    ap.add_argument('--seconds', type=float, default=10.0, help='simulated seconds per lockstep run')
-    ap.add_argument('--realtime-seconds', type=float, default=10.0, help='seconds of the realtime run')
+    ap.add_argument(
+        '--seconds', type=float, default=10.0, help='simulated seconds per lockstep run'
+    )
+    ap.add_argument(
+        '--realtime-seconds', type=float, default=10.0, help='seconds of the realtime run'
+    )
     ap.add_argument('--executors', default='events,single')
     ap.add_argument('--json', action='store_true')
-    ap.add_argument('--no-dds-profile', action='store_true',
-                    help="Fast DDS's defaults instead of config/fastdds_profile.xml")
+    ap.add_argument(
+        '--no-dds-profile',
+        action='store_true',
+        help="Fast DDS's defaults instead of config/fastdds_profile.xml",
+    )
     args = ap.parse_args(argv)
     log_root = Path(tempfile.mkdtemp(prefix='bench_ros_'))
     results = []
     executors = [e for e in args.executors.split(',') if e]
     for ex in executors:
         for rate in (500.0, 1000.0):
-            results.append(run_case(args.config, 'lockstep', rate, args.seconds, ex, log_root,
-                                    dds_profile=not args.no_dds_profile))
+            results.append(
+                run_case(
+                    args.config,
+                    'lockstep',
+                    rate,
+                    args.seconds,
+                    ex,
+                    log_root,
+                    dds_profile=not args.no_dds_profile,
+                )
+            )
             _print(results[-1])
     for ex in executors:
-        results.append(run_case(args.config, 'realtime', 500.0, args.realtime_seconds, ex, log_root,
-                                dds_profile=not args.no_dds_profile))
+        results.append(
+            run_case(
+                args.config,
+                'realtime',
+                500.0,
+                args.realtime_seconds,
+                ex,
+                log_root,
+                dds_profile=not args.no_dds_profile,
+            )
+        )
         _print(results[-1])
     if args.json:
         print(json.dumps(results, indent=2))
@@ -103,16 +150,21 @@ def main(argv=None) -> int:
 
 
 def _print(r: dict) -> None:
-    head = f"{r['mode']:8s} {r['rate_hz']:6.0f} Hz  executor {r['executor']:6s}"
+    head = f'{r["mode"]:8s} {r["rate_hz"]:6.0f} Hz  executor {r["executor"]:6s}'
     if 'error' in r:
         print(f'{head}  FAILED (simulator rc {r["sim_rc"]}):\n{r["error"]}')
         return
     cpu = ', '.join(f'{n} {c:.0f} %' for n, c in r.get('cpu_percent', {}).items())
     if r['mode'] == 'lockstep':
-        print(f"{head}  {r['realtime_factor']:.2f} simulated s per wall s   CPU: {cpu}", flush=True)
+        print(
+            f'{head}  {r["realtime_factor"]:.2f} simulated s per wall s   CPU: {cpu}', flush=True
+        )
     else:
-        print(f"{head}  latency p50 {r['latency_p50_ms']:.3f} ms  p99 {r['latency_p99_ms']:.3f} ms  "
-              f"late {100 * r['late_fraction']:.2f} %   CPU: {cpu}", flush=True)
+        print(
+            f'{head}  latency p50 {r["latency_p50_ms"]:.3f} ms  p99 {r["latency_p99_ms"]:.3f} ms  '
+            f'late {100 * r["late_fraction"]:.2f} %   CPU: {cpu}',
+            flush=True,
+        )
 
 
 if __name__ == '__main__':

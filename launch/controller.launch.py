@@ -12,6 +12,7 @@ Arguments
   trajectory      true: also run the trajectory generator (default: true)
   use_sim_time    (default: false)
 """
+
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
@@ -25,27 +26,62 @@ def _nodes(context):
     ns = LaunchConfiguration('namespace').perform(context).strip('/') or None
     sim_time = truthy(LaunchConfiguration('use_sim_time').perform(context))
     remaps = []
-    for arg, topic in (('pose_topic', 'pose'), ('imu_topic', 'imu'), ('wrench_topic', 'cmd/wrench')):
+    for arg, topic in (
+        ('pose_topic', 'pose'),
+        ('imu_topic', 'imu'),
+        ('wrench_topic', 'cmd/wrench'),
+    ):
         target = LaunchConfiguration(arg).perform(context).strip()
         if target and target != topic:
             remaps.append((topic, target))
     params = [config, {'use_sim_time': sim_time}]
-    actions = [Node(package=PACKAGE, executable='controller', name='controller', namespace=ns,
-                    parameters=params, remappings=remaps, output='screen', emulate_tty=True)]
+    actions = [
+        Node(
+            package=PACKAGE,
+            executable='controller',
+            name='controller',
+            namespace=ns,
+            parameters=params,
+            remappings=remaps,
+            output='screen',
+            emulate_tty=True,
+        )
+    ]
     if truthy(LaunchConfiguration('trajectory').perform(context)):
-        actions.append(Node(package=PACKAGE, executable='trajectory_generator', name='trajectory_generator',
-                            namespace=ns, parameters=params, output='screen', emulate_tty=True))
+        actions.append(
+            Node(
+                package=PACKAGE,
+                executable='trajectory_generator',
+                name='trajectory_generator',
+                namespace=ns,
+                parameters=params,
+                output='screen',
+                emulate_tty=True,
+            )
+        )
     return actions
 
 
 def generate_launch_description():
-    return LaunchDescription([
-        DeclareLaunchArgument('config', default_value='mocap.yaml', description='params file or bare name'),
-        DeclareLaunchArgument('namespace', default_value='', description='ROS namespace'),
-        DeclareLaunchArgument('pose_topic', default_value='pose', description='pose source (PoseStamped)'),
-        DeclareLaunchArgument('imu_topic', default_value='imu', description='gyro source (sensor_msgs/Imu)'),
-        DeclareLaunchArgument('wrench_topic', default_value='cmd/wrench', description='wrench output'),
-        DeclareLaunchArgument('trajectory', default_value='true', description='also run trajectory_generator'),
-        DeclareLaunchArgument('use_sim_time', default_value='false', description='use /clock'),
-        OpaqueFunction(function=_nodes),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'config', default_value='mocap.yaml', description='params file or bare name'
+            ),
+            DeclareLaunchArgument('namespace', default_value='', description='ROS namespace'),
+            DeclareLaunchArgument(
+                'pose_topic', default_value='pose', description='pose source (PoseStamped)'
+            ),
+            DeclareLaunchArgument(
+                'imu_topic', default_value='imu', description='gyro source (sensor_msgs/Imu)'
+            ),
+            DeclareLaunchArgument(
+                'wrench_topic', default_value='cmd/wrench', description='wrench output'
+            ),
+            DeclareLaunchArgument(
+                'trajectory', default_value='true', description='also run trajectory_generator'
+            ),
+            DeclareLaunchArgument('use_sim_time', default_value='false', description='use /clock'),
+            OpaqueFunction(function=_nodes),
+        ]
+    )

@@ -18,9 +18,16 @@ FASTRTPS_DEFAULT_PROFILES_FILE is set, the nodes get the package's Fast DDS prof
 (config/fastdds_profile.xml: 100 ms heartbeats, so a lost sample of a 500 Hz stream is resent
 at once).
 """
+
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler,
-                            TimerAction)
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    LogInfo,
+    OpaqueFunction,
+    RegisterEventHandler,
+    TimerAction,
+)
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
@@ -43,13 +50,22 @@ def _nodes(context):
     if executor:
         common['executor'] = executor
     remaps = [('/clock', f'/{ns}/clock')] if ns else []
-    env = profile_env()       # config/fastdds_profile.xml, unless the user chose a profile
+    env = profile_env()  # config/fastdds_profile.xml, unless the user chose a profile
 
     def node(executable, extra=None):
         params = [config, dict(common, **(extra or {}))]
-        return Node(package=PACKAGE, executable=executable, name=executable, namespace=ns or None,
-                    parameters=params, remappings=remaps, output='screen', emulate_tty=True,
-                    sigterm_timeout='5', additional_env=env or None)
+        return Node(
+            package=PACKAGE,
+            executable=executable,
+            name=executable,
+            namespace=ns or None,
+            parameters=params,
+            remappings=remaps,
+            output='screen',
+            emulate_tty=True,
+            sigterm_timeout='5',
+            additional_env=env or None,
+        )
 
     mode_params = {'mode': mode} if mode else {}
     sim_params = dict(mode_params, **({'stop_time': duration} if duration > 0 else {}))
@@ -75,14 +91,31 @@ def _nodes(context):
 
 
 def generate_launch_description():
-    return LaunchDescription([
-        DeclareLaunchArgument('config', default_value='paper.yaml',
-                              description='params file, or a bare name in share/vtol_tracking/config'),
-        DeclareLaunchArgument('namespace', default_value='', description='ROS namespace of the vehicle'),
-        DeclareLaunchArgument('mode', default_value='', description="lockstep | realtime ('' = the config's)"),
-        DeclareLaunchArgument('duration', default_value='0', description='simulated seconds; 0 = until Ctrl-C'),
-        DeclareLaunchArgument('record', default_value='false', description='also start the recorder'),
-        DeclareLaunchArgument('bag', default_value='', description="recorder output directory ('' = its default)"),
-        DeclareLaunchArgument('executor', default_value='', description="events | single ('' = default)"),
-        OpaqueFunction(function=_nodes),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'config',
+                default_value='paper.yaml',
+                description='params file, or a bare name in share/vtol_tracking/config',
+            ),
+            DeclareLaunchArgument(
+                'namespace', default_value='', description='ROS namespace of the vehicle'
+            ),
+            DeclareLaunchArgument(
+                'mode', default_value='', description="lockstep | realtime ('' = the config's)"
+            ),
+            DeclareLaunchArgument(
+                'duration', default_value='0', description='simulated seconds; 0 = until Ctrl-C'
+            ),
+            DeclareLaunchArgument(
+                'record', default_value='false', description='also start the recorder'
+            ),
+            DeclareLaunchArgument(
+                'bag', default_value='', description="recorder output directory ('' = its default)"
+            ),
+            DeclareLaunchArgument(
+                'executor', default_value='', description="events | single ('' = default)"
+            ),
+            OpaqueFunction(function=_nodes),
+        ]
+    )

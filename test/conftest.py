@@ -1,4 +1,5 @@
 """Shared fixtures. ROS tests get a DDS domain of their own and localhost-only discovery."""
+
 from __future__ import annotations
 
 import os
@@ -17,6 +18,7 @@ def ros_domain():
     """A reserved ROS_DOMAIN_ID; yields the lease (``lease.env()`` gives an isolated environ,
     with the Fast DDS profile `vtol-tracking sim` uses)."""
     from vtol_tracking.ros.domain import reserve_domain
+
     with reserve_domain() as lease:
         yield lease
 
@@ -48,14 +50,42 @@ def colcon_install(tmp_path_factory):
     src.mkdir()
     # colcon wants a source tree: copy only what the package installs.
     dst = src / 'vtol_tracking'
-    shutil.copytree(REPO, dst, ignore=shutil.ignore_patterns(
-        '.venv', 'build', 'install', 'log', '.git', 'bags', '__pycache__', '*.egg-info', '.pytest_cache'))
+    shutil.copytree(
+        REPO,
+        dst,
+        ignore=shutil.ignore_patterns(
+            '.venv',
+            'build',
+            'install',
+            'log',
+            '.git',
+            'bags',
+            '__pycache__',
+            '*.egg-info',
+            '.pytest_cache',
+        ),
+    )
     env = dict(os.environ)
     env.setdefault('COLCON_HOME', str(work / '.colcon'))
     proc = subprocess.run(
-        [colcon, 'build', '--base-paths', str(src), '--build-base', str(work / 'build'),
-         '--install-base', str(work / 'install'), '--event-handlers', 'console_direct-'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=600)
+        [
+            colcon,
+            'build',
+            '--base-paths',
+            str(src),
+            '--build-base',
+            str(work / 'build'),
+            '--install-base',
+            str(work / 'install'),
+            '--event-handlers',
+            'console_direct-',
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f'colcon build failed:\n{proc.stdout}\n{proc.stderr}')
     return work / 'install'

@@ -1,4 +1,5 @@
 """`vtol-tracking simulate` and `check-gains` as a user runs them (the pip entry point)."""
+
 import shutil
 import subprocess
 import sys
@@ -15,7 +16,9 @@ def cli():
     if not exe.exists():
         exe = shutil.which('vtol-tracking')
     if exe is None:
-        pytest.fail('vtol-tracking is not on PATH: `pip install -e .` must install the console script')
+        pytest.fail(
+            'vtol-tracking is not on PATH: `pip install -e .` must install the console script'
+        )
     return [str(exe)]
 
 
@@ -27,9 +30,25 @@ def test_pip_install_puts_the_cli_on_path():
 
 def test_simulate_writes_csv_and_figure_and_prints_a_summary(tmp_path):
     csv, png = tmp_path / 'run.csv', tmp_path / 'run.png'
-    p = subprocess.run(cli() + ['simulate', '--config', str(REPO / 'config' / 'paper.yaml'), '--duration', '3',
-                                '--rate', '500', '--out', str(csv), '--plot', str(png)],
-                       capture_output=True, text=True, cwd=tmp_path)
+    p = subprocess.run(
+        cli()
+        + [
+            'simulate',
+            '--config',
+            str(REPO / 'config' / 'paper.yaml'),
+            '--duration',
+            '3',
+            '--rate',
+            '500',
+            '--out',
+            str(csv),
+            '--plot',
+            str(png),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     for needle in ('settle', 'final', 'peaks', 'thrust', 'real time'):
         assert needle in p.stdout
@@ -40,22 +59,47 @@ def test_simulate_writes_csv_and_figure_and_prints_a_summary(tmp_path):
 
 
 def test_simulate_reports_divergence_with_a_nonzero_exit(tmp_path):
-    p = subprocess.run(cli() + ['simulate', '--config', str(REPO / 'config' / 'paper.yaml'), '--duration', '1',
-                                '--rate', '200', '--quiet'], capture_output=True, text=True, cwd=tmp_path)
+    p = subprocess.run(
+        cli()
+        + [
+            'simulate',
+            '--config',
+            str(REPO / 'config' / 'paper.yaml'),
+            '--duration',
+            '1',
+            '--rate',
+            '200',
+            '--quiet',
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert p.returncode == 3 and 'DIVERGED' in p.stdout and 'Sampled-data' in p.stderr
 
 
 def test_check_gains_prints_the_certificate_and_its_verdict():
-    ok = subprocess.run(cli() + ['check-gains', str(REPO / 'config' / 'paper.yaml')], capture_output=True, text=True)
+    ok = subprocess.run(
+        cli() + ['check-gains', str(REPO / 'config' / 'paper.yaml')],
+        capture_output=True,
+        text=True,
+    )
     assert ok.returncode == 0 and 'certificate: valid' in ok.stdout
     assert 'Condition (36)' in ok.stdout and 'Assumption 1' in ok.stdout
-    slow = subprocess.run(cli() + ['check-gains', str(REPO / 'config' / 'paper.yaml'), '--rate', '200'],
-                          capture_output=True, text=True)
+    slow = subprocess.run(
+        cli() + ['check-gains', str(REPO / 'config' / 'paper.yaml'), '--rate', '200'],
+        capture_output=True,
+        text=True,
+    )
     assert slow.returncode == 1 and '[WARN] Sampled-data' in slow.stdout
 
 
 def test_a_bad_config_is_an_error_message_not_a_traceback(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text((REPO / 'config' / 'paper.yaml').read_text().replace('k_q: 40.0', 'k_q: -40.0'))
-    p = subprocess.run(cli() + ['simulate', '--config', str(bad), '--duration', '1'], capture_output=True, text=True)
+    p = subprocess.run(
+        cli() + ['simulate', '--config', str(bad), '--duration', '1'],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2 and 'gains.k_q' in p.stderr and 'Traceback' not in p.stderr

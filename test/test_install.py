@@ -1,17 +1,19 @@
 """The ROS install path: colcon build, then the executables under install/<pkg>/lib/<pkg>/."""
+
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 EXECUTABLES = ('vtol-tracking', 'trajectory_generator', 'controller', 'simulator', 'recorder')
 
 
 def installed_env(install: Path) -> dict:
     """What `source install/local_setup.sh` sets, for a subprocess."""
-    out = subprocess.run(['bash', '-c', f'. "{install}/local_setup.sh" && env -0'], capture_output=True, check=True)
+    out = subprocess.run(
+        ['bash', '-c', f'. "{install}/local_setup.sh" && env -0'], capture_output=True, check=True
+    )
     env = dict(line.split('=', 1) for line in out.stdout.decode().split('\0') if '=' in line)
     assert str(install / 'vtol_tracking') in env.get('AMENT_PREFIX_PATH', '')
     return env
@@ -23,17 +25,31 @@ def test_colcon_installs_executables_config_launch_and_the_ament_marker(colcon_i
         assert os.access(pkg / 'lib' / 'vtol_tracking' / exe, os.X_OK), exe
     share = pkg / 'share' / 'vtol_tracking'
     assert (share / 'package.xml').exists() and (share / 'config' / 'paper.yaml').exists()
-    assert (share / 'config' / 'fastdds_profile.xml').exists(), 'the Fast DDS profile of sim.launch.py'
-    assert (pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'vtol_tracking').exists()
+    assert (share / 'config' / 'fastdds_profile.xml').exists(), (
+        'the Fast DDS profile of sim.launch.py'
+    )
+    assert (
+        pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'vtol_tracking'
+    ).exists()
     assert list((share / 'launch').glob('*.launch.py')), 'launch files must be installed to share/'
 
 
-def test_installed_cli_runs_from_the_install_space_and_finds_its_config_by_name(colcon_install, tmp_path):
+def test_installed_cli_runs_from_the_install_space_and_finds_its_config_by_name(
+    colcon_install, tmp_path
+):
     env = installed_env(colcon_install)
     exe = colcon_install / 'vtol_tracking' / 'lib' / 'vtol_tracking' / 'vtol-tracking'
-    p = subprocess.run([str(exe), 'check-gains', 'paper'], cwd=tmp_path, env=env, capture_output=True, text=True)
+    p = subprocess.run(
+        [str(exe), 'check-gains', 'paper'], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
     assert p.returncode == 0, p.stderr
     assert 'certificate: valid' in p.stdout
-    where = subprocess.run([sys.executable, '-c', 'import vtol_tracking; print(vtol_tracking.__file__)'],
-                           cwd=tmp_path, env=env, capture_output=True, text=True, check=True).stdout
+    where = subprocess.run(
+        [sys.executable, '-c', 'import vtol_tracking; print(vtol_tracking.__file__)'],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert str(colcon_install) in where, 'the installed copy must shadow the source tree'

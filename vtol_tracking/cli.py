@@ -1,10 +1,12 @@
 """`vtol-tracking`: the command line.
 
-    vtol-tracking simulate --config config/paper.yaml --duration 40 --rate 1000 --out run.csv --plot run.png
-    vtol-tracking check-gains config/paper.yaml [--rate 500]
-    vtol-tracking sim ...            (ROS nodes as processes; vtol_tracking.launcher)
-    vtol-tracking inspect|plot|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
+vtol-tracking simulate --config config/paper.yaml --duration 40 --rate 1000
+                       --out run.csv --plot run.png
+vtol-tracking check-gains config/paper.yaml [--rate 500]
+vtol-tracking sim ...            (ROS nodes as processes; vtol_tracking.launcher)
+vtol-tracking inspect|plot|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,6 +25,7 @@ def _resolve_config(path: str) -> Path:
     candidates += [here / p.name, here / (p.name + '.yaml')]
     try:
         from ament_index_python.packages import get_package_share_directory
+
         share = Path(get_package_share_directory('vtol_tracking')) / 'config'
         candidates += [share / p.name, share / (p.name + '.yaml')]
     except Exception:  # no ament index (pip install): the repo's config/ is enough
@@ -30,70 +33,103 @@ def _resolve_config(path: str) -> Path:
     for c in candidates:
         if c.exists():
             return c
-    raise FileNotFoundError(f"config '{path}' not found (looked in ., ./config and the package share)")
+    raise FileNotFoundError(
+        f"config '{path}' not found (looked in ., ./config and the package share)"
+    )
 
 
 def cmd_simulate(args) -> int:
     from .config import load_scenario
     from .core.simulate import print_progress, simulate, summarize
+
     cfg = _resolve_config(args.config)
     scen = load_scenario(cfg)
     duration = scen.duration if args.duration is None else args.duration
     rate = scen.control_rate if args.rate is None else args.rate
     prate = max(rate, scen.plant_rate) if args.plant_rate is None else args.plant_rate
     _warn_certificate(scen, rate)
-    print(f"simulating {cfg} for {duration:g} s: control {rate:g} Hz (zero-order hold), plant RK4 {prate:g} Hz",
-          file=sys.stderr)
-    trace = simulate(scen, duration=duration, control_rate=rate, plant_rate=prate,
-                     progress=None if args.quiet else print_progress)
+    print(
+        f'simulating {cfg} for {duration:g} s: control {rate:g} Hz (zero-order hold), '
+        f'plant RK4 {prate:g} Hz',
+        file=sys.stderr,
+    )
+    trace = simulate(
+        scen,
+        duration=duration,
+        control_rate=rate,
+        plant_rate=prate,
+        progress=None if args.quiet else print_progress,
+    )
     summary = summarize(trace, settle_tol=args.settle_tol)
     if args.out:
         trace.to_csv(args.out)
     if args.plot:
         from .figures import paper_figure
-        paper_figure(trace.series(), args.plot, frame=args.frame, title=f'{scen.name}: {cfg.name} @ {rate:g} Hz')
+
+        paper_figure(
+            trace.series(),
+            args.plot,
+            frame=args.frame,
+            title=f'{scen.name}: {cfg.name} @ {rate:g} Hz',
+        )
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary))
         if args.out:
-            print(f"trace     : {args.out}")
+            print(f'trace     : {args.out}')
         if args.plot:
-            print(f"figure    : {args.plot}")
+            print(f'figure    : {args.plot}')
     return 3 if summary['diverged_at_s'] is not None else 0
 
 
 def format_summary(s: dict) -> str:
     settle = s['settle_time_s']
     div = s.get('diverged_at_s')
-    return '\n'.join(([f"DIVERGED  : the loop blew up at t = {div:.3f} s (check-gains explains why)"]
-                      if div is not None else []) + [
-        f"settle    : |e| < {s['settle_tol_m']:g} m for good after {settle:.2f} s" if settle == settle
-        else f"settle    : |e| never stays below {s['settle_tol_m']:g} m",
-        f"final     : |e| = {s['final_e_m']:.3e} m, |v~| = {s['final_ev_mps']:.3e} m/s, "
-        f"|q~| = {s['final_qe']:.3e}, |v_hat - v| = {s['final_vhat_err_mps']:.3e} m/s",
-        f"peaks     : thrust {s['peak_thrust_N']:.3f} N, |tau| {s['peak_torque_Nm']:.3f} N m, "
-        f"saturated steps {s['saturated_steps']}",
-        f"speed     : {s['realtime_factor']:.1f}x real time ({s['duration_s']:g} s simulated)",
-    ])
+    return '\n'.join(
+        (
+            [f'DIVERGED  : the loop blew up at t = {div:.3f} s (check-gains explains why)']
+            if div is not None
+            else []
+        )
+        + [
+            f'settle    : |e| < {s["settle_tol_m"]:g} m for good after {settle:.2f} s'
+            if settle == settle
+            else f'settle    : |e| never stays below {s["settle_tol_m"]:g} m',
+            f'final     : |e| = {s["final_e_m"]:.3e} m, |v~| = {s["final_ev_mps"]:.3e} m/s, '
+            f'|q~| = {s["final_qe"]:.3e}, |v_hat - v| = {s["final_vhat_err_mps"]:.3e} m/s',
+            f'peaks     : thrust {s["peak_thrust_N"]:.3f} N, |tau| {s["peak_torque_Nm"]:.3f} N m, '
+            f'saturated steps {s["saturated_steps"]}',
+            f'speed     : {s["realtime_factor"]:.1f}x real time ({s["duration_s"]:g} s simulated)',
+        ]
+    )
 
 
 def _warn_certificate(scen, rate) -> None:
     from .core.gains import certificate
+
     cert = certificate(scen.gains, scen.vehicle, scen.make_trajectory(), control_rate=rate)
     if not cert.ok:
-        print('warning: the gain certificate is not valid for this run:\n' + cert.text(), file=sys.stderr)
+        print(
+            'warning: the gain certificate is not valid for this run:\n' + cert.text(),
+            file=sys.stderr,
+        )
 
 
 def cmd_check_gains(args) -> int:
     from .config import load_scenario
     from .core.gains import certificate
+
     cfg = _resolve_config(args.config)
     scen = load_scenario(cfg)
     rate = scen.control_rate if args.rate is None else args.rate
-    cert = certificate(scen.gains, scen.vehicle, scen.make_trajectory(), control_rate=rate,
-                       horizon=args.horizon)
-    print(f"gain certificate for {cfg} (trajectory {scen.trajectory.get('type')}, control {rate:g} Hz)")
+    cert = certificate(
+        scen.gains, scen.vehicle, scen.make_trajectory(), control_rate=rate, horizon=args.horizon
+    )
+    print(
+        f'gain certificate for {cfg} (trajectory {scen.trajectory.get("type")}, '
+        f'control {rate:g} Hz)'
+    )
     print(cert.text())
     return 0 if cert.ok else 1
 
@@ -104,10 +140,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     s = sub.add_parser('simulate', help='offline closed-loop simulation (no ROS)')
-    s.add_argument('--config', default='config/paper.yaml', help='ROS params YAML (default: %(default)s)')
-    s.add_argument('--duration', type=float, help='simulated seconds (default: the config\'s duration)')
-    s.add_argument('--rate', type=float, help='control rate in Hz (default: the config\'s control_rate)')
-    s.add_argument('--plant-rate', type=float, help='plant RK4 rate in Hz (default: max(rate, plant_rate))')
+    s.add_argument(
+        '--config', default='config/paper.yaml', help='ROS params YAML (default: %(default)s)'
+    )
+    s.add_argument(
+        '--duration', type=float, help="simulated seconds (default: the config's duration)"
+    )
+    s.add_argument(
+        '--rate', type=float, help="control rate in Hz (default: the config's control_rate)"
+    )
+    s.add_argument(
+        '--plant-rate', type=float, help='plant RK4 rate in Hz (default: max(rate, plant_rate))'
+    )
     s.add_argument('--out', help='write the trace as CSV here')
     s.add_argument('--plot', help='write the paper-style figure (PNG) here')
     s.add_argument('--frame', choices=('ros', 'paper'), default='ros', help='frame of the figure')
@@ -116,9 +160,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     s.set_defaults(func=cmd_simulate)
 
-    c = sub.add_parser('check-gains', help='print the gain certificate (Assumption 1, (36), sampling)')
+    c = sub.add_parser(
+        'check-gains', help='print the gain certificate (Assumption 1, (36), sampling)'
+    )
     c.add_argument('config', help='ROS params YAML')
-    c.add_argument('--rate', type=float, help='control rate in Hz (default: the config\'s control_rate)')
+    c.add_argument(
+        '--rate', type=float, help="control rate in Hz (default: the config's control_rate)"
+    )
     c.add_argument('--horizon', type=float, default=200.0, help='trajectory horizon checked, s')
     c.set_defaults(func=cmd_check_gains)
 
@@ -133,11 +181,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _missing(sub, mod: str, exc: Exception) -> None:
-    names = {'vtol_tracking.launcher': ['sim'], 'vtol_tracking.bag.cli': ['inspect', 'plot', 'bag']}[mod]
+    names = {
+        'vtol_tracking.launcher': ['sim'],
+        'vtol_tracking.bag.cli': ['inspect', 'plot', 'bag'],
+    }[mod]
     for name in names:
         p = sub.add_parser(name, help=f'(unavailable: {exc})')
         p.add_argument('rest', nargs=argparse.REMAINDER)
-        p.set_defaults(func=lambda _a, e=exc, m=mod: (print(f"vtol-tracking: {m} cannot load: {e}", file=sys.stderr), 2)[1])
+        p.set_defaults(
+            func=lambda _a, e=exc, m=mod: (
+                print(f'vtol-tracking: {m} cannot load: {e}', file=sys.stderr),
+                2,
+            )[1]
+        )
 
 
 def main(argv=None) -> int:
@@ -148,7 +204,7 @@ def main(argv=None) -> int:
         print('interrupted', file=sys.stderr)
         return 130
     except (ValueError, FileNotFoundError) as exc:
-        print(f"vtol-tracking: error: {exc}", file=sys.stderr)
+        print(f'vtol-tracking: error: {exc}', file=sys.stderr)
         return 2
 
 

@@ -7,6 +7,7 @@ range, read-only, which nodes declare it). The nodes declare their ROS parameter
 :func:`scenario_from_parameters` turns the flat values into typed, validated configs.
 Every quantity in the YAML is in REP-103 frames (world ENU-like, body FLU).
 """
+
 from __future__ import annotations
 
 import math
@@ -41,36 +42,155 @@ _V = Vehicle()
 _P = PlantParams()
 
 PARAMETERS: tuple = (
-    ParamSpec('scenario', 'paper', 'scenario name (used for bag names)', nodes=_ALL, read_only=True),
-    ParamSpec('world_frame', 'world', 'frame_id of the world frame (REP-103, z up)', nodes=_ALL, read_only=True),
-    ParamSpec('body_frame', 'base_link', 'frame_id of the body frame (FLU)', nodes=_ALL, read_only=True),
-    ParamSpec('vehicle.mass', _V.mass, "controller's model mass m", 'kg', 1e-3, 1e4, True, (_CTRL,)),
-    ParamSpec('vehicle.inertia', list(_V.inertia), "controller's model inertia diag(J), body FLU", 'kg m^2', 1e-6, 1e4, True, (_CTRL,)),
-    ParamSpec('vehicle.gravity', _V.gravity, "controller's gravity g", 'm/s^2', 0.1, 100.0, True, (_CTRL,)),
+    ParamSpec(
+        'scenario', 'paper', 'scenario name (used for bag names)', nodes=_ALL, read_only=True
+    ),
+    ParamSpec(
+        'world_frame',
+        'world',
+        'frame_id of the world frame (REP-103, z up)',
+        nodes=_ALL,
+        read_only=True,
+    ),
+    ParamSpec(
+        'body_frame', 'base_link', 'frame_id of the body frame (FLU)', nodes=_ALL, read_only=True
+    ),
+    ParamSpec(
+        'vehicle.mass', _V.mass, "controller's model mass m", 'kg', 1e-3, 1e4, True, (_CTRL,)
+    ),
+    ParamSpec(
+        'vehicle.inertia',
+        list(_V.inertia),
+        "controller's model inertia diag(J), body FLU",
+        'kg m^2',
+        1e-6,
+        1e4,
+        True,
+        (_CTRL,),
+    ),
+    ParamSpec(
+        'vehicle.gravity',
+        _V.gravity,
+        "controller's gravity g",
+        'm/s^2',
+        0.1,
+        100.0,
+        True,
+        (_CTRL,),
+    ),
     ParamSpec('gains.k_p', _G.k_p, 'k_p of (17), (22)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.k_d', _G.k_d, 'k_d of (17), (22)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.lambda', _G.lam, 'lambda of (34)', '1/s', 1e-9, 1e6, False, (_CTRL,)),
-    ParamSpec('gains.k_theta1', _G.k_theta1, 'k_theta1 of (21)-(22)', 'm/s^2', 1e-9, 1e6, False, (_CTRL,)),
-    ParamSpec('gains.k_theta2', _G.k_theta2, 'k_theta2 of (21)-(22)', 'm/s^2', 1e-9, 1e6, False, (_CTRL,)),
+    ParamSpec(
+        'gains.k_theta1', _G.k_theta1, 'k_theta1 of (21)-(22)', 'm/s^2', 1e-9, 1e6, False, (_CTRL,)
+    ),
+    ParamSpec(
+        'gains.k_theta2', _G.k_theta2, 'k_theta2 of (21)-(22)', 'm/s^2', 1e-9, 1e6, False, (_CTRL,)
+    ),
     ParamSpec('gains.k_beta', _G.k_beta, 'k_beta of (35)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.k_q', _G.k_q, 'k_q of (30), (32)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.k_omega', _G.k_Omega, 'k_Omega of (32)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.l_p', _G.L_p, 'observer gain L_p of (28)', '1/s', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.l_v', _G.L_v, 'observer gain L_v of (28)', '1/s', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('plant.mass', _P.mass, 'simulated (true) mass', 'kg', 1e-3, 1e4, True, (_SIM,)),
-    ParamSpec('plant.inertia', list(_P.inertia), 'simulated inertia diag(J), body FLU', 'kg m^2', 1e-6, 1e4, True, (_SIM,)),
-    ParamSpec('plant.gravity', _P.gravity, 'simulated gravity', 'm/s^2', 0.1, 100.0, True, (_SIM,)),
-    ParamSpec('plant.max_thrust', _P.max_thrust, 'thrust limit, 0 = none', 'N', 0.0, 1e5, True, (_SIM,)),
-    ParamSpec('plant.max_torque', list(_P.max_torque), 'torque limit per body axis, 0 = none', 'N m', 0.0, 1e5, True, (_SIM,)),
-    ParamSpec('initial.position', [0.0, 0.0, 0.0], 'initial position, world', 'm', -1e6, 1e6, True, (_SIM,)),
-    ParamSpec('initial.velocity', [0.0, 0.0, 0.0], 'initial velocity, world', 'm/s', -1e4, 1e4, True, (_SIM,)),
-    ParamSpec('initial.orientation', [0.0, 0.0, 0.0, 1.0], 'initial attitude (x, y, z, w), body FLU -> world', '', -1.0, 1.0, True, (_SIM,)),
-    ParamSpec('initial.angular_velocity', [0.0, 0.0, 0.0], 'initial body rate, body FLU', 'rad/s', -1e3, 1e3, True, (_SIM,)),
-    ParamSpec('control_rate', 500.0, 'control rate (the pose rate in lockstep)', 'Hz', 1.0, 1e5, True, (_CTRL, _SIM)),
-    ParamSpec('plant_rate', 1000.0, 'RK4 rate of the plant (rounded up to a multiple of control_rate)', 'Hz', 1.0, 1e6, True, (_SIM,)),
+    ParamSpec(
+        'plant.inertia',
+        list(_P.inertia),
+        'simulated inertia diag(J), body FLU',
+        'kg m^2',
+        1e-6,
+        1e4,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'plant.gravity', _P.gravity, 'simulated gravity', 'm/s^2', 0.1, 100.0, True, (_SIM,)
+    ),
+    ParamSpec(
+        'plant.max_thrust', _P.max_thrust, 'thrust limit, 0 = none', 'N', 0.0, 1e5, True, (_SIM,)
+    ),
+    ParamSpec(
+        'plant.max_torque',
+        list(_P.max_torque),
+        'torque limit per body axis, 0 = none',
+        'N m',
+        0.0,
+        1e5,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'initial.position',
+        [0.0, 0.0, 0.0],
+        'initial position, world',
+        'm',
+        -1e6,
+        1e6,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'initial.velocity',
+        [0.0, 0.0, 0.0],
+        'initial velocity, world',
+        'm/s',
+        -1e4,
+        1e4,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'initial.orientation',
+        [0.0, 0.0, 0.0, 1.0],
+        'initial attitude (x, y, z, w), body FLU -> world',
+        '',
+        -1.0,
+        1.0,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'initial.angular_velocity',
+        [0.0, 0.0, 0.0],
+        'initial body rate, body FLU',
+        'rad/s',
+        -1e3,
+        1e3,
+        True,
+        (_SIM,),
+    ),
+    ParamSpec(
+        'control_rate',
+        500.0,
+        'control rate (the pose rate in lockstep)',
+        'Hz',
+        1.0,
+        1e5,
+        True,
+        (_CTRL, _SIM),
+    ),
+    ParamSpec(
+        'plant_rate',
+        1000.0,
+        'RK4 rate of the plant (rounded up to a multiple of control_rate)',
+        'Hz',
+        1.0,
+        1e6,
+        True,
+        (_SIM,),
+    ),
     ParamSpec('reference_rate', 500.0, 'reference publish rate', 'Hz', 0.1, 1e5, True, (_TRAJ,)),
     ParamSpec('imu_rate', 500.0, 'IMU publish rate', 'Hz', 1.0, 1e5, True, (_SIM,)),
-    ParamSpec('duration', 40.0, 'simulated duration for `vtol-tracking simulate|sim`', 's', 0.0, 1e7, True, ()),
+    ParamSpec(
+        'duration',
+        40.0,
+        'simulated duration for `vtol-tracking simulate|sim`',
+        's',
+        0.0,
+        1e7,
+        True,
+        (),
+    ),
 )
 PARAMETER_BY_NAME = {p.name: p for p in PARAMETERS}
 
@@ -87,14 +207,17 @@ def _flatten(d: Mapping, prefix: str = '') -> dict:
 
 
 def parameters_from_yaml(path, node_name: str | None = None) -> dict:
-    """Flat dotted parameters of a ROS params file: ``/**`` then ``/<node_name>`` (or ``<node_name>``)."""
+    """Flat dotted parameters of a ROS params file.
+
+    ``/**`` first, then ``/<node_name>`` (or ``<node_name>``).
+    """
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:
-        raise FileNotFoundError(f"config file {path} does not exist") from None
+        raise FileNotFoundError(f'config file {path} does not exist') from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+        raise ValueError(f'{path}: not valid YAML: {exc}') from None
     if not isinstance(doc, Mapping):
         raise ValueError(f"{path}: expected a mapping with a '/**: ros__parameters:' section")
     flat: dict = {}
@@ -111,7 +234,9 @@ def parameters_from_yaml(path, node_name: str | None = None) -> dict:
         flat.update(_flatten(sect['ros__parameters'] or {}))
         found = True
     if not found:
-        raise ValueError(f"{path}: no '/**: ros__parameters:' section (the ROS 2 params-file layout)")
+        raise ValueError(
+            f"{path}: no '/**: ros__parameters:' section (the ROS 2 params-file layout)"
+        )
     return flat
 
 
@@ -127,7 +252,9 @@ class InitialState:
 
     def plant_state(self) -> PlantState:
         """The same state in paper frames (through core.frames)."""
-        return PlantState.from_ros(self.position, self.velocity, self.orientation, self.angular_velocity)
+        return PlantState.from_ros(
+            self.position, self.velocity, self.orientation, self.angular_velocity
+        )
 
 
 @dataclass(frozen=True)
@@ -140,7 +267,9 @@ class Scenario:
     vehicle: Vehicle = field(default_factory=Vehicle)
     plant: PlantParams = field(default_factory=PlantParams)
     gains: Gains = field(default_factory=Gains)
-    trajectory: dict = field(default_factory=lambda: {'type': 'hover', 'position': [0.0, 0.0, 0.0]})
+    trajectory: dict = field(
+        default_factory=lambda: {'type': 'hover', 'position': [0.0, 0.0, 0.0]}
+    )
     initial: InitialState = field(default_factory=InitialState)
     control_rate: float = 500.0
     plant_rate: float = 1000.0
@@ -155,6 +284,7 @@ class Scenario:
 
     def make_trajectory(self):
         from .core.trajectory import from_spec
+
         return from_spec(self.trajectory)
 
 
@@ -162,9 +292,11 @@ def _check_range(name: str, value, spec: ParamSpec) -> None:
     vals = value if isinstance(value, (list, tuple)) else [value]
     for v in vals:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-            raise ValueError(f"{name}: expected a finite number, got {value!r}")
+            raise ValueError(f'{name}: expected a finite number, got {value!r}')
         if spec.min is not None and v < spec.min or spec.max is not None and v > spec.max:
-            raise ValueError(f"{name}: {value!r} is outside [{spec.min}, {spec.max}] {spec.unit}".rstrip())
+            raise ValueError(
+                f'{name}: {value!r} is outside [{spec.min}, {spec.max}] {spec.unit}'.rstrip()
+            )
 
 
 def _section(flat: Mapping, prefix: str) -> dict:
@@ -174,7 +306,7 @@ def _section(flat: Mapping, prefix: str) -> dict:
 
 def _tuple(name: str, value, n: int) -> tuple:
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise ValueError(f"{name}: expected {n} numbers, got {value!r}")
+        raise ValueError(f'{name}: expected {n} numbers, got {value!r}')
     spec = PARAMETER_BY_NAME.get(name)
     if spec is not None:
         _check_range(name, list(value), spec)
@@ -187,7 +319,6 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
     Missing keys take PARAMETERS defaults; ``plant.*`` defaults to the ``vehicle.*`` model.
     """
     flat = dict(flat)
-    known_sections = ('vehicle', 'gains', 'plant', 'initial', 'trajectory')
     for key, value in flat.items():
         spec = PARAMETER_BY_NAME.get(key)
         if spec is not None and not isinstance(spec.default, str):
@@ -200,30 +331,45 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
     init = _section(flat, 'initial')
     unknown = sorted(set(init) - {'position', 'velocity', 'orientation', 'angular_velocity'})
     if unknown:
-        raise ValueError(f"initial.{unknown[0]}: unknown key")
+        raise ValueError(f'initial.{unknown[0]}: unknown key')
     initial = InitialState(
         _tuple('initial.position', init.get('position', [0.0] * 3), 3),
         _tuple('initial.velocity', init.get('velocity', [0.0] * 3), 3),
         _tuple('initial.orientation', init.get('orientation', [0.0, 0.0, 0.0, 1.0]), 4),
-        _tuple('initial.angular_velocity', init.get('angular_velocity', [0.0] * 3), 3))
+        _tuple('initial.angular_velocity', init.get('angular_velocity', [0.0] * 3), 3),
+    )
     traj = _section(flat, 'trajectory')
     if 'type' not in traj:
-        raise ValueError("trajectory.type: missing; choose one of helix, circle, figure_eight, hover, waypoints")
+        raise ValueError(
+            'trajectory.type: missing; choose one of helix, circle, figure_eight, hover, waypoints'
+        )
     from .core.trajectory import from_spec
+
     from_spec(traj)  # validate now so the error names the trajectory parameter
     top = {k: v for k, v in flat.items() if '.' not in k}
     scal = {}
     for name in ('control_rate', 'plant_rate', 'reference_rate', 'imu_rate', 'duration'):
         if name in top:
             scal[name] = float(top[name])
-    return Scenario(name=str(top.get('scenario', 'scenario')), world_frame=str(top.get('world_frame', 'world')),
-                    body_frame=str(top.get('body_frame', 'base_link')), vehicle=vehicle, plant=plant,
-                    gains=gains, trajectory=traj, initial=initial, **scal)
+    return Scenario(
+        name=str(top.get('scenario', 'scenario')),
+        world_frame=str(top.get('world_frame', 'world')),
+        body_frame=str(top.get('body_frame', 'base_link')),
+        vehicle=vehicle,
+        plant=plant,
+        gains=gains,
+        trajectory=traj,
+        initial=initial,
+        **scal,
+    )
 
 
 def load_scenario(path) -> Scenario:
-    """Read a ``/**: ros__parameters:`` YAML file into a Scenario (errors name file and parameter)."""
+    """Read a ``/**: ros__parameters:`` YAML file into a Scenario.
+
+    Errors name the file and the parameter.
+    """
     try:
         return scenario_from_parameters(parameters_from_yaml(path))
     except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        raise ValueError(f'{path}: {exc}') from None

@@ -4,6 +4,7 @@ Series keys (arrays; REP-103 frames unless noted): t, e, ev, qe, omega, omega_d,
 and optionally vhat, v, thrust, tau. ``frame='paper'`` redraws in the paper's z-down frames
 through core.frames, so the panels can be laid beside the article's.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -17,6 +18,7 @@ def paper_figure(series: dict, path, frame: str = 'ros', title: str = '') -> Pat
     """One PNG with e (Fig. 2), v~ (Fig. 3), q~ (Fig. 4), omega vs omega_d (Fig. 5), the 3-D path
     with plane projections (Fig. 6), v_hat vs v, thrust and torque."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
@@ -38,7 +40,12 @@ def paper_figure(series: dict, path, frame: str = 'ros', title: str = '') -> Pat
         ax.legend(loc='upper right', fontsize=8)
 
     lines(fig.add_subplot(gs[0, 0:2]), 'e', 'e', 'position error e (m)  [Fig. 2]')
-    lines(fig.add_subplot(gs[0, 2:4]), 'ev', r'$\tilde v$', r'velocity error $\tilde v$ (m/s)  [Fig. 3]')
+    lines(
+        fig.add_subplot(gs[0, 2:4]),
+        'ev',
+        r'$\tilde v$',
+        r'velocity error $\tilde v$ (m/s)  [Fig. 3]',
+    )
     lines(fig.add_subplot(gs[1, 0:2]), 'qe', r'$\tilde q$', r'attitude error $\tilde q$  [Fig. 4]')
     ax = fig.add_subplot(gs[1, 2:4])
     for i in range(3):

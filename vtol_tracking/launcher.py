@@ -20,6 +20,7 @@
 The functions below (``node_command``, ``start_vehicle``, ``stop_processes``) are also what the
 integration tests and bench/bench_ros.py use.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,9 +46,15 @@ RECORD_GATE = 'vtol_tracking_sim/record_gate'
 
 
 # --- processes -----------------------------------------------------------------------------------
-def node_command(name: str, config, namespace: str | None = None, params: dict | None = None,
-                 remaps: dict | None = None, executable: str | None = None,
-                 use_sim_time: bool = True) -> list:
+def node_command(
+    name: str,
+    config,
+    namespace: str | None = None,
+    params: dict | None = None,
+    remaps: dict | None = None,
+    executable: str | None = None,
+    use_sim_time: bool = True,
+) -> list:
     """The argv of one node process.
 
     ``executable`` is an installed console script (install/<pkg>/lib/<pkg>/<name>); without it
@@ -56,7 +63,11 @@ def node_command(name: str, config, namespace: str | None = None, params: dict |
     # -P (3.11+): do not put the working directory on sys.path, so a stray glob.py there cannot
     # shadow the standard library inside the nodes
     safe = ['-P'] if sys.version_info >= (3, 11) else []
-    argv = [executable] if executable else [sys.executable, *safe, '-m', f'vtol_tracking.nodes.{name}']
+    argv = (
+        [executable]
+        if executable
+        else [sys.executable, *safe, '-m', f'vtol_tracking.nodes.{name}']
+    )
     argv += ['--ros-args']
     if config is not None:
         argv += ['--params-file', str(config)]
@@ -141,15 +152,32 @@ def start_node(name: str, argv: list, env: dict, log_dir: Path, tag: str = '') -
     env = dict(env)
     env.setdefault('PYTHONUNBUFFERED', '1')
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
-    p = subprocess.Popen(argv, env=env, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                         start_new_session=True, preexec_fn=_pdeathsig)
+    p = subprocess.Popen(
+        argv,
+        env=env,
+        stdout=fh,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+        preexec_fn=_pdeathsig,
+    )
     fh.close()
     return NodeProcess(name, argv, p, log_path)
 
 
-def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None, mode: str | None = None,
-                  duration: float | None = None, extra: dict | None = None, executables: dict | None = None,
-                  nodes=NODE_NAMES, record: str | None = None, record_profile: str = 'compact') -> dict:
+def start_vehicle(
+    config,
+    env: dict,
+    log_dir: Path,
+    namespace: str | None = None,
+    mode: str | None = None,
+    duration: float | None = None,
+    extra: dict | None = None,
+    executables: dict | None = None,
+    nodes=NODE_NAMES,
+    record: str | None = None,
+    record_profile: str = 'compact',
+) -> dict:
     """Start the nodes of one vehicle (trajectory generator, controller, then simulator).
 
     ``extra`` maps node name -> {param: value} (``'*'`` for all). ``executables`` maps node
@@ -168,13 +196,16 @@ def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None
         if name == RECORDER:
             p['output'] = record
             p.setdefault('profile', record_profile)
-            # header stamps: decimation then keeps the same stamps on every topic, whatever the load
+            # header stamps: decimation then keeps the same stamps on every topic,
+            # whatever the load
             p.setdefault('timestamp_source', 'header')
-            p.setdefault('status_period', 0.2)   # the drain at the end watches its counts
+            p.setdefault('status_period', 0.2)  # the drain at the end watches its counts
         if name == 'simulator' and record is not None:
             # start the plant once the recorder listens too (controller + recorder on each)
             # and once the launcher opens RECORD_GATE: the recorder has matched every publisher
-            p.setdefault('wait_for', f'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1,{RECORD_GATE}=1')
+            p.setdefault(
+                'wait_for', f'cmd/wrench=2,pose=2,imu=2,ground_truth/odom=1,{RECORD_GATE}=1'
+            )
         p.update(extra.get(name, {}))
         argv = node_command(name, config, namespace, p, executable=(executables or {}).get(name))
         procs[name] = start_node(name, argv, env, log_dir, tag)
@@ -184,7 +215,11 @@ def start_vehicle(config, env: dict, log_dir: Path, namespace: str | None = None
 def stop_processes(procs, sigint_timeout: float = 8.0, sigterm_timeout: float = 3.0) -> dict:
     """SIGINT every process still running, wait; then SIGTERM, then SIGKILL. Returns name -> rc."""
     items = list(procs.items()) if isinstance(procs, dict) else [(p.name, p) for p in procs]
-    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 5.0)):
+    for sig, timeout in (
+        (signal.SIGINT, sigint_timeout),
+        (signal.SIGTERM, sigterm_timeout),
+        (signal.SIGKILL, 5.0),
+    ):
         alive = [p for _, p in items if p.poll() is None]
         if not alive:
             break
@@ -206,6 +241,7 @@ def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
     """Stream topics (:func:`vtol_tracking.bag.contract.is_stream`) of a recorder status whose
     latest header stamp is before stamp_ns: {topic: s}."""
     from .bag.contract import is_stream
+
     out = {}
     for key, v in rec_status.items():
         if not key.startswith('last_stamp:'):
@@ -218,7 +254,7 @@ def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
     return out
 
 
-# --- monitoring ------------------------------------------------------------------------------------
+# --- monitoring ----------------------------------------------------------------------------------
 class Monitor(PrivateNode):
     """A small rclpy node in the launcher: reads the vehicle's status and decimated outputs."""
 
@@ -228,10 +264,15 @@ class Monitor(PrivateNode):
         from nav_msgs.msg import Odometry
 
         from .ros import qos
+
         # EventsExecutor: its per-message cost is a fraction of SingleThreadedExecutor's, which
         # took a quarter of a core here for ~300 messages/s (the nodes need that core)
-        super().__init__('vtol_tracking_sim_monitor', namespace=normalize_namespace(namespace) or '/',
-                         domain_id=domain_id, executor='events')
+        super().__init__(
+            'vtol_tracking_sim_monitor',
+            namespace=normalize_namespace(namespace) or '/',
+            domain_id=domain_id,
+            executor='events',
+        )
         self.ctrl_status: dict = {}
         self.sim_status: dict = {}
         # The 100 Hz streams are kept as CDR bytes and decoded only when shown: the launcher
@@ -241,16 +282,26 @@ class Monitor(PrivateNode):
         self._odom = collections.deque(maxlen=200)
         self.first_wall = None
         self.first_t = None
-        self.node.create_subscription(DiagnosticArray, 'controller/status', self._on_ctrl, qos.RELIABLE)
-        self.node.create_subscription(DiagnosticArray, 'simulator/status', self._on_sim, qos.RELIABLE)
-        self.node.create_subscription(Vector3Stamped, 'controller/position_error', self._on_err, qos.RELIABLE,
-                                      raw=True)
-        self.node.create_subscription(TwistStamped, 'controller/velocity_estimate', self._on_vhat,
-                                      qos.RELIABLE, raw=True)
-        self.node.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, qos.RELIABLE, raw=True)
+        self.node.create_subscription(
+            DiagnosticArray, 'controller/status', self._on_ctrl, qos.RELIABLE
+        )
+        self.node.create_subscription(
+            DiagnosticArray, 'simulator/status', self._on_sim, qos.RELIABLE
+        )
+        self.node.create_subscription(
+            Vector3Stamped, 'controller/position_error', self._on_err, qos.RELIABLE, raw=True
+        )
+        self.node.create_subscription(
+            TwistStamped, 'controller/velocity_estimate', self._on_vhat, qos.RELIABLE, raw=True
+        )
+        self.node.create_subscription(
+            Odometry, 'ground_truth/odom', self._on_odom, qos.RELIABLE, raw=True
+        )
         self.rec_status: dict = {}
         self.rec_updates = 0
-        self.node.create_subscription(DiagnosticArray, 'recorder/status', self._on_rec, qos.RELIABLE)
+        self.node.create_subscription(
+            DiagnosticArray, 'recorder/status', self._on_rec, qos.RELIABLE
+        )
 
     def _on_rec(self, msg):
         self.rec_status = self._values(msg)
@@ -269,6 +320,7 @@ class Monitor(PrivateNode):
 
     def open_gate(self) -> None:
         from std_msgs.msg import Empty
+
         if getattr(self, '_gate', None) is None:
             self._gate = self.node.create_subscription(Empty, RECORD_GATE, lambda _m: None, 1)
 
@@ -277,7 +329,9 @@ class Monitor(PrivateNode):
 
     def recorded_count(self) -> int:
         """Messages the recorder has written so far (sum of its count:<topic> values)."""
-        return sum(int(v) for k, v in self.rec_status.items() if k.startswith('count:') and v.isdigit())
+        return sum(
+            int(v) for k, v in self.rec_status.items() if k.startswith('count:') and v.isdigit()
+        )
 
     @staticmethod
     def _values(msg) -> dict:
@@ -304,12 +358,14 @@ class Monitor(PrivateNode):
     def t(self) -> float:
         """Sim time (s) of the latest controller/position_error."""
         from .ros import cdr
+
         return cdr.header(self._err)[0] * 1e-9 if self._err is not None else 0.0
 
     @property
     def e(self) -> float:
         """|e| (m) of the latest controller/position_error."""
         from .ros import cdr
+
         if self._err is None:
             return float('nan')
         return math.sqrt(sum(x * x for x in cdr.unpack_vector3_stamped(self._err)[1]))
@@ -318,6 +374,7 @@ class Monitor(PrivateNode):
     def vhat(self) -> dict:
         """stamp ns -> v_hat (world, m/s) of the latest controller/velocity_estimate samples."""
         from .ros import cdr
+
         return dict(cdr.unpack_vector3_stamped(b) for b in list(self._vhat))
 
     @property
@@ -327,6 +384,7 @@ class Monitor(PrivateNode):
         from rclpy.serialization import deserialize_message
 
         from .ros.convert import odometry_world_velocity, stamp_ns
+
         out = {}
         for b in list(self._odom):
             msg = deserialize_message(bytes(b), Odometry)
@@ -358,10 +416,11 @@ class Monitor(PrivateNode):
         return k * 1e-9, math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
 
 
-# --- the command -----------------------------------------------------------------------------------
+# --- the command ---------------------------------------------------------------------------------
 def _resolve(config: str) -> Path:
     try:
         from .cli import _resolve_config
+
         return _resolve_config(config).resolve()
     except ImportError:
         return Path(config).resolve()
@@ -383,6 +442,7 @@ def _human(n: float) -> str:
 
 def _recorder_available() -> bool:
     import importlib.util
+
     return importlib.util.find_spec('vtol_tracking.nodes.recorder') is not None
 
 
@@ -399,9 +459,13 @@ def cmd_sim(args) -> int:
     from .ros.domain import isolated_env, reserve_domain
 
     cfg = _resolve(args.config)
-    scen = load_scenario(cfg)   # validates the file before any process starts (errors name the parameter)
+    scen = load_scenario(
+        cfg
+    )  # validates the file before any process starts (errors name the parameter)
     flat = parameters_from_yaml(cfg)
-    duration = float(args.duration if args.duration is not None else flat.get('duration', scen.duration))
+    duration = float(
+        args.duration if args.duration is not None else flat.get('duration', scen.duration)
+    )
     if not duration > 0:
         print('vtol-tracking sim: --duration must be > 0', file=sys.stderr)
         return 2
@@ -409,10 +473,15 @@ def cmd_sim(args) -> int:
     record = None
     if args.record is not None:
         if not _recorder_available():
-            print('vtol-tracking sim: --record needs vtol_tracking.nodes.recorder, which is not installed',
-                  file=sys.stderr)
+            print(
+                'vtol-tracking sim: --record needs vtol_tracking.nodes.recorder, '
+                'which is not installed',
+                file=sys.stderr,
+            )
             return 2
-        record = str(Path(args.record if args.record else _default_bag_dir(scen.name, ns)).resolve())
+        record = str(
+            Path(args.record if args.record else _default_bag_dir(scen.name, ns)).resolve()
+        )
 
     lease = None
     if args.domain_id is not None:
@@ -420,17 +489,22 @@ def cmd_sim(args) -> int:
     else:
         lease = reserve_domain()
         domain_id = lease.domain_id
-    env = isolated_env(domain_id, network=args.network)   # with fast heartbeats for the streams
+    env = isolated_env(domain_id, network=args.network)  # with fast heartbeats for the streams
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
-    log_dir = Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix='vtol_tracking_sim_'))
+    log_dir = (
+        Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix='vtol_tracking_sim_'))
+    )
     extra = {'*': {}}
     if args.executor:
         extra['*']['executor'] = args.executor
     mode = args.mode
-    print(f'vtol-tracking sim: {cfg.name} ({scen.trajectory.get("type")}), {duration:g} s, '
-          f'mode {mode or "from config"}, namespace {ns or "/"}, domain {domain_id}'
-          f'{" (localhost)" if not args.network else ""}; logs in {log_dir}', file=sys.stderr)
+    print(
+        f'vtol-tracking sim: {cfg.name} ({scen.trajectory.get("type")}), {duration:g} s, '
+        f'mode {mode or "from config"}, namespace {ns or "/"}, domain {domain_id}'
+        f'{" (localhost)" if not args.network else ""}; logs in {log_dir}',
+        file=sys.stderr,
+    )
 
     stop = _Interrupted()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -440,18 +514,32 @@ def cmd_sim(args) -> int:
     wall0 = time.monotonic()
     tty = sys.stderr.isatty()
     try:
-        procs = start_vehicle(cfg, env, log_dir, ns or None, mode, duration, extra, record=record,
-                              record_profile=args.profile)
+        procs = start_vehicle(
+            cfg,
+            env,
+            log_dir,
+            ns or None,
+            mode,
+            duration,
+            extra,
+            record=record,
+            record_profile=args.profile,
+        )
         monitor = Monitor(ns, domain_id)
         sim = procs['simulator']
         last_draw = 0.0
         gate_deadline = time.monotonic() + 20.0 if record is not None else None
         while not stop.hit:
             monitor.spin(0.05)
-            if gate_deadline is not None and (monitor.recorder_ready() or time.monotonic() > gate_deadline):
+            if gate_deadline is not None and (
+                monitor.recorder_ready() or time.monotonic() > gate_deadline
+            ):
                 if not monitor.recorder_ready():
-                    print('vtol-tracking sim: the recorder has not matched every publisher after 20 s; '
-                          'starting anyway', file=sys.stderr)
+                    print(
+                        'vtol-tracking sim: the recorder has not matched every publisher '
+                        'after 20 s; starting anyway',
+                        file=sys.stderr,
+                    )
                 monitor.open_gate()
                 gate_deadline = None
             dead = [p for p in procs.values() if p.poll() is not None]
@@ -460,7 +548,10 @@ def cmd_sim(args) -> int:
             if dead:
                 p = dead[0]
                 _clear(tty)
-                print(f'vtol-tracking sim: {p.name} exited with code {p.poll()}:\n{p.log_tail()}', file=sys.stderr)
+                print(
+                    f'vtol-tracking sim: {p.name} exited with code {p.poll()}:\n{p.log_tail()}',
+                    file=sys.stderr,
+                )
                 rc = 1
                 break
             now = time.monotonic()
@@ -474,7 +565,10 @@ def cmd_sim(args) -> int:
             src = sim.poll()
             _clear(tty)
             if src != 0:
-                print(f'vtol-tracking sim: the simulator stopped with code {src}:\n{sim.log_tail()}', file=sys.stderr)
+                print(
+                    f'vtol-tracking sim: the simulator stopped with code {src}:\n{sim.log_tail()}',
+                    file=sys.stderr,
+                )
                 rc = src or 1
             else:
                 # let the controller's next status (final peaks) and the last samples arrive
@@ -488,19 +582,27 @@ def cmd_sim(args) -> int:
                         pass
     finally:
         if record is not None and RECORDER in procs and monitor is not None:
-            # the simulator has stopped, so the vehicle is idle: let the recorder drain what is still
-            # on its way while the publishers live (their writers hold it), then stop the vehicle
+            # the simulator has stopped, so the vehicle is idle: let the recorder drain what is
+            # still on its way while the publishers live (their writers hold it), then stop the
+            # vehicle
             if not stop.hit:
-                behind = _drain_recorder(monitor, procs[RECORDER], duration if procs['simulator'].poll() == 0 else None)
+                behind = _drain_recorder(
+                    monitor, procs[RECORDER], duration if procs['simulator'].poll() == 0 else None
+                )
                 if behind:
-                    print('vtol-tracking sim: the recorder never got the end of ' + ', '.join(
-                        f'{t} (last {s:.3f} s)' for t, s in sorted(behind.items())) + ': lost in transport',
-                        file=sys.stderr)
+                    print(
+                        'vtol-tracking sim: the recorder never got the end of '
+                        + ', '.join(f'{t} (last {s:.3f} s)' for t, s in sorted(behind.items()))
+                        + ': lost in transport',
+                        file=sys.stderr,
+                    )
             codes = stop_processes({k: v for k, v in procs.items() if k != RECORDER})
             codes.update(stop_processes({RECORDER: procs[RECORDER]}))
         else:
             codes = stop_processes(procs) if procs else {}
-        summary = _summary(monitor, duration, time.monotonic() - wall0, procs, scen) if monitor else None
+        summary = (
+            _summary(monitor, duration, time.monotonic() - wall0, procs, scen) if monitor else None
+        )
         if monitor is not None:
             monitor.close()
         for s, h in old.items():
@@ -509,7 +611,9 @@ def cmd_sim(args) -> int:
             lease.release()
     bad = {n: c for n, c in codes.items() if c not in (0, None) and n != 'simulator'}
     for n, c in bad.items():
-        print(f'vtol-tracking sim: {n} exited with code {c}:\n{procs[n].log_tail()}', file=sys.stderr)
+        print(
+            f'vtol-tracking sim: {n} exited with code {c}:\n{procs[n].log_tail()}', file=sys.stderr
+        )
     if summary:
         print(summary)
     if record is not None:
@@ -557,11 +661,14 @@ def _drain_recorder(monitor: Monitor, proc, end_s: float | None, timeout: float 
 def _default_bag_dir(name: str, ns: str) -> str:
     """bags/<scenario>[_<ns>]-<UTC YYYYmmddTHHMMSSZ>, as the recorder names its own default."""
     stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
-    return str(Path('bags') / f'{name}{("_" + ns.strip("/").replace("/", "_")) if ns else ""}-{stamp}')
+    return str(
+        Path('bags') / f'{name}{("_" + ns.strip("/").replace("/", "_")) if ns else ""}-{stamp}'
+    )
 
 
 def _report_bag(path: Path, settle_tol: float) -> None:
-    """The demo's tail: `vtol-tracking inspect` metrics of the bag and the paper's figures beside it."""
+    """The demo's tail: `vtol-tracking inspect` metrics of the bag and the paper's figures
+    beside it."""
     try:
         from .bag.inspect import summarize
         from .bag.plot import plot_bag
@@ -570,12 +677,16 @@ def _report_bag(path: Path, settle_tol: float) -> None:
         return
     try:
         m = summarize(path, tol_m=settle_tol)['metrics']
+
         def fmt(key, unit):
             v = m.get(key)
             return 'absent' if v is None else f'{v:.4g} {unit}'.rstrip()
-        print(f"inspect   : settle {fmt('settle_time_s', 's')}, final |e| {fmt('final_e_m', 'm')}, "
-              f"|v~| {fmt('final_ev_mps', 'm/s')}, |v_hat - v| {fmt('final_vhat_err_mps', 'm/s')}, "
-              f"peak thrust {fmt('peak_thrust_N', 'N')}")
+
+        print(
+            f'inspect   : settle {fmt("settle_time_s", "s")}, final |e| {fmt("final_e_m", "m")}, '
+            f'|v~| {fmt("final_ev_mps", "m/s")}, |v_hat - v| {fmt("final_vhat_err_mps", "m/s")}, '
+            f'peak thrust {fmt("peak_thrust_N", "N")}'
+        )
         figs = plot_bag(path, path / 'figures', frame='paper')
         print(f'figures   : {path / "figures"} ({len(figs)} PNGs, paper frame)')
     except Exception as exc:  # a report failure must not hide the run's result
@@ -591,8 +702,10 @@ def _clear(tty: bool) -> None:
 def _progress(m: Monitor, duration: float, tty: bool) -> None:
     t = m.t
     frac = min(1.0, t / duration) if duration > 0 else 0.0
-    line = (f't = {t:7.2f} / {duration:g} s [{"#" * int(20 * frac):<20}] |e| = {m.e:.4f} m  '
-            f'{m.rtf():.2f}x real time')
+    line = (
+        f't = {t:7.2f} / {duration:g} s [{"#" * int(20 * frac):<20}] |e| = {m.e:.4f} m  '
+        f'{m.rtf():.2f}x real time'
+    )
     if tty:
         sys.stderr.write('\r\033[K' + line)
     else:
@@ -624,20 +737,32 @@ def _summary(m: Monitor, duration: float, wall: float, procs: dict, scen=None) -
         vd = scen.make_trajectory().sample(k * 1e-9).v
         dv = math.sqrt(sum((a - b) ** 2 for a, b in zip(vtrue[k], vd)))
         track = f', |v - v_d| = {dv:.4e} m/s'
-    lines = ['summary',
-             f'simulated : {t_end:.3f} s of {duration:g} s, {rtf:.2f}x real time '
-             f'({wall:.1f} s wall in all, with start and stop)',
-             f'final     : |e| = {e_final:.4e} m{track} (ground truth)',
-             'observer  : ' + (f'|v_hat - v| = {ve[1]:.4e} m/s at t = {ve[0]:.2f} s '
-                               '(v_hat: controller/velocity_estimate, v: ground_truth/odom)'
-                               if ve else '|v_hat - v| unavailable (no common stamp)'),
-             f"peaks     : thrust {_f(cs, 'peak_thrust_N'):.4f} N, |tau| {_f(cs, 'peak_torque_Nm'):.4f} N m"]
+    lines = [
+        'summary',
+        f'simulated : {t_end:.3f} s of {duration:g} s, {rtf:.2f}x real time '
+        f'({wall:.1f} s wall in all, with start and stop)',
+        f'final     : |e| = {e_final:.4e} m{track} (ground truth)',
+        'observer  : '
+        + (
+            f'|v_hat - v| = {ve[1]:.4e} m/s at t = {ve[0]:.2f} s '
+            '(v_hat: controller/velocity_estimate, v: ground_truth/odom)'
+            if ve
+            else '|v_hat - v| unavailable (no common stamp)'
+        ),
+        f'peaks     : thrust {_f(cs, "peak_thrust_N"):.4f} N, '
+        f'|tau| {_f(cs, "peak_torque_Nm"):.4f} N m',
+    ]
     if m.sim_status.get('latency_p50_ms'):
         ss = m.sim_status
-        lines.append(f"realtime  : pose->wrench latency p50 {ss['latency_p50_ms']} ms, "
-                     f"p99 {ss.get('latency_p99_ms')} ms, late periods {ss.get('late_fraction')}")
-    counts = {k: cs[k] for k in ('rejected_nonfinite', 'rejected_stale', 'sync_timeouts', 'law_errors')
-              if cs.get(k, '0') != '0'}
+        lines.append(
+            f'realtime  : pose->wrench latency p50 {ss["latency_p50_ms"]} ms, '
+            f'p99 {ss.get("latency_p99_ms")} ms, late periods {ss.get("late_fraction")}'
+        )
+    counts = {
+        k: cs[k]
+        for k in ('rejected_nonfinite', 'rejected_stale', 'sync_timeouts', 'law_errors')
+        if cs.get(k, '0') != '0'
+    }
     if counts:
         lines.append('controller: ' + ', '.join(f'{k} {v}' for k, v in counts.items()))
     return '\n'.join(lines)
@@ -645,21 +770,51 @@ def _summary(m: Monitor, duration: float, wall: float, procs: dict, scen=None) -
 
 def register(subparsers) -> None:
     """Add ``sim`` to the `vtol-tracking` command line (``func`` returns the exit code)."""
-    s = subparsers.add_parser('sim', help='run the ROS nodes (trajectory generator, controller, simulator) '
-                                          'as processes and summarize')
-    s.add_argument('--config', default='config/paper.yaml', help='ROS params YAML (default: %(default)s)')
-    s.add_argument('--duration', type=float, help="simulated seconds (default: the config's duration)")
-    s.add_argument('--namespace', help='ROS namespace of the vehicle, e.g. uav1 (also remaps /clock)')
-    s.add_argument('--mode', choices=('lockstep', 'realtime'), help="default: the config's mode (lockstep)")
-    s.add_argument('--record', nargs='?', const='', metavar='DIR',
-                   help='also run the recorder; DIR defaults to bags/<scenario>-<UTC time>; then inspect '
-                        'the bag and write the paper\'s figures into DIR/figures')
-    s.add_argument('--profile', choices=('compact', 'full'), default='compact',
-                   help="recorder rate profile (compact: a 40 s paper run in a few MB)")
-    s.add_argument('--no-report', action='store_true', help='with --record: skip inspect and figures')
-    s.add_argument('--settle-tol', type=float, default=0.05, help='settle tolerance on |e| for the report, m')
-    s.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID to use as is (default: reserve a free one)')
-    s.add_argument('--network', action='store_true', help='discover beyond localhost (default: localhost only)')
+    s = subparsers.add_parser(
+        'sim',
+        help='run the ROS nodes (trajectory generator, controller, simulator) '
+        'as processes and summarize',
+    )
+    s.add_argument(
+        '--config', default='config/paper.yaml', help='ROS params YAML (default: %(default)s)'
+    )
+    s.add_argument(
+        '--duration', type=float, help="simulated seconds (default: the config's duration)"
+    )
+    s.add_argument(
+        '--namespace', help='ROS namespace of the vehicle, e.g. uav1 (also remaps /clock)'
+    )
+    s.add_argument(
+        '--mode', choices=('lockstep', 'realtime'), help="default: the config's mode (lockstep)"
+    )
+    s.add_argument(
+        '--record',
+        nargs='?',
+        const='',
+        metavar='DIR',
+        help='also run the recorder; DIR defaults to bags/<scenario>-<UTC time>; then inspect '
+        "the bag and write the paper's figures into DIR/figures",
+    )
+    s.add_argument(
+        '--profile',
+        choices=('compact', 'full'),
+        default='compact',
+        help='recorder rate profile (compact: a 40 s paper run in a few MB)',
+    )
+    s.add_argument(
+        '--no-report', action='store_true', help='with --record: skip inspect and figures'
+    )
+    s.add_argument(
+        '--settle-tol', type=float, default=0.05, help='settle tolerance on |e| for the report, m'
+    )
+    s.add_argument(
+        '--domain-id', type=int, help='ROS_DOMAIN_ID to use as is (default: reserve a free one)'
+    )
+    s.add_argument(
+        '--network',
+        action='store_true',
+        help='discover beyond localhost (default: localhost only)',
+    )
     s.add_argument('--executor', choices=('events', 'single'), help='rclpy executor of the nodes')
     s.add_argument('--log-dir', help='where the node logs go (default: a new temp dir)')
     s.set_defaults(func=cmd_sim)

@@ -4,6 +4,7 @@ conversion of messages to plain values for comparisons.
 Processes run on real DDS in the test's private domain (``ros_env``). Timeouts only keep a
 broken run from hanging; nothing asserts on wall-clock time.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,7 +30,9 @@ class Proc:
         self.name = name
         self.log = Path(log_dir) / f'{name}.log'
         self._fh = open(self.log, 'w')
-        self.popen = subprocess.Popen(argv, env=env, stdout=self._fh, stderr=subprocess.STDOUT, cwd=str(log_dir))
+        self.popen = subprocess.Popen(
+            argv, env=env, stdout=self._fh, stderr=subprocess.STDOUT, cwd=str(log_dir)
+        )
 
     def poll(self):
         return self.popen.poll()
@@ -59,9 +62,19 @@ class Proc:
         self._fh.close()
 
 
-def start_recorder(env, log_dir, output, params: dict | None = None, namespace: str = '', name: str = 'recorder',
-                   params_file=None) -> Proc:
-    """The recorder node as a process: ``python -m vtol_tracking.nodes.recorder --ros-args ...``."""
+def start_recorder(
+    env,
+    log_dir,
+    output,
+    params: dict | None = None,
+    namespace: str = '',
+    name: str = 'recorder',
+    params_file=None,
+) -> Proc:
+    """The recorder node as a process.
+
+    ``python -m vtol_tracking.nodes.recorder --ros-args ...``
+    """
     argv = [sys.executable, '-m', 'vtol_tracking.nodes.recorder', '--ros-args']
     if namespace:
         argv += ['-r', f'__ns:={namespace}']
@@ -81,12 +94,15 @@ def start_recorder(env, log_dir, output, params: dict | None = None, namespace: 
 
 
 def start_loadgen(env, log_dir, *args: str, name: str = 'loadgen') -> Proc:
-    return Proc(name, [sys.executable, '-m', 'vtol_tracking.bag.loadgen', *args], env, Path(log_dir))
+    return Proc(
+        name, [sys.executable, '-m', 'vtol_tracking.bag.loadgen', *args], env, Path(log_dir)
+    )
 
 
 def loadgen_topics(args) -> list:
     """The topics a loadgen argument list publishes (contract names)."""
     from vtol_tracking.bag.loadgen import TOPICS
+
     args = list(args)
     if '--topics' in args:
         v = args[args.index('--topics') + 1]
@@ -102,22 +118,32 @@ class HeldLoadgen:
         self.go = Path(log_dir) / f'go-{time.monotonic_ns()}'
         ns = ['--namespace', namespace] if namespace else []
         self.proc = start_loadgen(env, log_dir, *args, *ns, '--go-file', str(self.go))
-        self.want = [t if t.startswith('/') else f"{namespace.rstrip('/')}/{t}" for t in loadgen_topics(args)]
+        self.want = [
+            t if t.startswith('/') else f'{namespace.rstrip("/")}/{t}'
+            for t in loadgen_topics(args)
+        ]
 
     def release(self, watcher, recorder, timeout: float = 120.0) -> Proc:
         """Let it publish once the recorder has matched every one of its publishers
         (discovery is not symmetric: messages sent before that would be lost)."""
-        ok = watcher.spin_until(lambda: all(watcher.publishers().get(t, 0) >= 1 for t in self.want), timeout,
-                                [recorder, self.proc])
+        ok = watcher.spin_until(
+            lambda: all(watcher.publishers().get(t, 0) >= 1 for t in self.want),
+            timeout,
+            [recorder, self.proc],
+        )
         if not ok:
             self.proc.kill()
-            raise AssertionError(f'recorder never matched {self.want}: {watcher.publishers()}\n'
-                                 f'{recorder.text()[-3000:]}')
+            raise AssertionError(
+                f'recorder never matched {self.want}: {watcher.publishers()}\n'
+                f'{recorder.text()[-3000:]}'
+            )
         self.go.touch()
         return self.proc
 
 
-def start_matched_loadgen(env, log_dir, watcher, recorder, args, namespace: str = '', timeout: float = 120.0) -> Proc:
+def start_matched_loadgen(
+    env, log_dir, watcher, recorder, args, namespace: str = '', timeout: float = 120.0
+) -> Proc:
     """Start the load generator for a running recorder and release it once matched."""
     return HeldLoadgen(env, log_dir, args, namespace).release(watcher, recorder, timeout)
 
@@ -136,6 +162,7 @@ class StatusWatcher(PrivateNode):
 
     def __init__(self, namespace: str = ''):
         from diagnostic_msgs.msg import DiagnosticArray
+
         super().__init__('test_status_watcher')
         self.last: dict = {}
         topic = (namespace.rstrip('/') + '/recorder/status') if namespace else 'recorder/status'
@@ -156,7 +183,9 @@ class StatusWatcher(PrivateNode):
 
     def publishers(self) -> dict:
         """Publishers the recorder has matched, per topic."""
-        return {k.split(':', 1)[1]: int(v) for k, v in self.last.items() if k.startswith('publishers:')}
+        return {
+            k.split(':', 1)[1]: int(v) for k, v in self.last.items() if k.startswith('publishers:')
+        }
 
     def spin_until(self, predicate, timeout: float, procs=()) -> bool:
         end = time.monotonic() + timeout
@@ -169,14 +198,13 @@ class StatusWatcher(PrivateNode):
         return predicate()
 
 
-
 def plain(obj):
     """rosbags or rclpy message -> nested dict/list of Python scalars (for == comparisons)."""
     if isinstance(obj, (bool, int, str)) or obj is None:
         return obj
     if isinstance(obj, float):
         return obj
-    if isinstance(obj, bytes):        # rclpy 'byte' fields (DiagnosticStatus.level); rosbags: int
+    if isinstance(obj, bytes):  # rclpy 'byte' fields (DiagnosticStatus.level); rosbags: int
         return obj[0] if len(obj) == 1 else list(obj)
     if isinstance(obj, np.ndarray):
         return [plain(x) for x in obj.tolist()]
@@ -184,13 +212,17 @@ def plain(obj):
         return [plain(x) for x in obj]
     if isinstance(obj, (np.floating, np.integer)):
         return obj.item()
-    if hasattr(obj, '__dataclass_fields__'):            # rosbags message
+    if hasattr(obj, '__dataclass_fields__'):  # rosbags message
         import dataclasses
-        return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if not f.name.startswith('_') and not f.name.isupper()}  # constants are UPPER_CASE
-    if hasattr(obj, 'get_fields_and_field_types'):      # rclpy message
+
+        return {
+            f.name: plain(getattr(obj, f.name))
+            for f in dataclasses.fields(obj)
+            if not f.name.startswith('_') and not f.name.isupper()
+        }  # constants are UPPER_CASE
+    if hasattr(obj, 'get_fields_and_field_types'):  # rclpy message
         return {k: plain(getattr(obj, k)) for k in obj.get_fields_and_field_types()}
-    if hasattr(type(obj), '__slots__'):                 # mcap_ros2 (Foxglove's decoder) message
+    if hasattr(type(obj), '__slots__'):  # mcap_ros2 (Foxglove's decoder) message
         return {k: plain(getattr(obj, k)) for k in type(obj).__slots__}
     raise TypeError(f'cannot flatten {type(obj)}')
 
@@ -220,8 +252,14 @@ def dir_size(path) -> int:
 
 def run_cli(*args, env=None, cwd=None, timeout=120) -> subprocess.CompletedProcess:
     """``python -m vtol_tracking.bag.cli ...`` (the same register() the main CLI uses)."""
-    return subprocess.run([sys.executable, '-m', 'vtol_tracking.bag.cli', *args], capture_output=True, text=True,
-                          env=env or dict(os.environ), cwd=cwd, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, '-m', 'vtol_tracking.bag.cli', *args],
+        capture_output=True,
+        text=True,
+        env=env or dict(os.environ),
+        cwd=cwd,
+        timeout=timeout,
+    )
 
 
 def stop(proc: Proc, sig=signal.SIGINT, timeout: float = 30.0) -> int:

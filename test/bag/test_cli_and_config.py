@@ -1,4 +1,8 @@
-"""The CLI wiring (register) and the recorder's configuration: validated, errors say what to fix."""
+"""The CLI wiring (register) and the recorder's configuration.
+
+The configuration is validated, and its errors say what to fix.
+"""
+
 from __future__ import annotations
 
 import argparse
@@ -17,23 +21,32 @@ def test_register_adds_inspect_plot_and_bag_verbs():
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest='command')
     register(sub)
-    for argv in (['inspect', 'B'], ['plot', 'B', '-o', 'D'], ['bag', 'repair', 'B'], ['bag', 'info', 'B'],
-                 ['bag', 'record', '-o', 'D']):
+    for argv in (
+        ['inspect', 'B'],
+        ['plot', 'B', '-o', 'D'],
+        ['bag', 'repair', 'B'],
+        ['bag', 'info', 'B'],
+        ['bag', 'record', '-o', 'D'],
+    ):
         a = ap.parse_args(argv)
         assert callable(a.func), argv
     with pytest.raises(SystemExit):
-        ap.parse_args(['plot', 'B'])          # -o is required
+        ap.parse_args(['plot', 'B'])  # -o is required
 
 
 def test_main_cli_exposes_the_bag_commands():
-    p = subprocess.run([sys.executable, '-m', 'vtol_tracking.cli', 'bag', '--help'], capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, '-m', 'vtol_tracking.cli', 'bag', '--help'],
+        capture_output=True,
+        text=True,
+    )
     if p.returncode != 0 and 'No module named' in p.stderr:
         pytest.skip('vtol_tracking.cli is not runnable as a module')
     assert p.returncode == 0 and 'repair' in p.stdout
 
 
 def test_recorder_config_rejects_bad_values_with_the_fix_in_the_message():
-    with pytest.raises(ValueError, match="timestamp_source must be one of"):
+    with pytest.raises(ValueError, match='timestamp_source must be one of'):
         RecorderConfig(timestamp_source='wall')
     with pytest.raises(ValueError, match='profile must be one of'):
         parse_rates([], 'tiny')
@@ -54,15 +67,17 @@ def test_recorder_config_rejects_bad_values_with_the_fix_in_the_message():
 def test_rates_profiles_and_globs():
     rates = parse_rates(['reference/path=0', 'pose=250'], 'compact')
     cfg = RecorderConfig(rates=rates)
-    assert cfg.max_rate('pose', '/pose') == 250.0             # the entry overrides the profile
+    assert cfg.max_rate('pose', '/pose') == 250.0  # the entry overrides the profile
     assert cfg.max_rate('reference/pose', '/reference/pose') == 50.0
-    assert cfg.max_rate('reference/path', '/reference/path') == 0.0   # the entry beats the profile's glob
+    assert (
+        cfg.max_rate('reference/path', '/reference/path') == 0.0
+    )  # the entry beats the profile's glob
     assert cfg.max_rate('/clock') == 10.0
     assert cfg.max_rate('controller/status', '/controller/status') == 100.0
-    assert RecorderConfig().max_rate('pose') == 0.0          # full: unlimited
+    assert RecorderConfig().max_rate('pose') == 0.0  # full: unlimited
     assert TopicRequest.parse('imu').msgtype == 'sensor_msgs/msg/Imu'
     assert TopicRequest.parse('/uav1/cmd/wrench').msgtype == 'geometry_msgs/msg/WrenchStamped'
-    assert TopicRequest.parse('battery').msgtype is None      # type comes from the graph later
+    assert TopicRequest.parse('battery').msgtype is None  # type comes from the graph later
 
 
 def test_default_output_is_bags_scenario_utc_time(tmp_path, monkeypatch):
@@ -76,16 +91,31 @@ def test_default_output_is_bags_scenario_utc_time(tmp_path, monkeypatch):
 
 
 def test_command_builds_a_recorder_process_line():
-    argv = command(output='bags/x', scenario='paper', profile='compact', use_sim_time=True, namespace='/uav1')
+    argv = command(
+        output='bags/x', scenario='paper', profile='compact', use_sim_time=True, namespace='/uav1'
+    )
     assert argv[:3] == [sys.executable, '-m', 'vtol_tracking.nodes.recorder']
     assert argv[3:6] == ['--ros-args', '-r', '__ns:=/uav1']
     assert 'output:=bags/x' in argv and 'profile:=compact' in argv and 'use_sim_time:=true' in argv
 
 
 def test_recorder_process_exits_2_on_a_bad_parameter(ros_env, tmp_path):
-    p = subprocess.run([sys.executable, '-m', 'vtol_tracking.nodes.recorder', '--ros-args', '-p',
-                        f'output:={tmp_path}/b', '-p', 'timestamp_source:=wall'],
-                       env=ros_env, capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'vtol_tracking.nodes.recorder',
+            '--ros-args',
+            '-p',
+            f'output:={tmp_path}/b',
+            '-p',
+            'timestamp_source:=wall',
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
     assert 'timestamp_source must be one of' in p.stderr
     assert not (tmp_path / 'b').exists()

@@ -1,5 +1,6 @@
 """inspect's metrics on bags whose answers are known: a synthetic run, an offline paper run
 written as a bag (must agree with the offline summary), and a plain pose + reference bag."""
+
 from __future__ import annotations
 
 import json
@@ -26,6 +27,7 @@ def paper_trace():
     from vtol_tracking.config import load_scenario
     from vtol_tracking.core.simulate import simulate
     from .helpers import REPO
+
     scen = load_scenario(REPO / 'config' / 'paper.yaml')
     return simulate(scen, duration=40.0, control_rate=500.0, plant_rate=1000.0)
 
@@ -37,42 +39,64 @@ def test_metrics_of_a_synthetic_run_are_the_known_ones(synthetic):
     keep = np.ones(synth.N, dtype=bool)
     keep[list(synth.GAP)] = False
     t, en = s['t'][keep], np.linalg.norm(s['e'][keep], axis=1)
-    assert M['t0_s'] == synth.T0_NS / 1e9                      # wall-clock bag: from the first pose
+    assert M['t0_s'] == synth.T0_NS / 1e9  # wall-clock bag: from the first pose
     assert M['settle_time_s'] == pytest.approx(2.31, abs=1e-9)  # 0.5 e^-t < 0.05 from t = ln 10 on
     after = t >= 2.31
     assert M['initial_e_m'] == pytest.approx(0.5, rel=1e-12)
     assert M['final_e_m'] == pytest.approx(en[-1], rel=1e-9)
     assert M['rms_e_after_settle_m'] == pytest.approx(np.sqrt(np.mean(en[after] ** 2)), rel=1e-9)
     assert M['max_e_after_settle_m'] == pytest.approx(en[after].max(), rel=1e-9)
-    assert M['final_ev_mps'] == pytest.approx(en[-1] / synth.TAU, rel=1e-6)     # v~ = de/dt = -e / tau
+    assert M['final_ev_mps'] == pytest.approx(
+        en[-1] / synth.TAU, rel=1e-6
+    )  # v~ = de/dt = -e / tau
     assert M['final_vhat_err_mps'] == pytest.approx(0.01, rel=1e-9)
     assert M['final_qe'] == pytest.approx(math.sin(s['alpha'][-1] / 2), rel=1e-6)
     assert M['max_qe_after_settle'] == pytest.approx(math.sin(0.1 * math.exp(-2.31)), rel=1e-6)
-    assert M['thrust_min_N'] == pytest.approx(s['thrust'][keep].min()) and M['peak_thrust_N'] <= 31.0
-    assert M['peak_torque_Nm'] == pytest.approx(np.linalg.norm(s['tau'][keep], axis=1).max(), rel=1e-12)
+    assert (
+        M['thrust_min_N'] == pytest.approx(s['thrust'][keep].min()) and M['peak_thrust_N'] <= 31.0
+    )
+    assert M['peak_torque_Nm'] == pytest.approx(
+        np.linalg.norm(s['tau'][keep], axis=1).max(), rel=1e-12
+    )
     sent = keep.copy()
     sent[synth.MISSING] = False
-    assert M['saturated_steps'] == int(np.count_nonzero(s['thrust'][sent] >= 30.9)) and M['saturation_source'] == 'limits'
-    assert M['pose_gaps_over_2x_median'] == 1 and M['pose_largest_gap_s'] == pytest.approx(0.06, abs=1e-9)
+    assert (
+        M['saturated_steps'] == int(np.count_nonzero(s['thrust'][sent] >= 30.9))
+        and M['saturation_source'] == 'limits'
+    )
+    assert M['pose_gaps_over_2x_median'] == 1 and M['pose_largest_gap_s'] == pytest.approx(
+        0.06, abs=1e-9
+    )
     assert M['commands_missing'] == 1 and M['commands_late'] == 1
     assert M['command_latency_median_s'] == pytest.approx(synth.LATENCY_S, abs=1e-9)
     assert M['command_latency_max_s'] == pytest.approx(synth.LATE_S, abs=1e-9)
     assert A == {}
     rows = {r['name']: r for r in out['topics']}
-    assert rows['/pose']['count'] == synth.N - len(synth.GAP) and rows['/pose']['gaps_over_2x_median'] == 1
+    assert (
+        rows['/pose']['count'] == synth.N - len(synth.GAP)
+        and rows['/pose']['gaps_over_2x_median'] == 1
+    )
     assert rows['/reference/pose']['rate_hz'] == pytest.approx(100.0)
 
 
 def test_a_plain_pose_and_reference_bag_gives_what_it_can_and_says_why_not_the_rest(tmp_path):
     from .test_read import jazzy_like_bag
+
     bag = jazzy_like_bag(tmp_path / 'other', n=300)
     names = TopicNames(pose='/mocap/uav/pose', reference_pose='/planner/setpoint')
     out = summarize(bag, InspectOptions(names=names))
     M, A = out['metrics'], out['absent']
     assert M['initial_e_m'] == pytest.approx(0.5)
-    assert M['settle_time_s'] == pytest.approx(2.32, abs=1e-9)   # 0.5 e^-t on a 20 ms grid
-    for k in ('final_ev_mps', 'final_vhat_err_mps', 'final_qe', 'peak_thrust_N', 'saturated_steps',
-              'commands_missing', 'command_latency_median_s'):
+    assert M['settle_time_s'] == pytest.approx(2.32, abs=1e-9)  # 0.5 e^-t on a 20 ms grid
+    for k in (
+        'final_ev_mps',
+        'final_vhat_err_mps',
+        'final_qe',
+        'peak_thrust_N',
+        'saturated_steps',
+        'commands_missing',
+        'command_latency_median_s',
+    ):
         assert M[k] is None and A[k], k
     assert 'ground_truth/odom' in A['final_ev_mps'] and 'cmd/wrench' in A['peak_thrust_N']
     assert out['signals']['pose'] == '/mocap/uav/pose' and out['signals']['odom'] is None
@@ -81,6 +105,7 @@ def test_a_plain_pose_and_reference_bag_gives_what_it_can_and_says_why_not_the_r
 def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(tmp_path, paper_trace):
     from vtol_tracking.bag.trace import write_trace_bag
     from vtol_tracking.core.simulate import summarize as offline
+
     off = offline(paper_trace)
     bag = write_trace_bag(paper_trace, tmp_path / 'paper')
     M = summarize(bag)['metrics']
@@ -90,19 +115,22 @@ def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(tmp_pat
     for k in ('final_qe', 'final_vhat_err_mps'):
         assert M[k] == pytest.approx(off[k], rel=1e-6, abs=1e-12), k
     assert M['saturated_steps'] == off['saturated_steps']
-    assert M['initial_e_m'] == pytest.approx(math.sqrt(2.161 ** 2 + 1.755 ** 2 + 1), abs=2e-3)   # paper: e(0)
+    assert M['initial_e_m'] == pytest.approx(
+        math.sqrt(2.161**2 + 1.755**2 + 1), abs=2e-3
+    )  # paper: e(0)
 
 
 def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace):
-    """Every contract topic at 500 Hz for 40 s, rate-limited like the recorder's compact profile."""
+    """Every contract topic at 500 Hz for 40 s, rate-limited as by the compact profile."""
     from vtol_tracking.bag.trace import write_trace_bag
+
     full = write_trace_bag(paper_trace, tmp_path / 'full')
     compact = write_trace_bag(paper_trace, tmp_path / 'compact', profile='compact')
     assert dir_size(compact) <= 5e6 < dir_size(full)
     a, b = summarize(full)['metrics'], summarize(compact)['metrics']
-    assert b['settle_time_s'] == pytest.approx(a['settle_time_s'], abs=0.01)     # one 100 Hz sample
+    assert b['settle_time_s'] == pytest.approx(a['settle_time_s'], abs=0.01)  # one 100 Hz sample
     assert b['final_e_m'] == pytest.approx(a['final_e_m'], rel=1e-9)
-    assert b['commands_missing'] == 0                          # pose and wrench kept the same stamps
+    assert b['commands_missing'] == 0  # pose and wrench kept the same stamps
 
 
 def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp_path):
@@ -110,8 +138,13 @@ def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp
     p = run_cli('inspect', str(bag), '--json', '--tol', '0.01', '--reference-twist-topic', '/nope')
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
-    assert out['metrics']['settle_time_s'] == pytest.approx(3.92, abs=1e-9)     # 0.5 e^-t < 0.01: t > ln 50
-    assert out['metrics']['final_ev_mps'] is None and 'reference/twist' in out['absent']['final_ev_mps']
+    assert out['metrics']['settle_time_s'] == pytest.approx(
+        3.92, abs=1e-9
+    )  # 0.5 e^-t < 0.01: t > ln 50
+    assert (
+        out['metrics']['final_ev_mps'] is None
+        and 'reference/twist' in out['absent']['final_ev_mps']
+    )
     p = run_cli('inspect', str(bag))
     assert p.returncode == 0 and 'settle    : |e| < 0.05 m for good after 2.31 s' in p.stdout
     p = run_cli('inspect', str(tmp_path / 'missing'))

@@ -1,5 +1,6 @@
 """The reader opens bags it did not write: a Jazzy-style bag written with the mcap library
 (as rosbag2's MCAP plugin lays it out), custom types known only from the bag, bare .mcap files."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -53,7 +54,7 @@ int32 sec
 uint32 nanosec
 """
 
-BATTERY_DEF = "# not in any typestore\nfloat32 voltage\nfloat32 current\nstring cell_id\n"
+BATTERY_DEF = '# not in any typestore\nfloat32 voltage\nfloat32 current\nstring cell_id\n'
 
 QOS = """- history: keep_last
   depth: 10
@@ -77,6 +78,7 @@ def jazzy_like_bag(path, n=50, t0_ns=1_700_000_000 * 10**9):
     CRCs, no compression, ros2msg schemas with comments, channel metadata with QoS and type
     hash, publish time != log time, ros_distro jazzy."""
     from mcap.writer import CompressionType, Writer
+
     ts = jazzy_typestore()
     T = ts.types
     path.mkdir()
@@ -87,9 +89,15 @@ def jazzy_like_bag(path, n=50, t0_ns=1_700_000_000 * 10**9):
         s_pose = w.register_schema('geometry_msgs/msg/PoseStamped', 'ros2msg', POSE_DEF.encode())
         s_bat = w.register_schema('my_msgs/msg/Battery', 'ros2msg', BATTERY_DEF.encode())
         h = ts.hash_rihs01('geometry_msgs/msg/PoseStamped')
-        c_pose = w.register_channel('/mocap/uav/pose', 'cdr', s_pose, {'offered_qos_profiles': QOS, 'topic_type_hash': h})
-        c_ref = w.register_channel('/planner/setpoint', 'cdr', s_pose, {'offered_qos_profiles': QOS, 'topic_type_hash': h})
-        c_bat = w.register_channel('/battery', 'cdr', s_bat, {'offered_qos_profiles': QOS, 'topic_type_hash': ''})
+        c_pose = w.register_channel(
+            '/mocap/uav/pose', 'cdr', s_pose, {'offered_qos_profiles': QOS, 'topic_type_hash': h}
+        )
+        c_ref = w.register_channel(
+            '/planner/setpoint', 'cdr', s_pose, {'offered_qos_profiles': QOS, 'topic_type_hash': h}
+        )
+        c_bat = w.register_channel(
+            '/battery', 'cdr', s_bat, {'offered_qos_profiles': QOS, 'topic_type_hash': ''}
+        )
         for k in range(n):
             st = t0_ns + k * 20_000_000
             sec, ns = divmod(st, 10**9)
@@ -99,20 +107,36 @@ def jazzy_like_bag(path, n=50, t0_ns=1_700_000_000 * 10**9):
             for ch, p in ((c_pose, (ref[0] + err, ref[1], ref[2])), (c_ref, ref)):
                 msg = T['geometry_msgs/msg/PoseStamped'](
                     T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](sec, ns), 'map'),
-                    T['geometry_msgs/msg/Pose'](T['geometry_msgs/msg/Point'](*map(float, p)),
-                                                T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0)))
-                w.add_message(ch, st + 300_000, bytes(ts.serialize_cdr(msg, 'geometry_msgs/msg/PoseStamped')),
-                              publish_time=st + 100_000, sequence=k)
-            # Battery: float32, float32, string (CDR LE) - hand-serialized, the type is unknown to rosbags
+                    T['geometry_msgs/msg/Pose'](
+                        T['geometry_msgs/msg/Point'](*map(float, p)),
+                        T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0),
+                    ),
+                )
+                w.add_message(
+                    ch,
+                    st + 300_000,
+                    bytes(ts.serialize_cdr(msg, 'geometry_msgs/msg/PoseStamped')),
+                    publish_time=st + 100_000,
+                    sequence=k,
+                )
+            # Battery: float32, float32, string (CDR LE) - hand-serialized, as the type is
+            # unknown to rosbags
             import struct
+
             cell = b'c1\x00'
-            w.add_message(c_bat, st + 300_000, b'\x00\x01\x00\x00' + struct.pack('<ffI', 12.0 - 0.01 * k, 3.5, len(cell)) + cell,
-                          publish_time=st, sequence=k)
+            w.add_message(
+                c_bat,
+                st + 300_000,
+                b'\x00\x01\x00\x00' + struct.pack('<ffI', 12.0 - 0.01 * k, 3.5, len(cell)) + cell,
+                publish_time=st,
+                sequence=k,
+            )
         w.add_metadata('rosbag2', {'serialized_metadata': 'version: 9\n'})
         w.finish()
     dur = (n - 1) * 20_000_000
     start = t0_ns + 300_000
-    topics = ''.join(f"""  - topic_metadata:
+    topics = ''.join(
+        f"""  - topic_metadata:
       name: {name}
       type: {typ}
       serialization_format: cdr
@@ -120,9 +144,13 @@ def jazzy_like_bag(path, n=50, t0_ns=1_700_000_000 * 10**9):
 {chr(10).join('        ' + line for line in QOS.splitlines())}
       type_description_hash: {hh}
     message_count: {n}
-""" for name, typ, hh in (('/mocap/uav/pose', 'geometry_msgs/msg/PoseStamped', h),
-                          ('/planner/setpoint', 'geometry_msgs/msg/PoseStamped', h),
-                          ('/battery', 'my_msgs/msg/Battery', '""')))
+"""
+        for name, typ, hh in (
+            ('/mocap/uav/pose', 'geometry_msgs/msg/PoseStamped', h),
+            ('/planner/setpoint', 'geometry_msgs/msg/PoseStamped', h),
+            ('/battery', 'my_msgs/msg/Battery', '""'),
+        )
+    )
     (path / 'metadata.yaml').write_text(f"""rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
@@ -155,7 +183,7 @@ def test_reads_a_bag_laid_out_like_ros2_bag_record_mcap(tmp_path):
     pose = d.series['/mocap/uav/pose']
     assert pose['position'].shape == (50, 3) and pose['orientation'].shape == (50, 4)
     assert set(np.diff(pose.t_ns)) == {20_000_000}
-    assert set(pose.t_log_ns - pose.t_ns) == {300_000}           # log time is the receive time
+    assert set(pose.t_log_ns - pose.t_ns) == {300_000}  # log time is the receive time
     assert np.allclose(pose['orientation'][:, 3], 1.0)
 
 

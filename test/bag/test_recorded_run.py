@@ -1,4 +1,5 @@
 """`inspect` on a paper run recorded from the ROS nodes agrees with the offline simulation."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -8,7 +9,7 @@ import pytest
 
 from vtol_tracking.bag.inspect import summarize
 from vtol_tracking.config import load_scenario
-from vtol_tracking.core.metrics import norms, settle_time
+from vtol_tracking.core.metrics import settle_time
 from vtol_tracking.core.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[2]
@@ -19,8 +20,12 @@ PAPER = REPO / 'config' / 'paper.yaml'
 def recorded(tmp_path_factory):
     bag = tmp_path_factory.mktemp('run') / 'paper'
     exe = Path(sys.executable).parent / 'vtol-tracking'
-    p = subprocess.run([str(exe), 'sim', '--config', str(PAPER), '--duration', '10', '--record', str(bag)],
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [str(exe), 'sim', '--config', str(PAPER), '--duration', '10', '--record', str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     assert f'bag       : {bag}' in p.stdout and 'figures' in p.stdout
     return bag, p.stdout + p.stderr
@@ -30,17 +35,23 @@ def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
     """Every signal inspect computes, at every stamp the bag holds, equals the offline run of the
     same config; and so do the summary metrics that do not depend on which samples were kept."""
     from vtol_tracking.bag.inspect import load, tracking_series
+
     bag, _ = recorded
     m = summarize(bag, tol_m=0.5)['metrics']
     off = simulate(load_scenario(PAPER), duration=10.0, control_rate=500.0)
     assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 0.5), abs=0.05)
     assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
     s = tracking_series(*load(bag))
-    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps (error ~ a dt^2/8),
+    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps
+    # (error ~ a dt^2/8),
     # and q~ interpolates the pose where a best-effort pose sample was dropped;
     # v_hat needs p_dot_d, which the controller estimates from two reference samples: skip t = 0
-    for key, ref, t_from, atol in (('e', off.e, 0.0, 1e-4), ('ev', off.ev, 0.0, 1e-4), ('qe', off.qe, 0.0, 1e-4),
-                                   ('vhat', off.vhat, 0.01, 1e-4)):  # p_dot_d estimated from samples
+    for key, ref, t_from, atol in (
+        ('e', off.e, 0.0, 1e-4),
+        ('ev', off.ev, 0.0, 1e-4),
+        ('qe', off.qe, 0.0, 1e-4),
+        ('vhat', off.vhat, 0.01, 1e-4),
+    ):  # p_dot_d estimated from samples
         ok = np.all(np.isfinite(s[key]), axis=1) & (s['t'] >= t_from)
         assert ok.sum() > 500, f'{key}: only {ok.sum()} samples in the bag'
         idx = [off.at(t) for t in s['t'][ok]]
@@ -59,11 +70,19 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
     (the tail of a reliable stream can arrive seconds late after a lost datagram)."""
     from vtol_tracking.bag.contract import is_stream
     from vtol_tracking.bag.read import read_bag
+
     bag, out = recorded
     d = read_bag(bag)
     streams = {k: s for k, s in d.series.items() if is_stream(k)}
-    assert {'/pose', '/imu', '/cmd/wrench', '/controller/position_error', '/ground_truth/odom',
-            '/reference/snap', '/clock'} <= set(streams)
+    assert {
+        '/pose',
+        '/imu',
+        '/cmd/wrench',
+        '/controller/position_error',
+        '/ground_truth/odom',
+        '/reference/snap',
+        '/clock',
+    } <= set(streams)
     ends = {k: float(s.t[-1]) for k, s in streams.items()}
     assert all(t == pytest.approx(10.0, abs=1e-9) for t in ends.values()), ends
     assert 'never got the end' not in out

@@ -1,4 +1,5 @@
 """bag repair on files cut the ways a crash cuts them (written in-process, no ROS)."""
+
 from __future__ import annotations
 
 import os
@@ -12,11 +13,18 @@ from vtol_tracking.bag.write import BagWriter, WriterOptions, jazzy_typestore, m
 
 def _pose(ts, k):
     T = ts.types
-    return bytes(ts.serialize_cdr(T['geometry_msgs/msg/PoseStamped'](
-        T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](k, 0), 'world'),
-        T['geometry_msgs/msg/Pose'](T['geometry_msgs/msg/Point'](k * 0.5, 1.0, 2.0),
-                                    T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0))),
-        'geometry_msgs/msg/PoseStamped'))
+    return bytes(
+        ts.serialize_cdr(
+            T['geometry_msgs/msg/PoseStamped'](
+                T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](k, 0), 'world'),
+                T['geometry_msgs/msg/Pose'](
+                    T['geometry_msgs/msg/Point'](k * 0.5, 1.0, 2.0),
+                    T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0),
+                ),
+            ),
+            'geometry_msgs/msg/PoseStamped',
+        )
+    )
 
 
 def crashed_bag(path, n, compression='none', chunk_size=2048, close=False):
@@ -40,24 +48,29 @@ def test_unfinalized_bag_is_refused_with_a_hint_then_repaired(tmp_path):
     rep = repair(tmp_path / 'b')
     assert rep.changed and not rep.was_finalized and rep.lost_bytes == 0
     s = read_bag(tmp_path / 'b').series['/pose']
-    assert len(s) == rep.messages and 0 < rep.messages < 100    # the pending chunk never reached the file
+    assert (
+        len(s) == rep.messages and 0 < rep.messages < 100
+    )  # the pending chunk never reached the file
     assert list(s.t) == [float(k) for k in range(rep.messages)]
     assert f.exists() and (tmp_path / 'b' / 'metadata.yaml').exists()
     assert 'pending chunk' in rep.text()
 
 
-@pytest.mark.parametrize('compression, chunk_size, n', [
-    ('none', 8192, 200),
-    # zstd decodes whole 128 KiB blocks only: a torn chunk gives back its complete blocks
-    ('zstd', 768 * 1024, 16000),
-])
+@pytest.mark.parametrize(
+    'compression, chunk_size, n',
+    [
+        ('none', 8192, 200),
+        # zstd decodes whole 128 KiB blocks only: a torn chunk gives back its complete blocks
+        ('zstd', 768 * 1024, 16000),
+    ],
+)
 def test_torn_last_chunk_is_salvaged_as_far_as_it_goes(tmp_path, compression, chunk_size, n):
     f = crashed_bag(tmp_path / 'b', n, compression=compression, chunk_size=chunk_size)
     before = scan(f)
     data = f.read_bytes()
-    off, last = 8, None          # walk the records to the last chunk
+    off, last = 8, None  # walk the records to the last chunk
     while off < len(data):
-        ln = int.from_bytes(data[off + 1:off + 9], 'little')
+        ln = int.from_bytes(data[off + 1 : off + 9], 'little')
         if data[off] == 0x06:
             last = (off, ln)
         off += 9 + ln
@@ -72,7 +85,7 @@ def test_torn_last_chunk_is_salvaged_as_far_as_it_goes(tmp_path, compression, ch
     assert (tmp_path / 'b' / 'b.mcap.orig').exists()
     s = read_bag(tmp_path / 'b').series['/pose']
     assert len(s) == len(r.messages)
-    assert list(s.t) == [float(k) for k in range(len(s))]       # a clean prefix, nothing garbled
+    assert list(s.t) == [float(k) for k in range(len(s))]  # a clean prefix, nothing garbled
     assert 'trailing bytes cut' in rep.text()
 
 

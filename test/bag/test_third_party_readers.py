@@ -1,6 +1,7 @@
 """Bags decode with a second, independent reader: Foxglove's mcap-ros2-support, which parses the
 message definitions embedded in the MCAP file (no ROS install, no rosbags typestore), as
 Foxglove and other MCAP tools do. Every field must equal what rosbags reads."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,18 +20,24 @@ SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample'
 
 def _decoded_by_foxglove(mcap_file: Path) -> list:
     from mcap.reader import make_reader
+
     with open(mcap_file, 'rb') as f:
         reader = make_reader(f, decoder_factories=[mcap_ros2.DecoderFactory()], validate_crcs=True)
-        return [(ch.topic, msg.log_time, schema.name, plain(dec))
-                for schema, ch, msg, dec in reader.iter_decoded_messages(log_time_order=False)]
+        return [
+            (ch.topic, msg.log_time, schema.name, plain(dec))
+            for schema, ch, msg, dec in reader.iter_decoded_messages(log_time_order=False)
+        ]
 
 
 def _decoded_by_rosbags(bag: Path) -> list:
     from rosbags.rosbag2 import Reader
+
     ts = jazzy_typestore()
     with Reader(bag) as r:
-        return [(c.topic, t, c.msgtype, plain(ts.deserialize_cdr(raw, c.msgtype)))
-                for c, t, raw in r.messages()]
+        return [
+            (c.topic, t, c.msgtype, plain(ts.deserialize_cdr(raw, c.msgtype)))
+            for c, t, raw in r.messages()
+        ]
 
 
 def _compare(bag: Path) -> set:
@@ -48,6 +55,7 @@ def _compare(bag: Path) -> set:
 def test_every_contract_type_decodes_identically_from_the_embedded_definitions(tmp_path):
     write(tmp_path / 'b', WriterOptions(chunk_size=4096))
     from vtol_tracking.bag import contract
+
     _topics, types = _compare(tmp_path / 'b')
     assert types == {s.msgtype for s in contract.CONTRACT}
 

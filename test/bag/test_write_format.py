@@ -1,4 +1,6 @@
-"""BagWriter (rosbags + the durable MCAP storage) writes what rosbag2 Jazzy and mcap readers expect."""
+"""BagWriter (rosbags + the durable MCAP storage) writes what rosbag2 Jazzy and mcap
+readers expect."""
+
 from __future__ import annotations
 
 import struct
@@ -8,7 +10,13 @@ import pytest
 import yaml
 
 from vtol_tracking.bag import contract
-from vtol_tracking.bag.write import BagWriteError, BagWriter, WriterOptions, jazzy_typestore, make_qos
+from vtol_tracking.bag.write import (
+    BagWriteError,
+    BagWriter,
+    WriterOptions,
+    jazzy_typestore,
+    make_qos,
+)
 
 
 def _messages(ts, n=40):
@@ -32,6 +40,7 @@ def _messages(ts, n=40):
         tau = np.c_[0.1 * t, 0 * t, -0.1 * t]
         vhat = v + 0.01
         saturated = np.zeros(n, dtype=bool)
+
     return list(trace_messages(T()))
 
 
@@ -43,7 +52,9 @@ def write(path, options=None, n=40):
         msgs = _messages(ts, n)
         for topic, log, _stamp, msg in msgs:
             if topic not in conns:
-                conns[topic] = w.add_topic('/' + topic.lstrip('/'), specs[topic].msgtype, [make_qos()])
+                conns[topic] = w.add_topic(
+                    '/' + topic.lstrip('/'), specs[topic].msgtype, [make_qos()]
+                )
             w.write(conns[topic], log, bytes(ts.serialize_cdr(msg, type(msg).__msgtype__)))
     return msgs
 
@@ -51,16 +62,21 @@ def write(path, options=None, n=40):
 @pytest.mark.parametrize('compression', ['zstd', 'none'])
 def test_rosbags_reads_back_every_message_unchanged(tmp_path, compression):
     from rosbags.rosbag2 import Reader
+
     ts = jazzy_typestore()
     msgs = write(tmp_path / 'b', WriterOptions(compression=compression, chunk_size=8192))
     with Reader(tmp_path / 'b') as r:
         got = [(c.topic, t, bytes(raw)) for c, t, raw in r.messages()]
-    want = [('/' + tp.lstrip('/'), log, bytes(ts.serialize_cdr(m, type(m).__msgtype__))) for tp, log, _s, m in msgs]
+    want = [
+        ('/' + tp.lstrip('/'), log, bytes(ts.serialize_cdr(m, type(m).__msgtype__)))
+        for tp, log, _s, m in msgs
+    ]
     assert sorted(got, key=lambda x: (x[1], x[0])) == sorted(want, key=lambda x: (x[1], x[0]))
 
 
 def test_definitions_hashes_and_qos_are_jazzy_typestore_ones(tmp_path):
     from rosbags.rosbag2 import Reader
+
     ts = jazzy_typestore()
     write(tmp_path / 'b')
     with Reader(tmp_path / 'b') as r:
@@ -69,38 +85,51 @@ def test_definitions_hashes_and_qos_are_jazzy_typestore_ones(tmp_path):
             assert c.msgdef.data == msgdef and c.msgdef.format.name == 'MSG'
             assert c.digest == ts.hash_rihs01(c.msgtype)
             assert c.ext.offered_qos_profiles == [make_qos()]
-    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information'
+    ]
     assert meta['version'] == 9 and meta['ros_distro'] == 'jazzy'
     q = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles'][0]
-    assert q['deadline'] == {'sec': 9223372036, 'nsec': 854775807}   # rmw's "infinite", as Jazzy writes it
+    assert q['deadline'] == {
+        'sec': 9223372036,
+        'nsec': 854775807,
+    }  # rmw's "infinite", as Jazzy writes it
 
 
 def test_mcap_statistics_match_metadata_and_every_crc_checks_out(tmp_path):
     from mcap.reader import make_reader
     from mcap.stream_reader import StreamReader
+
     write(tmp_path / 'b', WriterOptions(chunk_size=4096))
     f = tmp_path / 'b' / 'b.mcap'
-    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information'
+    ]
     with open(f, 'rb') as fh:
         rd = make_reader(fh, validate_crcs=True)
         s = rd.get_summary()
         assert sum(1 for _ in rd.iter_messages()) == meta['message_count']
     counts = {s.channels[c].topic: n for c, n in s.statistics.channel_message_counts.items()}
-    assert counts == {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    assert counts == {
+        t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']
+    }
     assert s.statistics.chunk_count > 3
     with open(f, 'rb') as fh:
         recs = list(StreamReader(fh, validate_crcs=True).records)
     assert recs[-1].__class__.__name__ == 'Footer'
     data = f.read_bytes()
-    _op, _len, summary_start, _sos, crc = struct.unpack('<BQQQI', data[-8 - 29:-8])
-    assert crc and crc == zlib.crc32(data[summary_start:len(data) - 8 - 4])
+    _op, _len, summary_start, _sos, crc = struct.unpack('<BQQQI', data[-8 - 29 : -8])
+    assert crc and crc == zlib.crc32(data[summary_start : len(data) - 8 - 4])
 
 
 def test_the_mcap_metadata_record_says_what_metadata_yaml_says(tmp_path):
     """rosbag2 embeds metadata.yaml in a 'rosbag2' Metadata record; ours names the Jazzy distro."""
     from mcap.reader import make_reader
+
     write(tmp_path / 'b')
-    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information'
+    ]
     with open(tmp_path / 'b' / 'b.mcap', 'rb') as fh:
         recs = {m.name: m.metadata for m in make_reader(fh, validate_crcs=True).iter_metadata()}
     embedded = yaml.safe_load(recs['rosbag2']['serialized_metadata'])
@@ -110,10 +139,11 @@ def test_the_mcap_metadata_record_says_what_metadata_yaml_says(tmp_path):
 
 def test_a_corrupted_chunk_fails_crc_validation(tmp_path):
     from mcap.stream_reader import CRCValidationError, StreamReader
+
     write(tmp_path / 'b', WriterOptions(compression='none', chunk_size=4096))
     f = tmp_path / 'b' / 'b.mcap'
     data = bytearray(f.read_bytes())
-    i = data.index(b'world', 2000)          # inside a message of some chunk
+    i = data.index(b'world', 2000)  # inside a message of some chunk
     data[i] ^= 0xFF
     f.write_bytes(bytes(data))
     with open(f, 'rb') as fh, pytest.raises(CRCValidationError):
@@ -123,6 +153,7 @@ def test_a_corrupted_chunk_fails_crc_validation(tmp_path):
 def test_schema_and_channel_records_are_flushed_before_any_message(tmp_path):
     """A bag cut right after add_topic still declares the topic (nothing waits in the chunk)."""
     from vtol_tracking.bag.repair import scan
+
     w = BagWriter(tmp_path / 'b')
     w.add_topic('/pose', 'geometry_msgs/msg/PoseStamped', [make_qos()])
     size = (tmp_path / 'b' / 'b.mcap').stat().st_size
@@ -135,7 +166,10 @@ def test_writer_refuses_existing_directories_and_unknown_types(tmp_path):
     (tmp_path / 'x').mkdir()
     with pytest.raises(BagWriteError, match='exists already'):
         BagWriter(tmp_path / 'x')
-    with BagWriter(tmp_path / 'y') as w, pytest.raises(BagWriteError, match='not in the ROS 2 Jazzy typestore'):
+    with (
+        BagWriter(tmp_path / 'y') as w,
+        pytest.raises(BagWriteError, match='not in the ROS 2 Jazzy typestore'),
+    ):
         w.add_topic('/a', 'my_msgs/msg/Thing')
     with pytest.raises(ValueError, match='compression'):
         WriterOptions(compression='lz4')

@@ -1,5 +1,6 @@
 """The paper's law: Lemma 1, derived quantities against numerical differentiation, the two
 forms against each other, and invariances."""
+
 import inspect
 import math
 
@@ -7,15 +8,28 @@ import numpy as np
 import pytest
 
 from vtol_tracking.core import frames, rotation as rot
-from vtol_tracking.core.controller import (ControllerState, ExtractionError, VelocityFreeController, Xi,
-                                           Xi_dot, extract_thrust_attitude, law_reference)
+from vtol_tracking.core.controller import (
+    ControllerState,
+    ExtractionError,
+    VelocityFreeController,
+    Xi,
+    Xi_dot,
+    extract_thrust_attitude,
+    law_reference,
+)
 from vtol_tracking.core.gains import Gains, Vehicle
 from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
 from vtol_tracking.core.trajectory import from_spec
 
 G, V = Gains(), Vehicle()
-PAPER_HELIX = {'type': 'helix', 'center': [0.0, 0.0, 0.0], 'radius': [10.0, -10.0], 'omega': [0.1, 0.1],
-               'phase': [2.0, 2.4], 'climb_rate': -1.0}
+PAPER_HELIX = {
+    'type': 'helix',
+    'center': [0.0, 0.0, 0.0],
+    'radius': [10.0, -10.0],
+    'omega': [0.1, 0.1],
+    'phase': [2.0, 2.4],
+    'climb_rate': -1.0,
+}
 
 
 def paper_ref(t, traj=from_spec(PAPER_HELIX)):
@@ -27,13 +41,13 @@ def rng():
     return np.random.default_rng(11)
 
 
-# --- Lemma 1 -----------------------------------------------------------------------------------------
+# --- Lemma 1 -------------------------------------------------------------------------------------
 def test_extracted_thrust_and_attitude_reproduce_F_through_eq5(rng):
     for _ in range(200):
         F = rng.normal(scale=8.0, size=3)
         T, Qd = extract_thrust_attitude(F, V.mass, V.gravity)
         assert T > 0 and abs(np.linalg.norm(Qd) - 1) < 1e-12 and Qd[2] == 0.0
-        F_back = V.gravity * rot.E3 - (T / V.mass) * rot.rotation(Qd).T @ rot.E3    # (5)
+        F_back = V.gravity * rot.E3 - (T / V.mass) * rot.rotation(Qd).T @ rot.E3  # (5)
         np.testing.assert_allclose(F_back, F, atol=1e-10)
 
 
@@ -48,20 +62,38 @@ def random_point(rng):
     t = float(rng.uniform(0, 30))
     Q = rot.normalize(rng.normal(size=4))
     ref = paper_ref(t)
-    ps = PlantState(tuple(ref.p + rng.normal(scale=2.0, size=3)), tuple(rng.normal(scale=1.0, size=3)),
-                    tuple(Q), tuple(rng.normal(scale=0.5, size=3)))
+    ps = PlantState(
+        tuple(ref.p + rng.normal(scale=2.0, size=3)),
+        tuple(rng.normal(scale=1.0, size=3)),
+        tuple(Q),
+        tuple(rng.normal(scale=0.5, size=3)),
+    )
     cs = ControllerState(*(rng.normal(scale=s, size=3) for s in (0.5, 0.5, 0.5, 1.0, 1.0)))
     return t, ps, cs
 
 
 def evaluate(t, ps, cs):
     ref = paper_ref(t)
-    return law_reference(G, V, cs, np.array(ps.p), np.array(ps.Q), np.array(ps.omega),
-                         ref.p, ref.v, ref.a, ref.j, ref.s)
+    return law_reference(
+        G,
+        V,
+        cs,
+        np.array(ps.p),
+        np.array(ps.Q),
+        np.array(ps.omega),
+        ref.p,
+        ref.v,
+        ref.a,
+        ref.j,
+        ref.s,
+    )
 
 
 def flow(t, ps, cs, eps):
-    """The closed-loop state moved by eps along its vector field (plant (1) + controller states)."""
+    """The closed-loop state moved by eps along its vector field.
+
+    The state is the plant's (1) and the controller's.
+    """
     out, x_dot = evaluate(t, ps, cs)
     plant = RigidBodyPlant(PlantParams(V.mass, V.inertia, V.gravity), ps)
     d = plant.derivative(out.thrust, out.tau)
@@ -82,7 +114,9 @@ def test_Xi_F_dot_equals_rate_of_finite_differenced_Q_d(rng):
         t, ps, cs = random_point(rng)
         d = evaluate(t, ps, cs)[0].diag
         Qd_dot = flow_derivative(t, ps, cs, lambda dg: dg.Q_d)
-        np.testing.assert_allclose(rot.rate_from_derivative(d.Q_d, Qd_dot), d.omega_d, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(
+            rot.rate_from_derivative(d.Q_d, Qd_dot), d.omega_d, rtol=1e-6, atol=1e-8
+        )
 
 
 def test_Xi_dot_matches_finite_difference_of_Xi(rng):
@@ -98,21 +132,29 @@ def test_Psi1_minus_Psi2_z_equals_finite_differenced_omega_d(rng):
     for _ in range(20):
         t, ps, cs = random_point(rng)
         d = evaluate(t, ps, cs)[0].diag
-        z = np.array(ps.v) - paper_ref(t).v - cs.theta_dot      # (15): z = v~ - theta_dot (truth)
-        np.testing.assert_allclose(d.Psi1 - d.Psi2 @ z, flow_derivative(t, ps, cs, lambda dg: dg.omega_d),
-                                   rtol=1e-5, atol=1e-7)
+        z = np.array(ps.v) - paper_ref(t).v - cs.theta_dot  # (15): z = v~ - theta_dot (truth)
+        np.testing.assert_allclose(
+            d.Psi1 - d.Psi2 @ z,
+            flow_derivative(t, ps, cs, lambda dg: dg.omega_d),
+            rtol=1e-5,
+            atol=1e-7,
+        )
 
 
 def test_beta_dot_equals_finite_differenced_beta(rng):
     for _ in range(20):
         t, ps, cs = random_point(rng)
         d = evaluate(t, ps, cs)[0].diag
-        np.testing.assert_allclose(d.beta_dot, flow_derivative(t, ps, cs, lambda dg: dg.beta),
-                                   rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(
+            d.beta_dot, flow_derivative(t, ps, cs, lambda dg: dg.beta), rtol=1e-5, atol=1e-7
+        )
 
 
 def test_observer_z_hat_error_obeys_eq29(rng):
-    """z~ = z_hat - z evolves as (29): -L_p z~ - L_v^2 xi~ + Gamma^T Omega (Phi = z_dot exactly)."""
+    """z~ = z_hat - z evolves as (29): -L_p z~ - L_v^2 xi~ + Gamma^T Omega.
+
+    Phi = z_dot exactly.
+    """
     for _ in range(10):
         t, ps, cs = random_point(rng)
         out, _ = evaluate(t, ps, cs)
@@ -120,14 +162,17 @@ def test_observer_z_hat_error_obeys_eq29(rng):
 
         def z_tilde(dg, t_, ps_, cs_):
             return dg.z_hat - (np.array(ps_.v) - paper_ref(t_).v - cs_.theta_dot)
+
         eps = 1e-6
         fp, fm = flow(t, ps, cs, eps), flow(t, ps, cs, -eps)
-        fd = (z_tilde(evaluate(*fp)[0].diag, *fp) - z_tilde(evaluate(*fm)[0].diag, *fm)) / (2 * eps)
+        fd = (z_tilde(evaluate(*fp)[0].diag, *fp) - z_tilde(evaluate(*fm)[0].diag, *fm)) / (
+            2 * eps
+        )
         xi = np.array(ps.p) - paper_ref(t).p - cs.theta
         xi_t = cs.xi_hat - xi
         R_Qt = rot.rotation(d.Q_tilde)
         Gamma = V.J @ R_Qt @ d.Psi2
-        rhs = -G.L_p * z_tilde(d, t, ps, cs) - G.L_v ** 2 * xi_t + Gamma.T @ d.Omega
+        rhs = -G.L_p * z_tilde(d, t, ps, cs) - G.L_v**2 * xi_t + Gamma.T @ d.Omega
         np.testing.assert_allclose(rhs, fd, rtol=1e-5, atol=1e-7)
 
 
@@ -156,20 +201,36 @@ def test_fast_form_diagnostics_equal_reference_form(rng):
     for _ in range(10):
         t, ps, cs = random_point(rng)
         ref = paper_ref(t)
-        slow = law_reference(G, V, cs, np.array(ps.p), np.array(ps.Q), np.array(ps.omega),
-                             ref.p, ref.v, ref.a, ref.j, ref.s)
+        slow = law_reference(
+            G,
+            V,
+            cs,
+            np.array(ps.p),
+            np.array(ps.Q),
+            np.array(ps.omega),
+            ref.p,
+            ref.v,
+            ref.a,
+            ref.j,
+            ref.s,
+        )
         from vtol_tracking.core import _fastlaw
-        fast = _fastlaw.law(G, V, cs.as_vector().tolist(), ps.p, ps.Q, ps.omega, ref.p, ref.v, ref.a, ref.j, ref.s)
+
+        fast = _fastlaw.law(
+            G, V, cs.as_vector().tolist(), ps.p, ps.Q, ps.omega, ref.p, ref.v, ref.a, ref.j, ref.s
+        )
         np.testing.assert_allclose(fast[1], slow[1], atol=1e-10)
         for name, a in slow[0].diag._asdict().items():
             np.testing.assert_allclose(getattr(fast[0].diag, name), a, atol=1e-10, err_msg=name)
 
 
-# --- invariances and interface --------------------------------------------------------------------
+# --- invariances and interface -------------------------------------------------------------------
 def test_commands_are_identical_for_Q_and_minus_Q(rng):
     base = closed_loop(True, n=1500)
     np.testing.assert_array_equal(closed_loop(True, n=1500, sign_flips=np.ones(1500, bool)), base)
-    np.testing.assert_array_equal(closed_loop(True, n=1500, sign_flips=rng.random(1500) < 0.5), base)
+    np.testing.assert_array_equal(
+        closed_loop(True, n=1500, sign_flips=rng.random(1500) < 0.5), base
+    )
 
 
 def test_controller_never_accepts_a_linear_velocity():
@@ -180,6 +241,7 @@ def test_controller_never_accepts_a_linear_velocity():
     ref = paper_ref(1.0)
     bogus = frames.reference_ros_to_paper(from_spec(PAPER_HELIX).sample(1.0))
     import dataclasses
+
     bogus = dataclasses.replace(bogus, v=np.array([1e3, -1e3, 1e3]))
     a = ctrl_a.step(1.0, [0, 0, 0], [0, 0, 0, 1], [0, 0, 0], ref)
     b = ctrl_b.step(1.0, [0, 0, 0], [0, 0, 0, 1], [0, 0, 0], bogus)
@@ -188,7 +250,9 @@ def test_controller_never_accepts_a_linear_velocity():
 
 def test_hover_at_the_reference_commands_weight_and_zero_torque():
     ctrl = VelocityFreeController(G, V)
-    hover = frames.reference_ros_to_paper(from_spec({'type': 'hover', 'position': [1.0, 2.0, 3.0]}).sample(0.0))
+    hover = frames.reference_ros_to_paper(
+        from_spec({'type': 'hover', 'position': [1.0, 2.0, 3.0]}).sample(0.0)
+    )
     out = ctrl.step(0.0, hover.p, [0, 0, 0, 1], [0, 0, 0], hover)
     assert out.thrust == pytest.approx(V.mass * V.gravity, rel=1e-12)
     np.testing.assert_allclose(out.tau, 0.0, atol=1e-12)
@@ -218,7 +282,7 @@ def test_invalid_attitude_is_rejected(Q):
         VelocityFreeController(G, V).step(0.0, [0, 0, 0], Q, [0, 0, 0], paper_ref(0.0))
 
 
-# --- the same derivatives along a sampled closed-loop run ------------------------------------------
+# --- the same derivatives along a sampled closed-loop run ----------------------------------------
 def closed_loop_derivative_errors(rate, duration=1.5):
     ctrl = VelocityFreeController(G, V)
     plant = RigidBodyPlant(PlantParams(), PlantState(p=(-2.0, 5.0, -1.0)))
@@ -229,7 +293,7 @@ def closed_loop_derivative_errors(rate, duration=1.5):
         ref = paper_ref(t)
         out = ctrl.step(t, s.p, s.Q, s.omega, ref)
         d = out.diag
-        z = np.array(s.v) - ref.v - d.theta_dot                      # truth, for the check only
+        z = np.array(s.v) - ref.v - d.theta_dot  # truth, for the check only
         W.append(d.omega_d)
         P.append(d.Psi1 - d.Psi2 @ z)
         B.append(d.beta)

@@ -1,4 +1,5 @@
 """The one conventions module: round trips, and the paper <-> REP-103 map as a symmetry."""
+
 import numpy as np
 import pytest
 
@@ -13,9 +14,13 @@ def rng():
 def hamilton_matrix(q_xyzw):
     """Body-to-world matrix of a Hamilton (x, y, z, w) quaternion (independent formula)."""
     x, y, z, w = q_xyzw
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def test_vector_and_quaternion_maps_round_trip(rng):
@@ -26,7 +31,9 @@ def test_vector_and_quaternion_maps_round_trip(rng):
     np.testing.assert_array_equal(frames.enu_to_ned(frames.ned_to_enu(v)), v)
     np.testing.assert_array_equal(frames.flu_to_frd(frames.frd_to_flu(v)), v)
     q = rot.normalize(rng.normal(size=4))
-    np.testing.assert_allclose(frames.quat_ned_frd_to_enu_flu(frames.quat_enu_flu_to_ned_frd(q)), q, atol=1e-12)
+    np.testing.assert_allclose(
+        frames.quat_ned_frd_to_enu_flu(frames.quat_enu_flu_to_ned_frd(q)), q, atol=1e-12
+    )
     np.testing.assert_array_equal(frames.wxyz_to_xyzw(frames.xyzw_to_wxyz(q)), q)
     assert frames.xyzw_to_wxyz([1, 2, 3, 4]).tolist() == [4, 1, 2, 3]
 
@@ -49,7 +56,9 @@ def test_ned_frd_quaternion_matches_matrix_composition(rng):
     for _ in range(10):
         q = rot.normalize(rng.normal(size=4))
         R = frames.ENU_TO_NED @ hamilton_matrix(q) @ frames.FLU_TO_FRD.T
-        np.testing.assert_allclose(hamilton_matrix(frames.quat_enu_flu_to_ned_frd(q)), R, atol=1e-12)
+        np.testing.assert_allclose(
+            hamilton_matrix(frames.quat_enu_flu_to_ned_frd(q)), R, atol=1e-12
+        )
 
 
 def test_ned_is_not_the_paper_frame():

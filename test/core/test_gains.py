@@ -1,14 +1,29 @@
 """Typed gains/vehicle validation and the three certificate checks."""
+
 import dataclasses
 
 import pytest
 
-from vtol_tracking.core.gains import (Gains, Vehicle, attitude_loop_rates, certificate, check_assumption1,
-                                      check_condition36, check_sampling, lambda_bound)
+from vtol_tracking.core.gains import (
+    Gains,
+    Vehicle,
+    attitude_loop_rates,
+    certificate,
+    check_assumption1,
+    check_condition36,
+    check_sampling,
+    lambda_bound,
+)
 from vtol_tracking.core.trajectory import from_spec
 
-PAPER_HELIX = {'type': 'helix', 'center': [0.0, 0.0, 0.0], 'radius': [10.0, -10.0], 'omega': [0.1, 0.1],
-               'phase': [2.0, 2.4], 'climb_rate': -1.0}
+PAPER_HELIX = {
+    'type': 'helix',
+    'center': [0.0, 0.0, 0.0],
+    'radius': [10.0, -10.0],
+    'omega': [0.1, 0.1],
+    'phase': [2.0, 2.4],
+    'climb_rate': -1.0,
+}
 
 
 def test_configs_are_frozen_and_validated_with_the_field_named():
@@ -25,7 +40,8 @@ def test_configs_are_frozen_and_validated_with_the_field_named():
 
 
 def test_table1_bound_lambda_matches_paper_notes():
-    # PAPER_NOTES 5: Lambda/m = g + delta_d + sqrt3 (k_theta1 + k_theta2) = 15.096 with delta_d = 0.1
+    # PAPER_NOTES 5: Lambda/m = g + delta_d + sqrt3 (k_theta1 + k_theta2) = 15.096
+    # with delta_d = 0.1
     assert lambda_bound(Gains(), Vehicle(), 0.1) / 3.0 == pytest.approx(15.096, abs=1e-3)
 
 
@@ -58,16 +74,23 @@ def test_sampling_check_flags_200hz_and_passes_500hz_for_table1():
 def test_sampling_rule_follows_the_fastest_time_constant():
     # halving the yaw inertia doubles its fastest rate: 500 Hz is then too slow
     fast_yaw = Vehicle(inertia=(0.13, 0.13, 0.02))
-    assert attitude_loop_rates(Gains(), fast_yaw).max() > 1.9 * attitude_loop_rates(Gains(), Vehicle()).max()
+    assert (
+        attitude_loop_rates(Gains(), fast_yaw).max()
+        > 1.9 * attitude_loop_rates(Gains(), Vehicle()).max()
+    )
     assert not check_sampling(Gains(), fast_yaw, 500.0).ok
     # softer angular gains let 200 Hz pass
     assert check_sampling(Gains(k_Omega=5.0), Vehicle(), 200.0).ok
 
 
 def test_certificate_text_names_every_check_and_verdict():
-    cert = certificate(Gains(), Vehicle(), from_spec(PAPER_HELIX), control_rate=200.0, horizon=50.0)
+    cert = certificate(
+        Gains(), Vehicle(), from_spec(PAPER_HELIX), control_rate=200.0, horizon=50.0
+    )
     txt = cert.text()
     assert not cert.ok and cert.warnings == ['sampling'] and cert.errors == []
     for needle in ('Assumption 1', 'Condition (36)', 'Sampled-data', '[WARN]', 'NOT valid'):
         assert needle in txt
-    assert certificate(Gains(), Vehicle(), from_spec(PAPER_HELIX), control_rate=500.0, horizon=50.0).ok
+    assert certificate(
+        Gains(), Vehicle(), from_spec(PAPER_HELIX), control_rate=500.0, horizon=50.0
+    ).ok

@@ -1,4 +1,5 @@
 """Rigid-body plant (1): closed-form physics and conservation laws under RK4."""
+
 import math
 
 import numpy as np
@@ -29,7 +30,9 @@ def test_free_fall_follows_half_g_t_squared_down_the_paper_z_axis():
 
 def test_torque_free_rotation_conserves_energy_and_angular_momentum_norm():
     P = PlantParams(inertia=(0.13, 0.2, 0.04))
-    plant = RigidBodyPlant(P, PlantState(omega=(1.0, 0.3, 2.0), Q=tuple(rot.normalize([0.1, 0.2, 0.3, 0.9]))))
+    plant = RigidBodyPlant(
+        P, PlantState(omega=(1.0, 0.3, 2.0), Q=tuple(rot.normalize([0.1, 0.2, 0.3, 0.9])))
+    )
     J = np.diag(P.inertia)
     w0 = np.array(plant.state.omega)
     E0, L0 = 0.5 * w0 @ J @ w0, np.linalg.norm(J @ w0)
@@ -53,7 +56,8 @@ def test_constant_body_rate_about_principal_axis_matches_closed_form_attitude():
 
 
 def test_thrust_tilted_body_accelerates_along_minus_body_z():
-    # pitch the body by +30 deg about y; thrust along -e3b pushes the vehicle toward world +x... check sign
+    # pitch the body by +30 deg about y; thrust along -e3b pushes the vehicle toward
+    # world +x... check sign
     Q = rot.from_axis_angle([0, 1, 0], math.radians(30))
     P = PlantParams()
     plant = RigidBodyPlant(P, PlantState(Q=tuple(Q)))

@@ -1,4 +1,5 @@
 """Quaternion algebra in the paper's convention: identities and kinematics."""
+
 import numpy as np
 import pytest
 
@@ -17,8 +18,9 @@ def rng():
 def test_rotation_of_product_is_reversed_product_of_rotations(rng):
     for _ in range(50):
         Q1, Q2 = random_quat(rng), random_quat(rng)
-        np.testing.assert_allclose(rot.rotation(rot.multiply(Q1, Q2)),
-                                   rot.rotation(Q2) @ rot.rotation(Q1), atol=1e-12)
+        np.testing.assert_allclose(
+            rot.rotation(rot.multiply(Q1, Q2)), rot.rotation(Q2) @ rot.rotation(Q1), atol=1e-12
+        )
 
 
 def test_inverse_gives_identity_and_transposed_rotation(rng):
@@ -41,7 +43,9 @@ def test_attitude_error_rotation_is_R_Q_times_R_Qd_transposed(rng):
     for _ in range(20):
         Q, Qd = random_quat(rng), random_quat(rng)
         Qt = rot.multiply(rot.inverse(Qd), Q)
-        np.testing.assert_allclose(rot.rotation(Qt), rot.rotation(Q) @ rot.rotation(Qd).T, atol=1e-12)
+        np.testing.assert_allclose(
+            rot.rotation(Qt), rot.rotation(Q) @ rot.rotation(Qd).T, atol=1e-12
+        )
 
 
 def test_kinematics_matches_finite_difference_of_integrated_attitude(rng):

@@ -1,4 +1,6 @@
-"""The paper's reproduction (Section 5, Table 1), the frame symmetry, and sampled global convergence."""
+"""The paper's reproduction (Section 5, Table 1), the frame symmetry, and sampled global
+convergence."""
+
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -44,14 +46,29 @@ def test_paper_thrust_stays_below_the_a_priori_bound_lambda(paper_trace):
 
 def test_paper_to_ros_map_is_an_exact_symmetry():
     ros = load_scenario(PAPER)
-    paper = Scenario(name='paper-frame', vehicle=ros.vehicle, plant=ros.plant, gains=ros.gains,
-                     trajectory={'type': 'helix', 'center': [0.0, 0.0, 0.0], 'radius': [10.0, 10.0],
-                                 'omega': [0.1, 0.1], 'phase': [2.0, 2.4], 'climb_rate': 1.0},
-                     initial=InitialState(position=(-2.0, 5.0, -1.0)))
+    paper = Scenario(
+        name='paper-frame',
+        vehicle=ros.vehicle,
+        plant=ros.plant,
+        gains=ros.gains,
+        trajectory={
+            'type': 'helix',
+            'center': [0.0, 0.0, 0.0],
+            'radius': [10.0, 10.0],
+            'omega': [0.1, 0.1],
+            'phase': [2.0, 2.4],
+            'climb_rate': 1.0,
+        },
+        initial=InitialState(position=(-2.0, 5.0, -1.0)),
+    )
     a = simulate(ros, duration=10.0, control_rate=500.0)
-    b = simulate(paper, duration=10.0, control_rate=500.0, input_frame='paper', output_frame='paper')
+    b = simulate(
+        paper, duration=10.0, control_rate=500.0, input_frame='paper', output_frame='paper'
+    )
     for key in ('e', 'ev', 'qe', 'tau', 'omega'):
-        np.testing.assert_allclose(norms(getattr(a, key)), norms(getattr(b, key)), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            norms(getattr(a, key)), norms(getattr(b, key)), rtol=1e-9, atol=1e-12
+        )
     np.testing.assert_allclose(a.thrust, b.thrust, rtol=1e-12)
     # and the trace of the paper-frame run, mapped to ROS, is the ROS run
     np.testing.assert_allclose(a.e, b.e * [1, -1, -1], atol=1e-9)
@@ -77,15 +94,34 @@ def test_csv_has_the_documented_columns(paper_trace, tmp_path):
     out = tmp_path / 'run.csv'
     paper_trace.to_csv(out)
     header = out.read_text().splitlines()[0].split(',')
-    for col in ('t', 'e_x', 'e_y', 'e_z', 'ev_x', 'ev_y', 'ev_z', 'qe_x', 'qe_y', 'qe_z', 'thrust',
-                'tau_x', 'tau_y', 'tau_z', 'vhat_x', 'vhat_y', 'vhat_z'):
+    for col in (
+        't',
+        'e_x',
+        'e_y',
+        'e_z',
+        'ev_x',
+        'ev_y',
+        'ev_z',
+        'qe_x',
+        'qe_y',
+        'qe_z',
+        'thrust',
+        'tau_x',
+        'tau_y',
+        'tau_z',
+        'vhat_x',
+        'vhat_y',
+        'vhat_z',
+    ):
         assert col in header
     data = np.loadtxt(out, delimiter=',', skiprows=1)
     assert data.shape == (len(paper_trace.t), len(header))
-    np.testing.assert_allclose(data[:, header.index('e_y')], paper_trace.e[:, 1], rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(
+        data[:, header.index('e_y')], paper_trace.e[:, 1], rtol=1e-8, atol=1e-9
+    )
 
 
-# --- global convergence, sampled ------------------------------------------------------------------
+# --- global convergence, sampled -----------------------------------------------------------------
 N_RUNS = 20
 
 
@@ -94,9 +130,11 @@ def random_initial_state(i: int) -> PlantState:
     positions up to 20 m off the reference start, velocities up to 5 m/s, rates up to ~1 rad/s."""
     rng = np.random.default_rng(1000 + i)
     if i % 4 == 0:
-        Q = rot.from_axis_angle(rng.normal(size=3) * [1, 1, 0] + [1e-9, 0, 0], math.pi)  # upside down
+        Q = rot.from_axis_angle(
+            rng.normal(size=3) * [1, 1, 0] + [1e-9, 0, 0], math.pi
+        )  # upside down
     elif i % 4 == 1:
-        Q = rot.from_axis_angle([0, 0, 1], math.pi)                                       # yaw flip
+        Q = rot.from_axis_angle([0, 0, 1], math.pi)  # yaw flip
     else:
         Q = rot.normalize(rng.normal(size=4))
     off = rng.normal(size=3)
@@ -119,9 +157,14 @@ def test_global_convergence_from_sampled_initial_conditions(record_property, cap
         results = list(pool.map(_run, range(N_RUNS)))
     converged = [r for r in results if r[2] < 1e-2 and r[3] < 1e-2 and r[4] == r[4]]
     with capsys.disabled():
-        print(f"\nglobal convergence: {len(converged)}/{N_RUNS} runs reach |e| < 1 cm within 60 s; settle times "
-              f"{min(r[4] for r in converged):.1f}-{max(r[4] for r in converged):.1f} s "
-              f"(initial |e| {min(r[1] for r in results):.1f}-{max(r[1] for r in results):.1f} m)")
+        print(
+            f'\nglobal convergence: {len(converged)}/{N_RUNS} runs reach |e| < 1 cm within 60 s; '
+            f'settle times '
+            f'{min(r[4] for r in converged):.1f}-{max(r[4] for r in converged):.1f} s '
+            f'(initial |e| {min(r[1] for r in results):.1f}-{max(r[1] for r in results):.1f} m)'
+        )
     record_property('converged', len(converged))
     assert len(converged) == N_RUNS, [r for r in results if r not in converged]
-    assert all(random_initial_state(i).Q[3] == pytest.approx(0.0, abs=1e-9) for i in range(0, N_RUNS, 4))
+    assert all(
+        random_initial_state(i).Q[3] == pytest.approx(0.0, abs=1e-9) for i in range(0, N_RUNS, 4)
+    )

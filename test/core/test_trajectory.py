@@ -1,4 +1,5 @@
 """Reference trajectories: closed-form derivatives, waypoint splines, spec validation."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -10,28 +11,65 @@ import numpy as np
 import pytest
 
 from vtol_tracking.core.trajectory import (
-    TRAJECTORY_TYPES, Reference, TrajectorySpecError, _snap_system, extrapolate, from_spec,
-    parameter_specs, velocity_from_samples)
+    TRAJECTORY_TYPES,
+    Reference,
+    TrajectorySpecError,
+    _snap_system,
+    extrapolate,
+    from_spec,
+    parameter_specs,
+    velocity_from_samples,
+)
 
 REPO = Path(__file__).resolve().parents[2]
-PAPER_HELIX = {'type': 'helix', 'center': [0, 0, 0], 'radius': [10, -10], 'omega': [0.1, 0.1],
-               'phase': [2.0, 2.4], 'climb_rate': -1}
+PAPER_HELIX = {
+    'type': 'helix',
+    'center': [0, 0, 0],
+    'radius': [10, -10],
+    'omega': [0.1, 0.1],
+    'phase': [2.0, 2.4],
+    'climb_rate': -1,
+}
 WP_POINTS = [0, 0, 1, 2, 0, 1.5, 2, 2, 1, -1, 1, 2, 0, 0, 1]
 WP_TIMES = [1.0, 4.0, 6.5, 10.0, 13.0]
 SPECS = {
     'helix_paper': PAPER_HELIX,
-    'helix_general': {'type': 'helix', 'center': [1, -2, 3], 'radius': [1.5, 0.7],
-                      'omega': [0.8, -1.3], 'phase': [0.3, -1.0], 'climb_rate': 0.4,
-                      'start_time': 2.5},
-    'circle': {'type': 'circle', 'center': [1, 2, 3], 'radius': 2.0, 'omega': 0.9, 'phase': 0.4,
-               'start_time': -1.0},
-    'figure_eight': {'type': 'figure_eight', 'center': [0, 1, 2], 'amplitude': [3, 2],
-                     'omega': 0.7},
+    'helix_general': {
+        'type': 'helix',
+        'center': [1, -2, 3],
+        'radius': [1.5, 0.7],
+        'omega': [0.8, -1.3],
+        'phase': [0.3, -1.0],
+        'climb_rate': 0.4,
+        'start_time': 2.5,
+    },
+    'circle': {
+        'type': 'circle',
+        'center': [1, 2, 3],
+        'radius': 2.0,
+        'omega': 0.9,
+        'phase': 0.4,
+        'start_time': -1.0,
+    },
+    'figure_eight': {
+        'type': 'figure_eight',
+        'center': [0, 1, 2],
+        'amplitude': [3, 2],
+        'omega': 0.7,
+    },
     'hover': {'type': 'hover', 'position': [1, 2, 3]},
-    'waypoints_snap': {'type': 'waypoints', 'points': WP_POINTS, 'times': WP_TIMES,
-                       'start_time': 0.5},
-    'waypoints_stop': {'type': 'waypoints', 'points': WP_POINTS, 'times': WP_TIMES,
-                       'continuity': 'stop'},
+    'waypoints_snap': {
+        'type': 'waypoints',
+        'points': WP_POINTS,
+        'times': WP_TIMES,
+        'start_time': 0.5,
+    },
+    'waypoints_stop': {
+        'type': 'waypoints',
+        'points': WP_POINTS,
+        'times': WP_TIMES,
+        'continuity': 'stop',
+    },
 }
 FIELDS = ('p', 'v', 'a', 'j', 's')
 
@@ -63,8 +101,13 @@ def test_each_derivative_matches_finite_difference_of_the_previous(name):
             f = [getattr(r, lo) for r in refs]
             fd = (f[0] - 8 * f[1] + 8 * f[2] - f[3]) / (12 * h)  # 4th-order central
             scale = 1.0 + np.abs(getattr(mid, lo)).max() + np.abs(getattr(mid, hi)).max()
-            np.testing.assert_allclose(getattr(mid, hi), fd, rtol=0, atol=1e-7 * scale,
-                                       err_msg=f'{name}: d{lo}/dt vs {hi} at t={t}')
+            np.testing.assert_allclose(
+                getattr(mid, hi),
+                fd,
+                rtol=0,
+                atol=1e-7 * scale,
+                err_msg=f'{name}: d{lo}/dt vs {hi} at t={t}',
+            )
 
 
 def test_helix_reproduces_the_paper_reference_in_ros_frame():
@@ -116,8 +159,9 @@ def test_circle_and_figure_eight_follow_their_closed_forms():
     f = from_spec(SPECS['figure_eight'])
     for t in np.linspace(0.0, 20.0, 9):
         th = 0.9 * (t + 1.0) + 0.4
-        np.testing.assert_allclose(c.sample(t).p, [1 + 2 * math.cos(th), 2 + 2 * math.sin(th), 3],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            c.sample(t).p, [1 + 2 * math.cos(th), 2 + 2 * math.sin(th), 3], atol=1e-12
+        )
         s, co = math.sin(0.7 * t), math.cos(0.7 * t)
         np.testing.assert_allclose(f.sample(t).p, [3 * s, 1 + 2 * s * co, 2], atol=1e-12)
 
@@ -148,8 +192,13 @@ def test_waypoints_are_c4_at_interior_knots(name):
         left, right = tr.sample(t - d), tr.sample(t + d)
         for f in FIELDS:
             scale = 1.0 + np.abs(dense[f]).max()
-            np.testing.assert_allclose(getattr(left, f), getattr(right, f), rtol=0,
-                                       atol=1e-6 * scale, err_msg=f'{f} jumps at t={t}')
+            np.testing.assert_allclose(
+                getattr(left, f),
+                getattr(right, f),
+                rtol=0,
+                atol=1e-6 * scale,
+                err_msg=f'{f} jumps at t={t}',
+            )
 
 
 def test_snap_waypoints_are_in_fact_c8_at_interior_knots():
@@ -158,8 +207,10 @@ def test_snap_waypoints_are_in_fact_c8_at_interior_knots():
     coef, h = tr._coef, tr._h  # coefficients of s^k, s in [-1, 1] per segment; durations
 
     def deriv(i, r, x):
-        return sum(math.perm(k, r) * coef[i, k] * x ** (k - r) for k in range(r, 10)) \
+        return (
+            sum(math.perm(k, r) * coef[i, k] * x ** (k - r) for k in range(r, 10))
             * (2.0 / h[i]) ** r
+        )
 
     for i in range(1, h.size):
         for r in range(9):
@@ -172,7 +223,7 @@ def _exact_snap_spline(points, times):
 
     Returns a function (t, r) -> r-th derivative (float, all axes) at a Fraction t.
     """
-    P = [[Fraction(x) for x in points[3 * i:3 * i + 3]] for i in range(len(times))]
+    P = [[Fraction(x) for x in points[3 * i : 3 * i + 3]] for i in range(len(times))]
     T = [Fraction(t) for t in times]
     h = [b - a for a, b in zip(T[:-1], T[1:])]
     m = len(h)
@@ -180,8 +231,9 @@ def _exact_snap_spline(points, times):
     rows = []  # (dict col -> coeff, rhs per axis)
 
     def d_at(i, r, u):  # r-th tau-derivative of segment i at u: coefficients on its unknowns
-        return {10 * i + k: Fraction(math.perm(k, r)) * u ** (k - r) / h[i] ** r
-                for k in range(r, 10)}
+        return {
+            10 * i + k: Fraction(math.perm(k, r)) * u ** (k - r) / h[i] ** r for k in range(r, 10)
+        }
 
     zero = [Fraction(0)] * 3
     for r in range(5):
@@ -211,8 +263,14 @@ def _exact_snap_spline(points, times):
     def ev(t, r):
         i = max(k for k in range(m) if T[k] <= t) if t < T[-1] else m - 1
         u = (t - T[i]) / h[i]
-        return [float(sum(math.perm(k, r) * X[10 * i + k][a] * u ** (k - r)
-                          for k in range(r, 10)) / h[i] ** r) for a in range(3)]
+        return [
+            float(
+                sum(math.perm(k, r) * X[10 * i + k][a] * u ** (k - r) for k in range(r, 10))
+                / h[i] ** r
+            )
+            for a in range(3)
+        ]
+
     return ev
 
 
@@ -225,8 +283,9 @@ def test_snap_spline_matches_exact_rational_solution():
     got = tr.sample_many([float(g) for g in grid])
     for r, f in enumerate(FIELDS):
         exact = np.array([ev(g, r) for g in grid])
-        np.testing.assert_allclose(got[f], exact, rtol=0, atol=1e-12 * (1 + np.abs(exact).max()),
-                                   err_msg=f)
+        np.testing.assert_allclose(
+            got[f], exact, rtol=0, atol=1e-12 * (1 + np.abs(exact).max()), err_msg=f
+        )
 
 
 def test_snap_waypoints_rest_only_at_the_first_and_last_point():
@@ -271,8 +330,7 @@ def test_snap_spline_reproduces_a_degree9_polynomial_sampled_at_the_knots():
     ts = np.linspace(0.0, T, 97)
     got = tr.sample_many(ts)
     for r, f in enumerate(FIELDS):
-        exact = (sig.deriv(r)(ts / T)[:, None] * dp / T ** r if r
-                 else p0 + sig(ts / T)[:, None] * dp)
+        exact = sig.deriv(r)(ts / T)[:, None] * dp / T**r if r else p0 + sig(ts / T)[:, None] * dp
         np.testing.assert_allclose(got[f], exact, rtol=0, atol=1e-9)
 
 
@@ -288,6 +346,7 @@ def test_two_point_snap_equals_stop():
 def test_snap_system_is_well_conditioned_with_time_normalized_per_segment():
     def cond(h):
         return np.linalg.cond(_snap_system(np.asarray(h, float), np.zeros((len(h) + 1, 3)))[0])
+
     for m in (1, 4, 8):
         conds = [cond(np.full(m, scale)) for scale in (0.01, 1.0, 100.0)]
         assert max(conds) < 1e5
@@ -340,8 +399,9 @@ def _quartic(c, t):
     return out
 
 
-QUARTIC = np.array([[1.0, -2.0, 0.5], [0.3, 0.1, -1.0], [-0.7, 0.4, 0.2], [0.05, -0.3, 0.1],
-                    [0.02, 0.01, -0.04]])
+QUARTIC = np.array(
+    [[1.0, -2.0, 0.5], [0.3, 0.1, -1.0], [-0.7, 0.4, 0.2], [0.05, -0.3, 0.1], [0.02, 0.01, -0.04]]
+)
 
 
 def test_extrapolate_is_exact_for_a_quartic():
@@ -358,8 +418,9 @@ def test_velocity_from_samples_is_exact_for_a_quartic_and_ignores_v():
     cur = Reference(1.3, *_quartic(QUARTIC, 1.3))
     nan = np.full(3, np.nan)
     prev, cur = dataclasses.replace(prev, v=nan), dataclasses.replace(cur, v=nan)
-    np.testing.assert_allclose(velocity_from_samples(prev, cur), _quartic(QUARTIC, 1.3)[1],
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        velocity_from_samples(prev, cur), _quartic(QUARTIC, 1.3)[1], rtol=1e-12, atol=1e-12
+    )
 
 
 def test_velocity_from_samples_on_the_paper_helix_at_500hz():
@@ -397,14 +458,22 @@ BAD_SPECS = [
     ({'type': 'waypoints', 'points': [0, 0, 0, 1, 1, 1], 'times': [0, 1, 2]}, 'trajectory.times'),
     ({'type': 'waypoints', 'points': [0, 0, 0, 1, 1], 'times': [0, 1]}, 'trajectory.points'),
     ({'type': 'waypoints', 'points': [0, 0, 0], 'times': [0]}, 'trajectory.points'),
-    ({'type': 'waypoints', 'points': [[0, 0, 0], [1, 1, 1]], 'times': [0, 1]},
-     'trajectory.points'),
-    ({'type': 'waypoints', 'points': [0, 0, 0, 1, float('nan'), 1], 'times': [0, 1]},
-     'trajectory.points'),
-    ({'type': 'waypoints', 'points': [0, 0, 0, 1, 1, 1], 'times': [0, 1], 'continuity': 'jerk'},
-     'trajectory.continuity'),
-    ({'type': 'waypoints', 'points': [0.0] * 3 * 201, 'times': list(range(201))},
-     'trajectory.points'),
+    (
+        {'type': 'waypoints', 'points': [[0, 0, 0], [1, 1, 1]], 'times': [0, 1]},
+        'trajectory.points',
+    ),
+    (
+        {'type': 'waypoints', 'points': [0, 0, 0, 1, float('nan'), 1], 'times': [0, 1]},
+        'trajectory.points',
+    ),
+    (
+        {'type': 'waypoints', 'points': [0, 0, 0, 1, 1, 1], 'times': [0, 1], 'continuity': 'jerk'},
+        'trajectory.continuity',
+    ),
+    (
+        {'type': 'waypoints', 'points': [0.0] * 3 * 201, 'times': list(range(201))},
+        'trajectory.points',
+    ),
 ]
 
 
@@ -423,8 +492,14 @@ def test_non_mapping_spec_is_rejected():
 
 def test_stop_accepts_many_waypoints():
     n = 300
-    tr = from_spec({'type': 'waypoints', 'points': [float(i % 7) for i in range(3 * n)],
-                    'times': [float(i) for i in range(n)], 'continuity': 'stop'})
+    tr = from_spec(
+        {
+            'type': 'waypoints',
+            'points': [float(i % 7) for i in range(3 * n)],
+            'times': [float(i) for i in range(n)],
+            'continuity': 'stop',
+        }
+    )
     assert tr.duration() == n - 1.0
 
 
@@ -443,8 +518,9 @@ def test_parameter_specs_list_exactly_the_accepted_keys(type_name):
 @pytest.mark.parametrize('type_name', TRAJECTORY_TYPES)
 def test_parameter_defaults_are_ros_typed_and_described(type_name):
     for key, (default, desc) in parameter_specs(type_name).items():
-        ok = (type(default) in (float, str, bool)
-              or (type(default) is list and default and all(type(x) is float for x in default)))
+        ok = type(default) in (float, str, bool) or (
+            type(default) is list and default and all(type(x) is float for x in default)
+        )
         assert ok, f'{type_name}.{key}: {default!r}'
         assert isinstance(desc, str) and desc
     with pytest.raises(TrajectorySpecError, match='trajectory.type'):
@@ -466,8 +542,15 @@ def test_spec_is_normalized_and_round_trips(name):
 
 
 def test_ints_and_numpy_values_are_accepted_as_floats():
-    tr = from_spec({'type': 'circle', 'center': np.array([1, 2, 3]), 'radius': np.int64(2),
-                    'omega': 1, 'phase': np.float32(0.5)})
+    tr = from_spec(
+        {
+            'type': 'circle',
+            'center': np.array([1, 2, 3]),
+            'radius': np.int64(2),
+            'omega': 1,
+            'phase': np.float32(0.5),
+        }
+    )
     assert tr.spec['center'] == [1.0, 2.0, 3.0] and tr.spec['radius'] == 2.0
 
 

@@ -5,6 +5,7 @@ fixtures). The collector is an rclpy node in the test process with raw (bytes) s
 so keeping every cmd/wrench of a run costs almost nothing and comparisons are bit-exact.
 Timeouts here only keep a broken run from hanging; no test asserts on wall-clock time.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,10 +31,15 @@ class Collector(PrivateNode):
         'ground_truth/odom': ('nav_msgs.msg', 'Odometry', 'RELIABLE'),
     }
 
-    def __init__(self, namespaces=('',), topics=('cmd/wrench', 'controller/position_error', 'controller/status')):
+    def __init__(
+        self,
+        namespaces=('',),
+        topics=('cmd/wrench', 'controller/position_error', 'controller/status'),
+    ):
         import importlib
 
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+
         super().__init__('test_collector')
         self.data: dict = {}
         self.subs = {}
@@ -50,16 +56,17 @@ class Collector(PrivateNode):
                 self.data[key] = []
                 raw = topic in ('cmd/wrench', 'controller/position_error')
                 self.subs[key] = self.node.create_subscription(
-                    typ, full, (lambda m, k=key: self.data[k].append(m)), deep, raw=raw)
+                    typ, full, (lambda m, k=key: self.data[k].append(m)), deep, raw=raw
+                )
 
     def wait_for(self, namespace: str = '') -> str:
         """The simulator's ``wait_for`` (relative topics of its namespace) so that it starts only
         once this collector is in the graph."""
         out = []
-        for (ns, topic) in self.subs:
+        for ns, topic in self.subs:
             if topic.endswith('status') or ns != namespace:
                 continue
-            n = 2 if topic == 'cmd/wrench' else 1           # the simulator listens to cmd/wrench too
+            n = 2 if topic == 'cmd/wrench' else 1  # the simulator listens to cmd/wrench too
             out.append(f'{topic}={n}')
         return ','.join(out)
 
@@ -85,7 +92,9 @@ class Collector(PrivateNode):
         any other is sent once, after discovery has had a second more to settle.
         """
         end = time.monotonic() + timeout
-        assert self.spin_until(client.service_is_ready, timeout), f'service {client.srv_name} not available'
+        assert self.spin_until(client.service_is_ready, timeout), (
+            f'service {client.srv_name} not available'
+        )
         if not idempotent and id(client) not in self._settled:
             self.spin(1.0)
         self._settled.add(id(client))
@@ -95,7 +104,9 @@ class Collector(PrivateNode):
             if self.spin_until(fut.done, min(3.0, left) if idempotent else left):
                 return fut.result()
             client.remove_pending_request(fut)
-            assert idempotent and time.monotonic() < end, f'no reply from {client.srv_name} within {timeout} s'
+            assert idempotent and time.monotonic() < end, (
+                f'no reply from {client.srv_name} within {timeout} s'
+            )
 
     def wrenches(self, ns: str = '') -> dict:
         """stamp ns -> raw CDR bytes of the cmd/wrench answering it."""
@@ -119,10 +130,18 @@ class Collector(PrivateNode):
         return {kv.key: kv.value for kv in msgs[-1].status[0].values}
 
 
-
-def start_matched(collector: Collector, config, env, log_dir, namespace: str = '', mode: str = 'lockstep',
-                  duration: float = 0.0, extra: dict | None = None, executables: dict | None = None,
-                  timeout: float = 60.0) -> dict:
+def start_matched(
+    collector: Collector,
+    config,
+    env,
+    log_dir,
+    namespace: str = '',
+    mode: str = 'lockstep',
+    duration: float = 0.0,
+    extra: dict | None = None,
+    executables: dict | None = None,
+    timeout: float = 60.0,
+) -> dict:
     """Start trajectory_generator and controller, wait until the collector is matched with the
     controller's outputs, then start the simulator (so nothing from t = 0 on is missed)."""
     extra = {k: dict(v) for k, v in (extra or {}).items()}
@@ -130,29 +149,69 @@ def start_matched(collector: Collector, config, env, log_dir, namespace: str = '
     sim_extra.setdefault('wait_for', collector.wait_for(namespace or ''))
     sim_extra.setdefault('wrench_timeout', 20.0)
     log_dir = Path(log_dir)
-    procs = start_vehicle(config, env, log_dir, namespace or None, mode, duration, extra,
-                          executables=executables, nodes=('trajectory_generator', 'controller'))
-    subs = [sub for (ns, topic), sub in collector.subs.items()
-            if ns == (namespace or '') and topic in ('cmd/wrench', 'controller/position_error', 'controller/status')]
-    ok = collector.spin_until(lambda: all(s.get_publisher_count() >= 1 for s in subs)
-                              or any(p.poll() is not None for p in procs.values()), timeout)
+    procs = start_vehicle(
+        config,
+        env,
+        log_dir,
+        namespace or None,
+        mode,
+        duration,
+        extra,
+        executables=executables,
+        nodes=('trajectory_generator', 'controller'),
+    )
+    subs = [
+        sub
+        for (ns, topic), sub in collector.subs.items()
+        if ns == (namespace or '')
+        and topic in ('cmd/wrench', 'controller/position_error', 'controller/status')
+    ]
+    ok = collector.spin_until(
+        lambda: (
+            all(s.get_publisher_count() >= 1 for s in subs)
+            or any(p.poll() is not None for p in procs.values())
+        ),
+        timeout,
+    )
     collector.spin(0.2)
     if not ok or any(p.poll() is not None for p in procs.values()):
         stop_processes(procs)
         raise AssertionError('controller did not come up:\n' + procs['controller'].log_tail(30))
-    procs.update(start_vehicle(config, env, log_dir, namespace or None, mode, duration, extra,
-                               executables=executables, nodes=('simulator',)))
+    procs.update(
+        start_vehicle(
+            config,
+            env,
+            log_dir,
+            namespace or None,
+            mode,
+            duration,
+            extra,
+            executables=executables,
+            nodes=('simulator',),
+        )
+    )
     return procs
 
 
-def run_lockstep(config, env, log_dir, duration: float, collector: Collector, namespace: str = '',
-                 extra: dict | None = None, timeout: float = 240.0, mode: str = 'lockstep',
-                 executables: dict | None = None):
+def run_lockstep(
+    config,
+    env,
+    log_dir,
+    duration: float,
+    collector: Collector,
+    namespace: str = '',
+    extra: dict | None = None,
+    timeout: float = 240.0,
+    mode: str = 'lockstep',
+    executables: dict | None = None,
+):
     """Start one vehicle, wait for its simulator to reach ``duration`` and exit; stop the rest.
 
     Returns (simulator exit code, processes). The processes are always stopped.
     """
-    procs = start_matched(collector, config, env, log_dir, namespace, mode, duration, extra, executables)
+    procs = start_matched(
+        collector, config, env, log_dir, namespace, mode, duration, extra, executables
+    )
     try:
         sim = procs['simulator']
         collector.spin_until(lambda: sim.poll() is not None, timeout)

@@ -1,4 +1,5 @@
 """Fault injection: bad inputs are rejected, not propagated; lockstep never hangs."""
+
 from __future__ import annotations
 
 import math
@@ -17,26 +18,35 @@ class FakeSensors:
     def __init__(self, collector: Collector):
         from geometry_msgs.msg import PoseStamped, WrenchStamped
         from sensor_msgs.msg import Imu
+
         self.c = collector
         n = collector.node
         self.p_pose = n.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
         self.p_imu = n.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
         from rosgraph_msgs.msg import Clock
+
         self.p_clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
         self.k_clock = cdr.ClockPacker()
         self.k_pose = cdr.StampedPacker('world', 7)
         self.k_imu = cdr.ImuPacker('base_link')
         self.wrench = {}
-        n.create_subscription(WrenchStamped, 'cmd/wrench',
-                              lambda b: self.wrench.__setitem__(*cdr.unpack_wrench_stamped(b)), qos.RELIABLE, raw=True)
+        n.create_subscription(
+            WrenchStamped,
+            'cmd/wrench',
+            lambda b: self.wrench.__setitem__(*cdr.unpack_wrench_stamped(b)),
+            qos.RELIABLE,
+            raw=True,
+        )
 
-    def send(self, ns: int, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(0.0, 0.0, 0.0)) -> None:
+    def send(
+        self, ns: int, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(0.0, 0.0, 0.0)
+    ) -> None:
         self.p_imu.publish(self.k_imu.pack(ns, pose[3:], gyro, (0.0, 0.0, 9.8)))
         self.p_pose.publish(self.k_pose.pack(ns, *pose))
-        self.p_clock.publish(self.k_clock.pack(ns))      # the trajectory generator follows /clock
+        self.p_clock.publish(self.k_clock.pack(ns))  # the trajectory generator follows /clock
 
     def answered(self, ns: int, timeout: float = 10.0, resend=None) -> bool:
-        """Wait for the wrench stamped ns (re-sending the sample, as the lockstep simulator does)."""
+        """Wait for the wrench stamped ns, re-sending the sample as the lockstep simulator does."""
         for _ in range(int(timeout / 0.2)):
             if self.c.spin_until(lambda: ns in self.wrench, 0.2):
                 return True
@@ -48,14 +58,28 @@ class FakeSensors:
 @pytest.fixture
 def controller_alone(ros_env, in_process_ros, tmp_path):
     """controller + trajectory_generator (lockstep, sim time); the test plays the simulator."""
-    procs = {n: start_node(n, node_command(n, CONFIG / 'paper.yaml', params={'lookahead': 0.05} if n[0] == 't'
-                                           else {}), ros_env, tmp_path)
-             for n in ('trajectory_generator', 'controller')}
+    procs = {
+        n: start_node(
+            n,
+            node_command(
+                n, CONFIG / 'paper.yaml', params={'lookahead': 0.05} if n[0] == 't' else {}
+            ),
+            ros_env,
+            tmp_path,
+        )
+        for n in ('trajectory_generator', 'controller')
+    }
     c = Collector(topics=('controller/status',))
     fake = FakeSensors(c)
-    assert c.spin_until(lambda: fake.p_pose.get_subscription_count() and fake.p_imu.get_subscription_count()
-                        and fake.p_clock.get_subscription_count() >= 2            # controller, trajectory_generator
-                        and c.node.count_publishers('reference/snap'), 30.0)
+    assert c.spin_until(
+        lambda: (
+            fake.p_pose.get_subscription_count()
+            and fake.p_imu.get_subscription_count()
+            and fake.p_clock.get_subscription_count() >= 2  # controller, trajectory_generator
+            and c.node.count_publishers('reference/snap')
+        ),
+        30.0,
+    )
     try:
         yield fake
     finally:
@@ -69,12 +93,14 @@ def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
     ms = 1_000_000
     assert fake.answered(0, resend=lambda: fake.send(0))
     nan = float('nan')
-    fake.send(2 * ms, pose=(nan, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0))        # NaN position
-    fake.send(4 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 0.0))        # zero quaternion
-    fake.send(6 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(math.inf, 0.0, 0.0))  # bad gyro
+    fake.send(2 * ms, pose=(nan, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0))  # NaN position
+    fake.send(4 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 0.0))  # zero quaternion
+    fake.send(
+        6 * ms, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(math.inf, 0.0, 0.0)
+    )  # bad gyro
     fake.send(8 * ms)
     assert fake.answered(8 * ms)
-    fake.send(7 * ms)                                                     # backwards: ignored
+    fake.send(7 * ms)  # backwards: ignored
     fake.send(10 * ms)
     assert fake.answered(10 * ms)
     fake.c.spin(0.3)
@@ -83,7 +109,9 @@ def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
     assert sorted(fake.wrench) == [0, 6 * ms, 8 * ms, 10 * ms]
     for vals in fake.wrench.values():
         assert all(math.isfinite(v) for v in vals)
-    assert fake.c.spin_until(lambda: fake.c.status().get('rejected_stale') == '1', 5.0), fake.c.status()
+    assert fake.c.spin_until(lambda: fake.c.status().get('rejected_stale') == '1', 5.0), (
+        fake.c.status()
+    )
     st = fake.c.status()
     assert st['rejected_nonfinite'] == '2' and st['rejected_imu'] == '1', st
 
@@ -92,13 +120,17 @@ def test_simulator_stops_when_no_wrench_answers_in_lockstep(ros_env, in_process_
     """A controller that matches but never answers: the simulator reports it and exits 3."""
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import Imu
+
     c = Collector(topics=())
     n = c.node
     n.create_subscription(PoseStamped, 'pose', lambda m: None, qos.SENSOR_IN)
     n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
     mute = n.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
-    argv = node_command('simulator', CONFIG / 'paper.yaml',
-                        params={'wrench_timeout': 1.0, 'wait_for_reference': False, 'start_timeout': 30.0})
+    argv = node_command(
+        'simulator',
+        CONFIG / 'paper.yaml',
+        params={'wrench_timeout': 1.0, 'wait_for_reference': False, 'start_timeout': 30.0},
+    )
     sim = start_node('simulator', argv, ros_env, tmp_path)
     try:
         assert c.spin_until(lambda: sim.poll() is not None, 60.0)
@@ -112,10 +144,13 @@ def test_simulator_stops_when_no_wrench_answers_in_lockstep(ros_env, in_process_
     assert 'Traceback' not in log
 
 
-def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(ros_env, in_process_ros, tmp_path):
+def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(
+    ros_env, in_process_ros, tmp_path
+):
     """The test answers each pose; one answer is NaN. The plant holds the last input instead."""
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import Imu
+
     c = Collector(topics=())
     n = c.node
     k_w = cdr.StampedPacker('base_link', 6)
@@ -132,8 +167,11 @@ def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(ros_env, in_p
 
     n.create_subscription(PoseStamped, 'pose', on_pose, qos.SENSOR_IN, raw=True)
     n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
-    argv = node_command('simulator', CONFIG / 'paper.yaml',
-                        params={'stop_time': 0.05, 'wait_for_reference': False, 'wrench_timeout': 10.0})
+    argv = node_command(
+        'simulator',
+        CONFIG / 'paper.yaml',
+        params={'stop_time': 0.05, 'wait_for_reference': False, 'wrench_timeout': 10.0},
+    )
     sim = start_node('simulator', argv, ros_env, tmp_path)
     try:
         assert c.spin_until(lambda: sim.poll() is not None, 60.0), sim.log_tail()

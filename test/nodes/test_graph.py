@@ -1,4 +1,5 @@
 """What the running nodes subscribe to and publish, read from the ROS graph."""
+
 from __future__ import annotations
 
 import re
@@ -10,8 +11,10 @@ from vtol_tracking.launcher import start_vehicle, stop_processes
 
 from .harness import CONFIG, Collector
 
-VELOCITY_TYPES = re.compile(r'Twist|Odometry|AccelWithCovariance|Velocity|MultiDOFJointTrajectory|JointState',
-                            re.IGNORECASE)
+VELOCITY_TYPES = re.compile(
+    r'Twist|Odometry|AccelWithCovariance|Velocity|MultiDOFJointTrajectory|JointState',
+    re.IGNORECASE,
+)
 VELOCITY_NAMES = re.compile(r'velocity|twist|odom', re.IGNORECASE)
 
 
@@ -21,7 +24,7 @@ def _wait_graph(node, getter, name, ns, want, timeout=30.0):
     while time.monotonic() < end:
         try:
             got = getter(name, ns)
-        except Exception:   # node not discovered yet
+        except Exception:  # node not discovered yet
             got = []
         if want <= {t for t, _ in got}:
             return got
@@ -35,7 +38,9 @@ def running(ros_env, in_process_ros, tmp_path):
     procs = start_vehicle(CONFIG / 'paper.yaml', ros_env, tmp_path, '/uav7', 'realtime', 600.0)
     c = Collector(namespaces=('/uav7',), topics=('cmd/wrench',))
     try:
-        assert c.spin_until(lambda: len(c.wrenches('/uav7')) > 50, 60.0), procs['simulator'].log_tail()
+        assert c.spin_until(lambda: len(c.wrenches('/uav7')) > 50, 60.0), procs[
+            'simulator'
+        ].log_tail()
         yield c
     finally:
         c.close()
@@ -45,18 +50,28 @@ def running(ros_env, in_process_ros, tmp_path):
 
 def test_controller_subscribes_to_no_linear_velocity(running):
     node = running.node
-    subs = _wait_graph(node, node.get_subscriber_names_and_types_by_node, 'controller', '/uav7',
-                       {'/uav7/pose', '/uav7/imu', '/uav7/reference/pose'})
+    subs = _wait_graph(
+        node,
+        node.get_subscriber_names_and_types_by_node,
+        'controller',
+        '/uav7',
+        {'/uav7/pose', '/uav7/imu', '/uav7/reference/pose'},
+    )
     topics = {t: types for t, types in subs}
     for topic, types in topics.items():
         assert not VELOCITY_NAMES.search(topic), f'controller subscribes to {topic}'
         for typ in types:
-            assert not VELOCITY_TYPES.search(typ), f'controller subscribes to {topic} of type {typ}'
-    expected = {'/uav7/pose': 'geometry_msgs/msg/PoseStamped', '/uav7/imu': 'sensor_msgs/msg/Imu',
-                '/uav7/reference/pose': 'geometry_msgs/msg/PoseStamped',
-                '/uav7/reference/accel': 'geometry_msgs/msg/AccelStamped',
-                '/uav7/reference/jerk': 'geometry_msgs/msg/Vector3Stamped',
-                '/uav7/reference/snap': 'geometry_msgs/msg/Vector3Stamped'}
+            assert not VELOCITY_TYPES.search(typ), (
+                f'controller subscribes to {topic} of type {typ}'
+            )
+    expected = {
+        '/uav7/pose': 'geometry_msgs/msg/PoseStamped',
+        '/uav7/imu': 'sensor_msgs/msg/Imu',
+        '/uav7/reference/pose': 'geometry_msgs/msg/PoseStamped',
+        '/uav7/reference/accel': 'geometry_msgs/msg/AccelStamped',
+        '/uav7/reference/jerk': 'geometry_msgs/msg/Vector3Stamped',
+        '/uav7/reference/snap': 'geometry_msgs/msg/Vector3Stamped',
+    }
     for topic, typ in expected.items():
         assert topics.get(topic) == [typ], (topic, topics.get(topic))
     # the rest is ROS plumbing: sim time (remapped per vehicle) and parameter events
@@ -66,32 +81,76 @@ def test_controller_subscribes_to_no_linear_velocity(running):
 
 def test_topics_types_and_namespaces(running):
     node = running.node
-    pubs = dict(_wait_graph(node, node.get_publisher_names_and_types_by_node, 'controller', '/uav7',
-                            {'/uav7/cmd/wrench'}))
+    pubs = dict(
+        _wait_graph(
+            node,
+            node.get_publisher_names_and_types_by_node,
+            'controller',
+            '/uav7',
+            {'/uav7/cmd/wrench'},
+        )
+    )
     assert pubs['/uav7/cmd/wrench'] == ['geometry_msgs/msg/WrenchStamped']
-    for t, typ in (('velocity_estimate', 'TwistStamped'), ('attitude_setpoint', 'QuaternionStamped'),
-                   ('angular_velocity_setpoint', 'Vector3Stamped'), ('position_error', 'Vector3Stamped')):
+    for t, typ in (
+        ('velocity_estimate', 'TwistStamped'),
+        ('attitude_setpoint', 'QuaternionStamped'),
+        ('angular_velocity_setpoint', 'Vector3Stamped'),
+        ('position_error', 'Vector3Stamped'),
+    ):
         assert pubs[f'/uav7/controller/{t}'] == [f'geometry_msgs/msg/{typ}']
     assert pubs['/uav7/controller/status'] == ['diagnostic_msgs/msg/DiagnosticArray']
-    sim = dict(_wait_graph(node, node.get_publisher_names_and_types_by_node, 'simulator', '/uav7',
-                           {'/uav7/pose', '/uav7/imu', '/uav7/ground_truth/odom', '/uav7/clock'}))
+    sim = dict(
+        _wait_graph(
+            node,
+            node.get_publisher_names_and_types_by_node,
+            'simulator',
+            '/uav7',
+            {'/uav7/pose', '/uav7/imu', '/uav7/ground_truth/odom', '/uav7/clock'},
+        )
+    )
     assert sim['/uav7/ground_truth/odom'] == ['nav_msgs/msg/Odometry']
-    assert sim['/uav7/clock'] == ['rosgraph_msgs/msg/Clock']     # /clock remapped per vehicle
-    traj = dict(_wait_graph(node, node.get_publisher_names_and_types_by_node, 'trajectory_generator', '/uav7',
-                            {'/uav7/reference/pose', '/uav7/reference/path'}))
-    for t, typ in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'), ('accel', 'AccelStamped'),
-                   ('jerk', 'Vector3Stamped'), ('snap', 'Vector3Stamped')):
+    assert sim['/uav7/clock'] == ['rosgraph_msgs/msg/Clock']  # /clock remapped per vehicle
+    traj = dict(
+        _wait_graph(
+            node,
+            node.get_publisher_names_and_types_by_node,
+            'trajectory_generator',
+            '/uav7',
+            {'/uav7/reference/pose', '/uav7/reference/path'},
+        )
+    )
+    for t, typ in (
+        ('pose', 'PoseStamped'),
+        ('twist', 'TwistStamped'),
+        ('accel', 'AccelStamped'),
+        ('jerk', 'Vector3Stamped'),
+        ('snap', 'Vector3Stamped'),
+    ):
         assert traj[f'/uav7/reference/{t}'] == [f'geometry_msgs/msg/{typ}']
     assert traj['/uav7/reference/path'] == ['nav_msgs/msg/Path']
-    srvs = dict(_wait_graph(node, node.get_service_names_and_types_by_node, 'trajectory_generator', '/uav7',
-                            {'/uav7/trajectory_generator/start', '/uav7/trajectory_generator/hold'}))
+    srvs = dict(
+        _wait_graph(
+            node,
+            node.get_service_names_and_types_by_node,
+            'trajectory_generator',
+            '/uav7',
+            {'/uav7/trajectory_generator/start', '/uav7/trajectory_generator/hold'},
+        )
+    )
     assert srvs['/uav7/trajectory_generator/hold'] == ['std_srvs/srv/Trigger']
 
 
 def test_pose_and_imu_subscriptions_match_best_effort_and_reliable_publishers(running):
     from rclpy.qos import ReliabilityPolicy
+
     node = running.node
-    _wait_graph(node, node.get_subscriber_names_and_types_by_node, 'controller', '/uav7', {'/uav7/pose'})
+    _wait_graph(
+        node, node.get_subscriber_names_and_types_by_node, 'controller', '/uav7', {'/uav7/pose'}
+    )
     for topic in ('/uav7/pose', '/uav7/imu'):
-        infos = [i for i in node.get_subscriptions_info_by_topic(topic) if i.node_name == 'controller']
-        assert infos and all(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos), topic
+        infos = [
+            i for i in node.get_subscriptions_info_by_topic(topic) if i.node_name == 'controller'
+        ]
+        assert infos and all(
+            i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos
+        ), topic

@@ -1,4 +1,5 @@
 """The three nodes as processes on real DDS, lockstep: the ROS loop is the offline loop."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +27,7 @@ def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tm
     trace = simulate(load_scenario(cfg), duration=20.0)
     errors = collector.errors()
     wrenches = collector.wrenches()
-    assert max(wrenches) == 10000 * 2_000_000          # every step answered, up to t = 20 s
+    assert max(wrenches) == 10000 * 2_000_000  # every step answered, up to t = 20 s
     for t in (5.0, 10.0, 20.0):
         offline = float(np.linalg.norm(trace.e[trace.at(t)]))
         ros = value_at(errors, t)
@@ -55,27 +56,34 @@ def test_lockstep_is_deterministic(ros_env, in_process_ros, tmp_path):
         # the test's own subscriber may match the controller's writer a few samples late under
         # load (DDS discovery); after that nothing may be missing
         missing = sorted(grid - set(run))
-        assert not missing or missing[-1] < 100_000_000, f'{len(missing)} wrenches not received: {missing[:8]}'
+        assert not missing or missing[-1] < 100_000_000, (
+            f'{len(missing)} wrenches not received: {missing[:8]}'
+        )
     common = sorted(set(a) & set(b))
-    assert len(common) >= 1200, len(common)             # 2.5 s at 500 Hz = 1251 steps
+    assert len(common) >= 1200, len(common)  # 2.5 s at 500 Hz = 1251 steps
     assert common[-1] == 2_500_000_000
     diff = [t for t in common if a[t] != b[t]]
     assert not diff, f'{len(diff)} wrenches differ, first at t = {diff[0] * 1e-9} s'
 
 
-def test_two_namespaced_vehicles_fly_side_by_side_without_interference(ros_env, in_process_ros, tmp_path):
+def test_two_namespaced_vehicles_fly_side_by_side_without_interference(
+    ros_env, in_process_ros, tmp_path
+):
     """uav1 (paper helix) and uav2 (figure eight) in one domain, each with its own /clock:
     each matches its own offline simulation, so neither saw the other's topics."""
     from vtol_tracking.launcher import stop_processes
 
     from .harness import start_matched
+
     c = Collector(namespaces=('/uav1', '/uav2'))
     cfgs = {'/uav1': CONFIG / 'paper.yaml', '/uav2': CONFIG / 'figure_eight.yaml'}
     procs = {}
     duration = 3.0
     try:
         for ns, cfg in cfgs.items():
-            for name, p in start_matched(c, cfg, ros_env, tmp_path, ns, 'lockstep', duration).items():
+            for name, p in start_matched(
+                c, cfg, ros_env, tmp_path, ns, 'lockstep', duration
+            ).items():
                 procs[f'{ns}/{name}'] = p
         sims = [p for n, p in procs.items() if n.endswith('simulator')]
         c.spin_until(lambda: all(s.poll() is not None for s in sims), 240.0)
@@ -88,7 +96,9 @@ def test_two_namespaced_vehicles_fly_side_by_side_without_interference(ros_env, 
         trace = simulate(load_scenario(cfg), duration=duration)
         errors = c.errors(ns)
         for t in (1.0, 3.0):
-            assert value_at(errors, t) == pytest.approx(float(np.linalg.norm(trace.e[trace.at(t)])), rel=0.02), (ns, t)
+            assert value_at(errors, t) == pytest.approx(
+                float(np.linalg.norm(trace.e[trace.at(t)])), rel=0.02
+            ), (ns, t)
         w = c.wrenches(ns)
         assert max(w) == int(duration * 1e9)
     c.close()

@@ -1,5 +1,6 @@
 """Node parameters: bad files refuse to start (naming the parameter); gains change at run time
 only when the certificate stays valid; unsafe parameters are read only."""
+
 from __future__ import annotations
 
 import subprocess
@@ -27,6 +28,7 @@ def _set(key, value):
         for h in head:
             d = d.setdefault(h, {})
         d[last] = value
+
     return edit
 
 
@@ -37,6 +39,7 @@ def _drop(key):
         for h in head:
             d = d[h]
         del d[last]
+
     return edit
 
 
@@ -45,7 +48,7 @@ BAD = [
     ('controller', _set('gains.k_pp', 1.0), 'gains.k_pp'),
     ('controller', _set('vehicle.inertia', [0.1, 0.1]), 'vehicle.inertia'),
     ('controller', _set('control_rate', 0.0), 'control_rate'),
-    ('controller', _set('gains.k_omega', 60.0), 'gains'),            # certificate: sampling broken at 500 Hz
+    ('controller', _set('gains.k_omega', 60.0), 'gains'),  # certificate: sampling broken at 500 Hz
     ('controller', _set('mode', 'turbo'), 'mode'),
     ('trajectory_generator', _set('trajectory.type', 'spiral'), 'trajectory.type'),
     ('trajectory_generator', _set('trajectory.radius', [1.0, 2.0, 3.0]), 'trajectory.radius'),
@@ -54,15 +57,19 @@ BAD = [
     ('trajectory_generator', _set('reference_rate', -5.0), 'reference_rate'),
     ('simulator', _set('plant.mass', 0.0), 'plant.mass'),
     ('simulator', _set('initial.position', 'up'), 'initial.position'),
-    ('simulator', _set('imu_rate', 300.0), 'imu_rate'),             # lockstep needs n x control_rate
+    ('simulator', _set('imu_rate', 300.0), 'imu_rate'),  # lockstep needs n x control_rate
     ('simulator', _set('plant.max_torque', [1.0, -1.0, 1.0]), 'plant.max_torque'),
 ]
 
 
 @pytest.mark.parametrize('node,edit,name', BAD, ids=[f'{n}-{k}' for n, _, k in BAD])
-def test_bad_parameter_file_refuses_to_start_naming_the_parameter(node, edit, name, ros_env, tmp_path):
+def test_bad_parameter_file_refuses_to_start_naming_the_parameter(
+    node, edit, name, ros_env, tmp_path
+):
     cfg = _bad_config(tmp_path, edit)
-    p = subprocess.run(node_command(node, cfg), env=ros_env, capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        node_command(node, cfg), env=ros_env, capture_output=True, text=True, timeout=60
+    )
     assert p.returncode != 0, p.stderr
     assert f"'{name}" in p.stderr or f'{name}:' in p.stderr, p.stderr
     assert 'Traceback' not in p.stderr, p.stderr
@@ -80,40 +87,51 @@ def test_integer_values_are_accepted_for_doubles(ros_env, tmp_path):
 
 def _param_client(node, fqn):
     from rcl_interfaces.srv import GetParameters, SetParameters
-    return (node.create_client(SetParameters, f'{fqn}/set_parameters'),
-            node.create_client(GetParameters, f'{fqn}/get_parameters'))
+
+    return (
+        node.create_client(SetParameters, f'{fqn}/set_parameters'),
+        node.create_client(GetParameters, f'{fqn}/get_parameters'),
+    )
 
 
 def _call(collector, client, request):
-    return collector.call(client, request)       # every request here is idempotent
+    return collector.call(client, request)  # every request here is idempotent
 
 
 def test_gain_changes_are_checked_against_the_certificate(ros_env, in_process_ros, tmp_path):
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
-    proc = start_node('controller', node_command('controller', CONFIG / 'paper.yaml'), ros_env, tmp_path)
+
+    proc = start_node(
+        'controller', node_command('controller', CONFIG / 'paper.yaml'), ros_env, tmp_path
+    )
     c = Collector(topics=())
     try:
         set_client, get_client = _param_client(c.node, '/controller')
 
         def set_params(**kv):
-            req = SetParameters.Request(parameters=[Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
-                                                    for k, v in kv.items()])
+            req = SetParameters.Request(
+                parameters=[
+                    Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
+                    for k, v in kv.items()
+                ]
+            )
             return [(r.successful, r.reason) for r in _call(c, set_client, req).results]
 
-        ok, reason = set_params(gains__k_beta=10.0)[0]       # k_q k_beta = 400 < (36)'s bound
+        ok, reason = set_params(gains__k_beta=10.0)[0]  # k_q k_beta = 400 < (36)'s bound
         assert not ok and 'certificate' in reason and 'condition36' in reason, reason
-        ok, reason = set_params(gains__k_omega=60.0)[0]      # attitude loop too fast for 500 Hz
+        ok, reason = set_params(gains__k_omega=60.0)[0]  # attitude loop too fast for 500 Hz
         assert not ok and 'sampling' in reason, reason
         ok, reason = set_params(gains__k_p=-1.0)[0]
         assert not ok and 'gains.k_p' in reason, reason
         ok, reason = set_params(gains__k_p=0.35)[0]
         assert ok, reason
-        ok, reason = set_params(vehicle__mass=2.0)[0]        # unsafe in flight: read only
+        ok, reason = set_params(vehicle__mass=2.0)[0]  # unsafe in flight: read only
         assert not ok and 'read-only' in reason.lower().replace(' ', '-'), reason
         ok, reason = set_params(diagnostics_decimation=10)[0]
         assert ok, reason
         from rcl_interfaces.srv import GetParameters
+
         res = _call(c, get_client, GetParameters.Request(names=['gains.k_p', 'gains.k_beta']))
         assert [v.double_value for v in res.values] == [0.35, 40.0]
     finally:
@@ -123,22 +141,45 @@ def test_gain_changes_are_checked_against_the_certificate(ros_env, in_process_ro
     assert 'gains changed: gains.k_p=0.35' in proc.log_text()
 
 
-def test_every_parameter_has_a_descriptor_with_description_and_ranges(ros_env, in_process_ros, tmp_path):
+def test_every_parameter_has_a_descriptor_with_description_and_ranges(
+    ros_env, in_process_ros, tmp_path
+):
     from rcl_interfaces.srv import DescribeParameters, ListParameters
-    proc = start_node('trajectory_generator', node_command('trajectory_generator', CONFIG / 'paper.yaml'),
-                      ros_env, tmp_path)
-    proc2 = start_node('simulator', node_command('simulator', CONFIG / 'paper.yaml',
-                                                 params={'start_timeout': 0.0}), ros_env, tmp_path)
+
+    proc = start_node(
+        'trajectory_generator',
+        node_command('trajectory_generator', CONFIG / 'paper.yaml'),
+        ros_env,
+        tmp_path,
+    )
+    proc2 = start_node(
+        'simulator',
+        node_command('simulator', CONFIG / 'paper.yaml', params={'start_timeout': 0.0}),
+        ros_env,
+        tmp_path,
+    )
     c = Collector(topics=())
     try:
-        for fqn, must in (('/trajectory_generator', {'trajectory.type', 'trajectory.radius', 'reference_rate',
-                                                     'lookahead', 'trajectory.start_time'}),
-                          ('/simulator', {'plant.mass', 'initial.position', 'mode', 'wrench_timeout'})):
+        for fqn, must in (
+            (
+                '/trajectory_generator',
+                {
+                    'trajectory.type',
+                    'trajectory.radius',
+                    'reference_rate',
+                    'lookahead',
+                    'trajectory.start_time',
+                },
+            ),
+            ('/simulator', {'plant.mass', 'initial.position', 'mode', 'wrench_timeout'}),
+        ):
             lst = c.node.create_client(ListParameters, f'{fqn}/list_parameters')
             names = _call(c, lst, ListParameters.Request()).result.names
             assert must <= set(names), (fqn, sorted(names))
             desc = c.node.create_client(DescribeParameters, f'{fqn}/describe_parameters')
-            ours = [n for n in names if n not in ('use_sim_time', 'start_type_description_service')]
+            ours = [
+                n for n in names if n not in ('use_sim_time', 'start_type_description_service')
+            ]
             ds = _call(c, desc, DescribeParameters.Request(names=ours)).descriptors
             for d in ds:
                 assert d.description, d.name
@@ -148,7 +189,10 @@ def test_every_parameter_has_a_descriptor_with_description_and_ranges(ros_env, i
                 assert by['plant.mass'].floating_point_range[0].from_value == pytest.approx(1e-3)
                 assert 'one of' in by['mode'].additional_constraints
             else:
-                assert by['trajectory.type'].read_only and 'helix' in by['trajectory.type'].additional_constraints
+                assert (
+                    by['trajectory.type'].read_only
+                    and 'helix' in by['trajectory.type'].additional_constraints
+                )
     finally:
         c.close()
         codes = stop_processes({'t': proc, 's': proc2})

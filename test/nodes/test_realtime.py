@@ -1,5 +1,6 @@
 """Realtime mode: paced by the wall clock, latest wrench held. Only outcomes are asserted
 (tracking improves, nothing rejected); the timing figures are bench/bench_ros.py's job."""
+
 from __future__ import annotations
 
 import pytest
@@ -10,17 +11,28 @@ from .harness import CONFIG, Collector, run_lockstep, value_at
 def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
     # mocap.yaml: gains certified at 250 Hz with a wide sampling margin (h lambda_max = 0.72),
     # so scheduling hiccups on a loaded CI machine cannot destabilize the loop
-    c = Collector(topics=('controller/position_error', 'controller/status', 'simulator/status', 'cmd/wrench'))
+    c = Collector(
+        topics=('controller/position_error', 'controller/status', 'simulator/status', 'cmd/wrench')
+    )
     try:
-        rc, procs = run_lockstep(CONFIG / 'mocap.yaml', ros_env, tmp_path, 4.0, c, mode='realtime',
-                                 extra={'simulator': {'initial.position': [0.6, -0.6, 0.8]},
-                                        'trajectory_generator': {'autostart': True}})
+        rc, procs = run_lockstep(
+            CONFIG / 'mocap.yaml',
+            ros_env,
+            tmp_path,
+            4.0,
+            c,
+            mode='realtime',
+            extra={
+                'simulator': {'initial.position': [0.6, -0.6, 0.8]},
+                'trajectory_generator': {'autostart': True},
+            },
+        )
         assert rc == 0, procs['simulator'].log_tail()
         errors = c.errors()
         assert errors, 'no controller/position_error received'
         first = errors[min(errors)]
         assert first > 0.5
-        assert value_at(errors, 4.0) < 0.9 * first           # Table-1-like k_p: slow but steady
+        assert value_at(errors, 4.0) < 0.9 * first  # Table-1-like k_p: slow but steady
         # close to the offline loop (realtime holds a late wrench for a period now and then)
         import dataclasses
 
@@ -28,6 +40,7 @@ def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
 
         from vtol_tracking.config import InitialState, load_scenario
         from vtol_tracking.core.simulate import simulate
+
         scen = load_scenario(CONFIG / 'mocap.yaml')
         scen = dataclasses.replace(scen, initial=InitialState(position=(0.6, -0.6, 0.8)))
         trace = simulate(scen, duration=4.0)

@@ -1,4 +1,5 @@
 """The raw CDR shortcut writes and reads exactly what rclpy's serialization does."""
+
 from __future__ import annotations
 
 import math
@@ -6,8 +7,14 @@ import math
 import pytest
 
 rclpy_serialization = pytest.importorskip('rclpy.serialization')
-from geometry_msgs.msg import (AccelStamped, PoseStamped, QuaternionStamped, TwistStamped,  # noqa: E402
-                               Vector3Stamped, WrenchStamped)
+from geometry_msgs.msg import (  # noqa: E402
+    AccelStamped,
+    PoseStamped,
+    QuaternionStamped,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
@@ -28,20 +35,30 @@ def _stamp(m, frame):
 def test_packers_produce_what_rclpy_deserializes(frame):
     vals = (1.5, -2.25, 3.0, 0.1, -0.2, 0.3, 0.927)
     m = deserialize(cdr.StampedPacker(frame, 7).pack(NS, *vals), PoseStamped)
-    assert m.header.frame_id == frame and (m.header.stamp.sec, m.header.stamp.nanosec) == divmod(NS, 10 ** 9)
+    assert m.header.frame_id == frame and (m.header.stamp.sec, m.header.stamp.nanosec) == divmod(
+        NS, 10**9
+    )
     p, o = m.pose.position, m.pose.orientation
     assert (p.x, p.y, p.z, o.x, o.y, o.z, o.w) == vals
-    w = deserialize(cdr.StampedPacker(frame, 6).pack(NS, 0.0, 0.0, 29.4, 0.1, 0.2, -0.3), WrenchStamped)
+    w = deserialize(
+        cdr.StampedPacker(frame, 6).pack(NS, 0.0, 0.0, 29.4, 0.1, 0.2, -0.3), WrenchStamped
+    )
     assert (w.wrench.force.z, w.wrench.torque.x, w.wrench.torque.z) == (29.4, 0.1, -0.3)
-    t = deserialize(cdr.StampedPacker(frame, 6).pack(NS, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0), TwistStamped)
+    t = deserialize(
+        cdr.StampedPacker(frame, 6).pack(NS, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0), TwistStamped
+    )
     assert (t.twist.linear.y, t.twist.angular.z) == (2.0, 6.0)
-    a = deserialize(cdr.StampedPacker(frame, 6).pack(NS, 1.0, 2.0, 3.0, 0.0, 0.0, 0.0), AccelStamped)
+    a = deserialize(
+        cdr.StampedPacker(frame, 6).pack(NS, 1.0, 2.0, 3.0, 0.0, 0.0, 0.0), AccelStamped
+    )
     assert a.accel.linear.z == 3.0
     q = deserialize(cdr.StampedPacker(frame, 4).pack(NS, 0.0, 0.0, 0.6, 0.8), QuaternionStamped)
     assert (q.quaternion.z, q.quaternion.w) == (0.6, 0.8)
     v = deserialize(cdr.StampedPacker(frame, 3).pack(NS, 7.0, 8.0, 9.0), Vector3Stamped)
     assert (v.vector.x, v.vector.y, v.vector.z) == (7.0, 8.0, 9.0)
-    i = deserialize(cdr.ImuPacker(frame).pack(NS, (0.1, 0.2, 0.3, 0.9), (1.0, 2.0, 3.0), (4.0, 5.0, 6.0)), Imu)
+    i = deserialize(
+        cdr.ImuPacker(frame).pack(NS, (0.1, 0.2, 0.3, 0.9), (1.0, 2.0, 3.0), (4.0, 5.0, 6.0)), Imu
+    )
     assert i.header.frame_id == frame
     assert (i.orientation.w, i.angular_velocity.y, i.linear_acceleration.z) == (0.9, 2.0, 6.0)
     assert list(i.angular_velocity_covariance) == [0.0] * 9
@@ -69,10 +86,10 @@ def test_unpackers_read_what_rclpy_serializes(frame):
     a.accel.linear.y = 4.0
     assert cdr.unpack_vector3_stamped(serialize(a)) == (NS, (0.0, 4.0, 0.0))
     c = Clock()
-    c.clock.sec, c.clock.nanosec = divmod(NS, 10 ** 9)
+    c.clock.sec, c.clock.nanosec = divmod(NS, 10**9)
     assert cdr.unpack_clock(serialize(c)) == NS
     assert cdr.unpack_clock(cdr.ClockPacker().pack(NS)) == NS
-    assert deserialize(cdr.ClockPacker().pack(NS), Clock).clock.nanosec == NS % 10 ** 9
+    assert deserialize(cdr.ClockPacker().pack(NS), Clock).clock.nanosec == NS % 10**9
 
 
 def test_packed_bytes_equal_rclpy_bytes_up_to_padding():
@@ -83,11 +100,15 @@ def test_packed_bytes_equal_rclpy_bytes_up_to_padding():
     ours = cdr.StampedPacker('world', 6).pack(NS, 0.0, 0.0, 29.4, 0.0, 0.0, 0.0)
     theirs = serialize(m)
     assert len(ours) == len(theirs)
-    pad = range(4 + 12 + 6, 4 + 24)           # after 'world\0' up to the 8-byte boundary
-    assert [b for k, b in enumerate(ours) if k not in pad] == [b for k, b in enumerate(theirs) if k not in pad]
+    pad = range(4 + 12 + 6, 4 + 24)  # after 'world\0' up to the 8-byte boundary
+    assert [b for k, b in enumerate(ours) if k not in pad] == [
+        b for k, b in enumerate(theirs) if k not in pad
+    ]
 
 
 def test_big_endian_or_garbage_is_refused():
     with pytest.raises(cdr.CdrError):
         cdr.header(b'\x00\x00\x00\x00' + bytes(40))
-    assert math.isnan(cdr.unpack_vector3_stamped(cdr.StampedPacker('w', 3).pack(0, math.nan, 0.0, 0.0))[1][0])
+    assert math.isnan(
+        cdr.unpack_vector3_stamped(cdr.StampedPacker('w', 3).pack(0, math.nan, 0.0, 0.0))[1][0]
+    )

@@ -1,4 +1,5 @@
 """Message <-> core conversions go through core.frames and agree with it."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +20,9 @@ def test_pose_roundtrip_through_paper_frame():
         Q = rotation.normalize(rng.normal(size=4))
         m = PoseStamped()
         convert.set_pose_paper(m.pose, tuple(p), tuple(Q))
-        assert np.allclose([m.pose.position.x, m.pose.position.y, m.pose.position.z], frames.vec_paper_to_ros(p))
+        assert np.allclose(
+            [m.pose.position.x, m.pose.position.y, m.pose.position.z], frames.vec_paper_to_ros(p)
+        )
         p2, Q2 = convert.pose_to_paper(m.pose)
         assert np.allclose(p2, p) and np.allclose(Q2, Q)
 
@@ -35,15 +38,25 @@ def test_wrench_is_body_flu_thrust_along_z():
     m = WrenchStamped()
     convert.set_wrench(m, 29.4, (0.1, 0.2, 0.3))
     assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (0.0, 0.0, 29.4)
-    assert np.allclose([m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z],
-                       frames.vec_paper_to_ros([0.1, 0.2, 0.3]))
+    assert np.allclose(
+        [m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z],
+        frames.vec_paper_to_ros([0.1, 0.2, 0.3]),
+    )
     T, tau = convert.wrench_to_paper(m)
     assert T == 29.4 and np.allclose(tau, (0.1, 0.2, 0.3))
-    assert convert.wrench_values(29.4, (0.1, 0.2, 0.3)) == (0.0, 0.0, 29.4, *frames.vec_paper_to_ros([0.1, 0.2, 0.3]))
+    assert convert.wrench_values(29.4, (0.1, 0.2, 0.3)) == (
+        0.0,
+        0.0,
+        29.4,
+        *frames.vec_paper_to_ros([0.1, 0.2, 0.3]),
+    )
 
 
 def test_odometry_twist_is_in_the_child_frame():
-    """nav_msgs/Odometry: twist in child_frame_id (body). Rotating it back gives the world velocity."""
+    """nav_msgs/Odometry: twist in child_frame_id (body).
+
+    Rotating it back gives the world velocity.
+    """
     rng = np.random.default_rng(2)
     for _ in range(10):
         Q = tuple(rotation.normalize(rng.normal(size=4)))

@@ -1,5 +1,6 @@
 """The launch files, checked without a ROS 2 launch install: `launch` and `launch_ros` are
 replaced by recording stubs, then generate_launch_description() and its OpaqueFunction run."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -30,8 +31,14 @@ def _stub_modules(monkeypatch):
     launch = types.ModuleType('launch')
     launch.LaunchDescription = type('LaunchDescription', (_Action,), {})
     actions = types.ModuleType('launch.actions')
-    for n in ('DeclareLaunchArgument', 'EmitEvent', 'LogInfo', 'OpaqueFunction', 'RegisterEventHandler',
-              'TimerAction'):
+    for n in (
+        'DeclareLaunchArgument',
+        'EmitEvent',
+        'LogInfo',
+        'OpaqueFunction',
+        'RegisterEventHandler',
+        'TimerAction',
+    ):
         setattr(actions, n, type(n, (_Action,), {}))
     handlers = types.ModuleType('launch.event_handlers')
     handlers.OnProcessExit = type('OnProcessExit', (_Action,), {})
@@ -42,9 +49,15 @@ def _stub_modules(monkeypatch):
     launch_ros = types.ModuleType('launch_ros')
     ros_actions = types.ModuleType('launch_ros.actions')
     ros_actions.Node = type('Node', (_Action,), {})
-    for name, mod in (('launch', launch), ('launch.actions', actions), ('launch.event_handlers', handlers),
-                      ('launch.events', events), ('launch.substitutions', subs), ('launch_ros', launch_ros),
-                      ('launch_ros.actions', ros_actions)):
+    for name, mod in (
+        ('launch', launch),
+        ('launch.actions', actions),
+        ('launch.event_handlers', handlers),
+        ('launch.events', events),
+        ('launch.substitutions', subs),
+        ('launch_ros', launch_ros),
+        ('launch_ros.actions', ros_actions),
+    ):
         monkeypatch.setitem(sys.modules, name, mod)
 
 
@@ -59,7 +72,11 @@ def _load(name, monkeypatch):
 def _run(mod, **overrides):
     ld = mod.generate_launch_description()
     entities = ld.args[0]
-    defaults = {e.args[0]: e.kwargs['default_value'] for e in entities if type(e).__name__ == 'DeclareLaunchArgument'}
+    defaults = {
+        e.args[0]: e.kwargs['default_value']
+        for e in entities
+        if type(e).__name__ == 'DeclareLaunchArgument'
+    }
     for e in entities:
         if type(e).__name__ == 'DeclareLaunchArgument':
             assert e.kwargs.get('description'), e.args[0]
@@ -73,27 +90,43 @@ def _nodes(actions):
 
 
 def test_sim_launch(monkeypatch):
-    for v in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE', 'RMW_IMPLEMENTATION'):
+    for v in (
+        'FASTRTPS_DEFAULT_PROFILES_FILE',
+        'FASTDDS_DEFAULT_PROFILES_FILE',
+        'RMW_IMPLEMENTATION',
+    ):
         monkeypatch.delenv(v, raising=False)
     mod = _load('sim.launch.py', monkeypatch)
-    monkeypatch.setattr(mod, 'resolve_config', lambda v: str(CONFIG / (v if v.endswith('.yaml') else v + '.yaml')))
-    defaults, actions = _run(mod, config='paper', namespace='uav1', record='true', duration='12', mode='lockstep')
+    monkeypatch.setattr(
+        mod, 'resolve_config', lambda v: str(CONFIG / (v if v.endswith('.yaml') else v + '.yaml'))
+    )
+    defaults, actions = _run(
+        mod, config='paper', namespace='uav1', record='true', duration='12', mode='lockstep'
+    )
     assert defaults['config'] == 'paper.yaml' and defaults['record'] == 'false'
     nodes = _nodes(actions)
     assert set(nodes) == {'trajectory_generator', 'controller', 'simulator', 'recorder'}
-    for n in nodes.values():            # the package's Fast DDS profile, as `vtol-tracking sim` uses
-        assert Path(n['additional_env']['FASTRTPS_DEFAULT_PROFILES_FILE']).name == 'fastdds_profile.xml'
+    for n in nodes.values():  # the package's Fast DDS profile, as `vtol-tracking sim` uses
+        assert (
+            Path(n['additional_env']['FASTRTPS_DEFAULT_PROFILES_FILE']).name
+            == 'fastdds_profile.xml'
+        )
     for n in nodes.values():
         assert n['package'] == 'vtol_tracking' and n['namespace'] == 'uav1'
-        assert n['parameters'][0] == str(CONFIG / 'paper.yaml') and n['parameters'][1]['use_sim_time'] is True
+        assert (
+            n['parameters'][0] == str(CONFIG / 'paper.yaml')
+            and n['parameters'][1]['use_sim_time'] is True
+        )
         assert ('/clock', '/uav1/clock') in n['remappings']
     assert nodes['simulator']['parameters'][1]['stop_time'] == 12.0
     assert nodes['controller']['parameters'][1]['mode'] == 'lockstep'
-    assert 'pose=2' in nodes['simulator']['parameters'][1]['wait_for']     # the recorder listens first
+    assert (
+        'pose=2' in nodes['simulator']['parameters'][1]['wait_for']
+    )  # the recorder listens first
     handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
     assert handlers and type(handlers[0].args[0]).__name__ == 'OnProcessExit'
     on_exit = handlers[0].args[0].kwargs['on_exit']
-    assert type(on_exit[0]).__name__ == 'TimerAction'               # the recorder drains before the end
+    assert type(on_exit[0]).__name__ == 'TimerAction'  # the recorder drains before the end
     _, actions = _run(mod, config='paper')
     nodes = _nodes(actions)
     handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
@@ -119,11 +152,15 @@ def test_sim_launch_resolves_bare_config_names_in_the_share(monkeypatch, tmp_pat
 def test_controller_launch_remaps_the_real_sources(monkeypatch):
     mod = _load('controller.launch.py', monkeypatch)
     monkeypatch.setattr(mod, 'resolve_config', lambda v: str(CONFIG / v))
-    defaults, actions = _run(mod, pose_topic='/vrpn_mocap/uav1/pose', imu_topic='/mavros/imu/data',
-                             namespace='uav1')
+    defaults, actions = _run(
+        mod, pose_topic='/vrpn_mocap/uav1/pose', imu_topic='/mavros/imu/data', namespace='uav1'
+    )
     assert defaults['config'] == 'mocap.yaml'
     nodes = _nodes(actions)
     assert set(nodes) == {'controller', 'trajectory_generator'}
     c = nodes['controller']
-    assert ('pose', '/vrpn_mocap/uav1/pose') in c['remappings'] and ('imu', '/mavros/imu/data') in c['remappings']
+    assert ('pose', '/vrpn_mocap/uav1/pose') in c['remappings'] and (
+        'imu',
+        '/mavros/imu/data',
+    ) in c['remappings']
     assert c['parameters'][1] == {'use_sim_time': False}

@@ -1,4 +1,5 @@
 """Parameter tables, validation and descriptors: one source of truth for all nodes."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -36,17 +37,20 @@ def test_shipped_configs_are_valid_for_every_node(cfg, node):
         assert values['trajectory.type'] in TRAJECTORY_TYPES
 
 
-@pytest.mark.parametrize('key,value,name', [
-    ('gains.k_p', 0.0, 'gains.k_p'),
-    ('gains.k_p', 'x', 'gains.k_p'),
-    ('gains.k_p', True, 'gains.k_p'),
-    ('vehicle.inertia', [1.0, 2.0], 'vehicle.inertia'),
-    ('vehicle.inertia', [1.0, 2.0, float('nan')], 'vehicle.inertia'),
-    ('mode', 'fast', 'mode'),
-    ('diagnostics_decimation', 0, 'diagnostics_decimation'),
-    ('diagnostics_decimation', 2.5, 'diagnostics_decimation'),
-    ('gains.kp', 1.0, 'gains.kp'),
-])
+@pytest.mark.parametrize(
+    'key,value,name',
+    [
+        ('gains.k_p', 0.0, 'gains.k_p'),
+        ('gains.k_p', 'x', 'gains.k_p'),
+        ('gains.k_p', True, 'gains.k_p'),
+        ('vehicle.inertia', [1.0, 2.0], 'vehicle.inertia'),
+        ('vehicle.inertia', [1.0, 2.0, float('nan')], 'vehicle.inertia'),
+        ('mode', 'fast', 'mode'),
+        ('diagnostics_decimation', 0, 'diagnostics_decimation'),
+        ('diagnostics_decimation', 2.5, 'diagnostics_decimation'),
+        ('gains.kp', 1.0, 'gains.kp'),
+    ],
+)
 def test_bad_values_name_the_parameter(key, value, name):
     flat = parameters_from_yaml(CONFIG / 'paper.yaml')
     flat[key] = value
@@ -58,10 +62,12 @@ def test_bad_values_name_the_parameter(key, value, name):
 def test_trajectory_parameters_are_declared_per_type():
     for t in TRAJECTORY_TYPES:
         specs = params.trajectory_parameter_specs(t)
-        assert [s.name for s in specs] == ['trajectory.type'] + [f'trajectory.{k}' for k in parameter_specs(t)]
+        assert [s.name for s in specs] == ['trajectory.type'] + [
+            f'trajectory.{k}' for k in parameter_specs(t)
+        ]
         assert all(s.read_only and s.description for s in specs)
     flat = parameters_from_yaml(CONFIG / 'paper.yaml')
-    flat['trajectory.amplitude'] = [1.0, 1.0]           # a figure_eight key on a helix
+    flat['trajectory.amplitude'] = [1.0, 1.0]  # a figure_eight key on a helix
     with pytest.raises(ParameterError, match='trajectory.amplitude'):
         check_values('trajectory_generator', flat, 'required')
     flat = parameters_from_yaml(CONFIG / 'paper.yaml')
@@ -73,11 +79,11 @@ def test_trajectory_parameters_are_declared_per_type():
 def test_integers_are_doubles_and_other_nodes_parameters_are_not_warned_about():
     flat = parameters_from_yaml(CONFIG / 'paper.yaml')
     flat['gains.k_q'] = 40
-    flat['stop_time'] = 3            # a simulator parameter, in the shared /** section
+    flat['stop_time'] = 3  # a simulator parameter, in the shared /** section
     _, values, warnings = check_values('controller', flat, 'optional')
     assert values['gains.k_q'] == 40.0 and isinstance(values['gains.k_q'], float)
     assert not warnings
-    flat['output'] = '/tmp/bag'      # the recorder's: unknown here, warned, not fatal
+    flat['output'] = '/tmp/bag'  # the recorder's: unknown here, warned, not fatal
     _, _, warnings = check_values('controller', flat, 'optional')
     assert warnings == ["parameter 'output' is not used by the controller node"]
 
@@ -94,7 +100,11 @@ def test_descriptors():
     d = params.spec_descriptor(by['gains.k_p'])
     assert not d.read_only and d.floating_point_range[0].from_value == 1e-9 and d.description
     d = params.spec_descriptor(by['vehicle.inertia'])
-    assert d.read_only and '3 numbers' in d.additional_constraints and 'each in' in d.additional_constraints
+    assert (
+        d.read_only
+        and '3 numbers' in d.additional_constraints
+        and 'each in' in d.additional_constraints
+    )
     d = params.spec_descriptor(by['diagnostics_decimation'])
     assert d.integer_range[0].from_value == 1
     d = params.spec_descriptor(by['mode'])

@@ -1,4 +1,5 @@
 """Stamp-keyed assembly of the reference topics and imu samples (no ROS)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,8 +27,10 @@ def test_a_sample_completes_when_its_four_topics_arrived_in_any_order():
     ns, ref = asm.lookup(0)
     r = HELIX.sample(0.0)
     assert ns == 0
-    assert np.allclose(ref.p, frames.vec_ros_to_paper(r.p)) and np.allclose(ref.s, frames.vec_ros_to_paper(r.s))
-    assert np.allclose(ref.v, 0.0)            # first sample: no velocity estimate yet
+    assert np.allclose(ref.p, frames.vec_ros_to_paper(r.p)) and np.allclose(
+        ref.s, frames.vec_ros_to_paper(r.s)
+    )
+    assert np.allclose(ref.v, 0.0)  # first sample: no velocity estimate yet
 
 
 def test_interleaved_topics_of_consecutive_ticks():
@@ -54,22 +57,22 @@ def test_velocity_is_estimated_from_samples_not_read():
 def test_lookup_uses_latest_sample_at_or_before_the_stamp_and_extrapolates():
     asm = ReferenceAssembler()
     for k in range(0, 11):
-        _feed(asm, 10 * k * MS)                # a 100 Hz reference
-    ns, ref = asm.lookup(25 * MS)              # between ticks 20 and 30 ms
+        _feed(asm, 10 * k * MS)  # a 100 Hz reference
+    ns, ref = asm.lookup(25 * MS)  # between ticks 20 and 30 ms
     assert ns == 20 * MS
     exact = frames.vec_ros_to_paper(HELIX.sample(0.025).p)
     assert np.allclose(ref.p, exact, atol=1e-9) and ref.t == pytest.approx(0.025)
     ns, ref = asm.lookup(30 * MS)
     assert ns == 30 * MS and ref.t == pytest.approx(0.03)
     with pytest.raises(AssertionError):
-        assert asm.lookup(10 * MS)[0] == 10 * MS   # older samples were dropped: stamps only grow
+        assert asm.lookup(10 * MS)[0] == 10 * MS  # older samples were dropped: stamps only grow
 
 
 def test_duplicates_and_lost_components():
     asm = ReferenceAssembler()
     _feed(asm, 0)
-    assert _feed(asm, 0) == [False] * 4        # a transient-local replay of a completed stamp
-    asm.add(2 * MS, POSE, (0.0, 0.0, 0.0))     # this tick loses its other components
+    assert _feed(asm, 0) == [False] * 4  # a transient-local replay of a completed stamp
+    asm.add(2 * MS, POSE, (0.0, 0.0, 0.0))  # this tick loses its other components
     _feed(asm, 4 * MS)
     assert asm.dropped == 1 and asm.last_ns == 4 * MS
 

@@ -9,8 +9,10 @@ to a callable taking the argparse Namespace and returning the exit code:
     vtol-tracking plot BAG -o DIR [--frame ros|paper]
     vtol-tracking bag info BAG [--json]
     vtol-tracking bag repair BAG [--keep-original] [--force] [--json]
-    vtol-tracking bag record [-o DIR] [--scenario NAME] [--profile compact] [--sim-time] [TOPIC ...]
+    vtol-tracking bag record [-o DIR] [--scenario NAME] [--profile compact] [--sim-time]
+                             [TOPIC ...]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,28 +23,53 @@ EXIT_OK, EXIT_BAG, EXIT_USAGE = 0, 1, 2
 
 #: --<option> -> TopicNames field (the signals inspect/plot look for).
 _TOPIC_OPTIONS = {
-    'pose-topic': 'pose', 'imu-topic': 'imu', 'reference-topic': 'reference_pose',
-    'reference-twist-topic': 'reference_twist', 'path-topic': 'reference_path', 'wrench-topic': 'wrench',
-    'velocity-estimate-topic': 'velocity_estimate', 'attitude-setpoint-topic': 'attitude_setpoint',
-    'rate-setpoint-topic': 'angular_velocity_setpoint', 'odom-topic': 'odom', 'status-topic': 'status',
+    'pose-topic': 'pose',
+    'imu-topic': 'imu',
+    'reference-topic': 'reference_pose',
+    'reference-twist-topic': 'reference_twist',
+    'path-topic': 'reference_path',
+    'wrench-topic': 'wrench',
+    'velocity-estimate-topic': 'velocity_estimate',
+    'attitude-setpoint-topic': 'attitude_setpoint',
+    'rate-setpoint-topic': 'angular_velocity_setpoint',
+    'odom-topic': 'odom',
+    'status-topic': 'status',
 }
 
 
 def _topic_args(p: argparse.ArgumentParser) -> None:
     from .read import TopicNames
+
     d = TopicNames()
-    g = p.add_argument_group('topics', 'where the signals are (relative names match /<name> or <ns>/<name>)')
+    g = p.add_argument_group(
+        'topics', 'where the signals are (relative names match /<name> or <ns>/<name>)'
+    )
     for opt, fld in _TOPIC_OPTIONS.items():
-        g.add_argument(f'--{opt}', dest=f'topic_{fld}', default=getattr(d, fld), metavar='TOPIC',
-                       help=f'default: {getattr(d, fld)}')
-    g.add_argument('--namespace', default='', help='vehicle namespace in a multi-vehicle bag, e.g. /uav1')
-    g.add_argument('--odom-twist-frame', choices=('body', 'world'), default='body',
-                   help="frame of the odometry twist (nav_msgs: 'body', the child frame)")
+        g.add_argument(
+            f'--{opt}',
+            dest=f'topic_{fld}',
+            default=getattr(d, fld),
+            metavar='TOPIC',
+            help=f'default: {getattr(d, fld)}',
+        )
+    g.add_argument(
+        '--namespace', default='', help='vehicle namespace in a multi-vehicle bag, e.g. /uav1'
+    )
+    g.add_argument(
+        '--odom-twist-frame',
+        choices=('body', 'world'),
+        default='body',
+        help="frame of the odometry twist (nav_msgs: 'body', the child frame)",
+    )
 
 
 def _names(a):
     from .read import TopicNames
-    return TopicNames(namespace=a.namespace, **{fld: getattr(a, f'topic_{fld}') for fld in _TOPIC_OPTIONS.values()})
+
+    return TopicNames(
+        namespace=a.namespace,
+        **{fld: getattr(a, f'topic_{fld}') for fld in _TOPIC_OPTIONS.values()},
+    )
 
 
 def _fail(exc: Exception, code: int = EXIT_BAG) -> int:
@@ -53,10 +80,17 @@ def _fail(exc: Exception, code: int = EXIT_BAG) -> int:
 def cmd_inspect(a) -> int:
     from .inspect import InspectOptions, format_text, summarize
     from .read import BagReadError
+
     try:
         torque = tuple(a.max_torque) if a.max_torque else None
-        opts = InspectOptions(tol_m=a.tol, names=_names(a), max_thrust_N=a.max_thrust, max_torque_Nm=torque,
-                              late_after_s=a.late_after, odom_twist_frame=a.odom_twist_frame)
+        opts = InspectOptions(
+            tol_m=a.tol,
+            names=_names(a),
+            max_thrust_N=a.max_thrust,
+            max_torque_Nm=torque,
+            late_after_s=a.late_after,
+            odom_twist_frame=a.odom_twist_frame,
+        )
     except ValueError as exc:
         return _fail(exc, EXIT_USAGE)
     try:
@@ -70,13 +104,20 @@ def cmd_inspect(a) -> int:
 def cmd_plot(a) -> int:
     from .plot import plot_bag
     from .read import BagReadError
+
     try:
         names = _names(a)
     except ValueError as exc:
         return _fail(exc, EXIT_USAGE)
     try:
-        paths = plot_bag(a.bag, a.out, frame=a.frame, names=names, prefix=a.prefix,
-                         odom_twist_frame=a.odom_twist_frame)
+        paths = plot_bag(
+            a.bag,
+            a.out,
+            frame=a.frame,
+            names=names,
+            prefix=a.prefix,
+            odom_twist_frame=a.odom_twist_frame,
+        )
     except BagReadError as exc:
         return _fail(exc)
     for p in paths:
@@ -88,6 +129,7 @@ def cmd_info(a) -> int:
     from pathlib import Path
 
     from .read import BagReadError, open_reader
+
     try:
         r = open_reader(Path(a.bag))
     except BagReadError as exc:
@@ -96,29 +138,55 @@ def cmd_info(a) -> int:
         topics = []
         for c in sorted(r.connections, key=lambda c: c.topic):
             qos = [q._asdict() for q in getattr(c.ext, 'offered_qos_profiles', [])]
-            topics.append({'name': c.topic, 'type': c.msgtype, 'count': c.msgcount, 'type_hash': c.digest,
-                           'definition_format': c.msgdef.format.name.lower(),
-                           'offered_qos': [{k: (v.name.lower() if hasattr(v, 'name') else
-                                                (list(v) if isinstance(v, tuple) else v)) for k, v in q.items()}
-                                           for q in qos]})
-        info = {'bag': a.bag, 'duration_s': r.duration * 1e-9, 'start_ns': r.start_time, 'end_ns': r.end_time,
-                'message_count': r.message_count, 'topics': topics}
+            topics.append(
+                {
+                    'name': c.topic,
+                    'type': c.msgtype,
+                    'count': c.msgcount,
+                    'type_hash': c.digest,
+                    'definition_format': c.msgdef.format.name.lower(),
+                    'offered_qos': [
+                        {
+                            k: (
+                                v.name.lower()
+                                if hasattr(v, 'name')
+                                else (list(v) if isinstance(v, tuple) else v)
+                            )
+                            for k, v in q.items()
+                        }
+                        for q in qos
+                    ],
+                }
+            )
+        info = {
+            'bag': a.bag,
+            'duration_s': r.duration * 1e-9,
+            'start_ns': r.start_time,
+            'end_ns': r.end_time,
+            'message_count': r.message_count,
+            'topics': topics,
+        }
     finally:
         r.close()
     if a.json:
         print(json.dumps(info, indent=2, default=str))
         return EXIT_OK
-    print(f"bag      : {info['bag']}\nduration : {info['duration_s']:.3f} s\nmessages : {info['message_count']}")
+    print(
+        f'bag      : {info["bag"]}\n'
+        f'duration : {info["duration_s"]:.3f} s\n'
+        f'messages : {info["message_count"]}'
+    )
     w = max([len(t['name']) for t in topics] + [5])
     for t in topics:
         rel = ','.join(sorted({q['reliability'] for q in t['offered_qos']})) or '-'
         dur = ','.join(sorted({q['durability'] for q in t['offered_qos']})) or '-'
-        print(f"  {t['name']:<{w}}  {t['type']:<40} {t['count']:>8}  {rel}/{dur}")
+        print(f'  {t["name"]:<{w}}  {t["type"]:<40} {t["count"]:>8}  {rel}/{dur}')
     return EXIT_OK
 
 
 def cmd_repair(a) -> int:
     from .repair import RepairError, repair
+
     try:
         rep = repair(a.bag, keep_original=a.keep_original, force=a.force)
     except RepairError as exc:
@@ -129,34 +197,63 @@ def cmd_repair(a) -> int:
 
 def cmd_record(a) -> int:
     from ..nodes.recorder import main, ros_args
-    args = ['recorder'] + ros_args(output=a.output, scenario=a.scenario, profile=a.profile,
-                                   use_sim_time=a.sim_time, topics=a.topics or None,
-                                   extra=a.param or ())
+
+    args = ['recorder'] + ros_args(
+        output=a.output,
+        scenario=a.scenario,
+        profile=a.profile,
+        use_sim_time=a.sim_time,
+        topics=a.topics or None,
+        extra=a.param or (),
+    )
     return main(args)
 
 
 def register(subparsers) -> None:
     """Add the inspect, plot and bag subcommands to ``vtol-tracking``'s subparsers."""
-    p = subparsers.add_parser('inspect', help='topic table and tracking metrics of a bag',
-                              description='Topic table (type, count, rate, gaps) and tracking metrics '
-                                          '(settle time, RMS/max errors, thrust/torque, saturation, '
-                                          'late commands) computed from the bag alone.')
+    p = subparsers.add_parser(
+        'inspect',
+        help='topic table and tracking metrics of a bag',
+        description='Topic table (type, count, rate, gaps) and tracking metrics '
+        '(settle time, RMS/max errors, thrust/torque, saturation, '
+        'late commands) computed from the bag alone.',
+    )
     p.add_argument('bag', help='rosbag2 directory (or .mcap file)')
-    p.add_argument('--json', action='store_true', help='print the summary as JSON (absent metrics: null + reason)')
-    p.add_argument('--tol', type=float, default=0.05, help='settle tolerance on |e|, m (default: %(default)s)')
-    p.add_argument('--max-thrust', type=float, help='thrust limit, N: count commands at or above it')
-    p.add_argument('--max-torque', type=float, nargs='+', metavar='NM',
-                   help='torque limit(s), N m (one for all axes or three)')
-    p.add_argument('--late-after', type=float, help='a command later than this after its pose is late, s '
-                                                    '(default: one pose period)')
+    p.add_argument(
+        '--json',
+        action='store_true',
+        help='print the summary as JSON (absent metrics: null + reason)',
+    )
+    p.add_argument(
+        '--tol', type=float, default=0.05, help='settle tolerance on |e|, m (default: %(default)s)'
+    )
+    p.add_argument(
+        '--max-thrust', type=float, help='thrust limit, N: count commands at or above it'
+    )
+    p.add_argument(
+        '--max-torque',
+        type=float,
+        nargs='+',
+        metavar='NM',
+        help='torque limit(s), N m (one for all axes or three)',
+    )
+    p.add_argument(
+        '--late-after',
+        type=float,
+        help='a command later than this after its pose is late, s (default: one pose period)',
+    )
     _topic_args(p)
     p.set_defaults(func=cmd_inspect)
 
     p = subparsers.add_parser('plot', help="the paper's figures (PNG) from a bag")
     p.add_argument('bag', help='rosbag2 directory (or .mcap file)')
     p.add_argument('-o', '--out', required=True, help='output directory for the PNGs')
-    p.add_argument('--frame', choices=('ros', 'paper'), default='ros',
-                   help="'ros' (REP-103, z up) or 'paper' (the article's z-down frame)")
+    p.add_argument(
+        '--frame',
+        choices=('ros', 'paper'),
+        default='ros',
+        help="'ros' (REP-103, z up) or 'paper' (the article's z-down frame)",
+    )
     p.add_argument('--prefix', default='', help='file name prefix')
     _topic_args(p)
     p.set_defaults(func=cmd_plot)
@@ -168,19 +265,37 @@ def register(subparsers) -> None:
     v.add_argument('bag')
     v.add_argument('--json', action='store_true')
     v.set_defaults(func=cmd_info)
-    v = verbs.add_parser('repair', help='rebuild index, summary and metadata.yaml after a crash (SIGKILL)')
+    v = verbs.add_parser(
+        'repair', help='rebuild index, summary and metadata.yaml after a crash (SIGKILL)'
+    )
     v.add_argument('bag', help='the bag directory')
-    v.add_argument('--keep-original', action='store_true', help='keep the damaged file as <name>.mcap.orig')
+    v.add_argument(
+        '--keep-original', action='store_true', help='keep the damaged file as <name>.mcap.orig'
+    )
     v.add_argument('--force', action='store_true', help='rewrite even a bag that looks finalized')
     v.add_argument('--json', action='store_true')
     v.set_defaults(func=cmd_repair)
-    v = verbs.add_parser('record', help='run the recorder node here (like ros2 run vtol_tracking recorder)')
+    v = verbs.add_parser(
+        'record', help='run the recorder node here (like ros2 run vtol_tracking recorder)'
+    )
     v.add_argument('topics', nargs='*', help='topics (default: the vtol_tracking contract)')
-    v.add_argument('-o', '--output', default='', help='bag directory (default: bags/<scenario>-<UTC time>)')
+    v.add_argument(
+        '-o', '--output', default='', help='bag directory (default: bags/<scenario>-<UTC time>)'
+    )
     v.add_argument('--scenario', default='run', help='name used in the default directory')
-    v.add_argument('--profile', choices=('full', 'compact'), default='full', help='rate-limit profile')
-    v.add_argument('--sim-time', action='store_true', help='use_sim_time: receive times are /clock time')
-    v.add_argument('-p', '--param', action='append', metavar='NAME:=VALUE', help='any other recorder parameter')
+    v.add_argument(
+        '--profile', choices=('full', 'compact'), default='full', help='rate-limit profile'
+    )
+    v.add_argument(
+        '--sim-time', action='store_true', help='use_sim_time: receive times are /clock time'
+    )
+    v.add_argument(
+        '-p',
+        '--param',
+        action='append',
+        metavar='NAME:=VALUE',
+        help='any other recorder parameter',
+    )
     v.set_defaults(func=cmd_record)
 
 

@@ -12,6 +12,7 @@ adapts to what the publishers offer, see :func:`vtol_tracking.nodes.recorder`):
 * ``latched``: reliable, transient local - gets the last sample a transient-local publisher
   holds (reference/path is published once).
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -33,10 +34,14 @@ class TopicSpec:
         if not self.name or self.name.endswith('/') or ' ' in self.name:
             raise ValueError(f'topic name {self.name!r} is not a valid ROS topic name')
         if self.msgtype.count('/') != 2:
-            raise ValueError(f"message type {self.msgtype!r} of topic {self.name!r} must look like "
-                             "'pkg/msg/Type'")
+            raise ValueError(
+                f'message type {self.msgtype!r} of topic {self.name!r} must look like '
+                "'pkg/msg/Type'"
+            )
         if self.qos not in QOS_KINDS:
-            raise ValueError(f'qos of topic {self.name!r} must be one of {QOS_KINDS}, got {self.qos!r}')
+            raise ValueError(
+                f'qos of topic {self.name!r} must be one of {QOS_KINDS}, got {self.qos!r}'
+            )
 
 
 #: The contract of a run (nodes of vtol_tracking and the simulator), in recording order.
@@ -67,6 +72,7 @@ def is_stream(name: str) -> bool:
     """A topic with one message per step or decimated step of a run (not a status, not the
     latched reference/path): a whole run has its last sample at the run's end."""
     return not any(name == n or name.endswith('/' + n) for n in ('status', 'reference/path'))
+
 
 #: Rate limits (Hz, by topic glob) of the ``compact`` profile: a 40 s paper run at 500 Hz fits
 #: in a few MB (measured in test/bag/test_size.py) and still shows the fast attitude transient.
@@ -113,15 +119,19 @@ def parse_rates(entries, profile: str = 'full') -> tuple[tuple[str, float], ...]
         except ValueError:
             rate = float('nan')
         if not sep or not glob.strip() or not (rate >= 0.0) or math.isinf(rate):
-            raise ValueError(f"max_rates entry {entry!r}: expected 'topic_glob=Hz' with Hz >= 0 "
-                             "(0 = unlimited), e.g. 'reference/*=50'")
+            raise ValueError(
+                f"max_rates entry {entry!r}: expected 'topic_glob=Hz' with Hz >= 0 "
+                "(0 = unlimited), e.g. 'reference/*=50'"
+            )
         user.append((glob.strip(), rate))
     given = {g for g, _ in user}
-    return tuple(user) + tuple((g, hz) for g, hz in RATE_PROFILES[profile].items() if g not in given)
+    return tuple(user) + tuple(
+        (g, hz) for g, hz in RATE_PROFILES[profile].items() if g not in given
+    )
 
 
 def max_rate(table, *names: str) -> float:
-    """Rate limit (Hz, 0 = none) for a topic known by any of ``names``: the first glob that matches."""
+    """Rate limit (Hz, 0 = none) for a topic known by any of ``names``: the first matching glob."""
     for glob, hz in table:
         if any(fnmatch.fnmatchcase(n, glob) for n in names):
             return hz

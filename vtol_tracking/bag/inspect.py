@@ -18,6 +18,7 @@ names that also exist in ``vtol_tracking.core.simulate.summarize`` mean the same
 (settle_time_s, final_e_m, final_ev_mps, final_qe, final_vhat_err_mps, peak_thrust_N,
 peak_torque_Nm, saturated_steps), so a recorded run and its offline simulation compare key by key.
 """
+
 from __future__ import annotations
 
 import math
@@ -60,17 +61,32 @@ class InspectOptions:
             raise ValueError(f'max thrust must be > 0 N, got {self.max_thrust_N}')
         if self.max_torque_Nm is not None:
             if len(self.max_torque_Nm) not in (1, 3) or not all(x > 0 for x in self.max_torque_Nm):
-                raise ValueError(f'max torque must be one or three values > 0 N m, got {self.max_torque_Nm}')
+                raise ValueError(
+                    f'max torque must be one or three values > 0 N m, got {self.max_torque_Nm}'
+                )
         if self.late_after_s is not None and not self.late_after_s > 0:
             raise ValueError(f'late-after must be > 0 s, got {self.late_after_s}')
         if self.odom_twist_frame not in ('body', 'world'):
-            raise ValueError(f"odom twist frame must be 'body' or 'world', got {self.odom_twist_frame!r}")
+            raise ValueError(
+                f"odom twist frame must be 'body' or 'world', got {self.odom_twist_frame!r}"
+            )
 
 
 #: Roles whose messages the summary reads field by field.
-_DESERIALIZED = {'pose', 'imu', 'reference_pose', 'reference_twist', 'reference_path', 'wrench',
-                 'velocity_estimate', 'attitude_setpoint', 'angular_velocity_setpoint', 'status',
-                 'simulator_status', 'odom'}
+_DESERIALIZED = {
+    'pose',
+    'imu',
+    'reference_pose',
+    'reference_twist',
+    'reference_path',
+    'wrench',
+    'velocity_estimate',
+    'attitude_setpoint',
+    'angular_velocity_setpoint',
+    'status',
+    'simulator_status',
+    'odom',
+}
 
 
 def _roles(names: TopicNames) -> dict:
@@ -86,6 +102,7 @@ def load(bag, names: TopicNames | None = None) -> tuple[BagData, dict]:
     """Read the topics a tracking summary needs; returns the bag data and role -> topic."""
     names = names or TopicNames()
     from .read import open_reader
+
     reader = open_reader(Path(bag))
     try:
         available = [c.topic for c in reader.connections]
@@ -104,8 +121,9 @@ def time_origin_ns(data: BagData, roles: dict) -> int:
     return first if first > _WALL_CLOCK_S * 1e9 else 0
 
 
-def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
-                    t0_ns: int | None = None) -> dict:
+def tracking_series(
+    data: BagData, roles: dict, odom_twist_frame: str = 'body', t0_ns: int | None = None
+) -> dict:
     """The run's signals on the pose stamps (see the module docstring); raises without a pose.
 
     ``t`` is in s since ``t0`` (:func:`time_origin_ns` unless given; ``t0`` in the dict, s).
@@ -113,14 +131,16 @@ def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
     S = data.series
     pose = S.get(roles.get('pose') or '')
     if pose is None or not len(pose) or 'position' not in pose:
-        raise BagReadError(f"no pose topic ({roles.get('pose') or 'pose'}) with positions in {data.path}")
+        raise BagReadError(
+            f'no pose topic ({roles.get("pose") or "pose"}) with positions in {data.path}'
+        )
     if t0_ns is None:
         t0_ns = time_origin_ns(data, roles)
     order = np.argsort(pose.t_ns, kind='stable')
     stamps = pose.t_ns[order]
-    keep = np.concatenate(([True], np.diff(stamps) > 0))   # duplicate stamps: keep the first
+    keep = np.concatenate(([True], np.diff(stamps) > 0))  # duplicate stamps: keep the first
     idx = order[keep]
-    t_abs = pose.rel(t0_ns)[idx]      # "abs" = the grid everything is resampled onto
+    t_abs = pose.rel(t0_ns)[idx]  # "abs" = the grid everything is resampled onto
     out: dict = {'t': t_abs, 't0': t0_ns * 1e-9, 'p': pose['position'][idx]}
     if 'orientation' in pose:
         out['q'] = pose['orientation'][idx]
@@ -139,10 +159,15 @@ def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
         out['p_d'] = bm.interp(rel(ref), ref['position'], t_abs)
     else:
         path = get('reference_path', 'path_position')
-        if path is not None and path['path_t_ns'].size > 1 and np.all(np.diff(path['path_t_ns']) > 0):
+        if (
+            path is not None
+            and path['path_t_ns'].size > 1
+            and np.all(np.diff(path['path_t_ns']) > 0)
+        ):
             out['p_d'] = bm.interp((path['path_t_ns'] - t0_ns) / 1e9, path['path_position'], t_abs)
     if 'p_d' in out:
         out['e'] = out['p'] - out['p_d']
+
     def resample(key, role, fld):
         """out[key] = the role's field at the pose stamps (linear interpolation), if recorded."""
         x = get(role, fld)
@@ -154,7 +179,7 @@ def tracking_series(data: BagData, roles: dict, odom_twist_frame: str = 'body',
     if od is not None:
         v = od['linear']
         if odom_twist_frame == 'body':
-            v = bm.quat_rotate(od['orientation'], v)   # nav_msgs/Odometry: twist in the child frame
+            v = bm.quat_rotate(od['orientation'], v)  # nav_msgs/Odometry: twist in the child frame
         out['v'] = bm.interp(rel(od), v, t_abs)
         if 'v_d' in out:
             out['ev'] = out['v'] - out['v_d']
@@ -201,14 +226,28 @@ def _topic_table(data: BagData) -> list:
         row = {'name': name, 'type': info.msgtype, 'count': info.count}
         if s is not None and len(s):
             g = bm.gaps(s.rel_log(data.start_ns))
-            row.update({'rate_hz': _f(g.rate_hz), 'median_period_s': _f(g.median_period_s),
-                        'largest_gap_s': _f(g.largest_gap_s), 'gaps_over_2x_median': g.gaps_over_2x_median,
-                        'first_s': _f(s.t_log_ns.min() * 1e-9), 'last_s': _f(s.t_log_ns.max() * 1e-9)})
+            row.update(
+                {
+                    'rate_hz': _f(g.rate_hz),
+                    'median_period_s': _f(g.median_period_s),
+                    'largest_gap_s': _f(g.largest_gap_s),
+                    'gaps_over_2x_median': g.gaps_over_2x_median,
+                    'first_s': _f(s.t_log_ns.min() * 1e-9),
+                    'last_s': _f(s.t_log_ns.max() * 1e-9),
+                }
+            )
         else:
             span = max(1e-9, data.duration_s)
-            row.update({'rate_hz': _f((info.count - 1) / span) if info.count > 1 else None,
-                        'median_period_s': None, 'largest_gap_s': None, 'gaps_over_2x_median': None,
-                        'first_s': None, 'last_s': None})
+            row.update(
+                {
+                    'rate_hz': _f((info.count - 1) / span) if info.count > 1 else None,
+                    'median_period_s': None,
+                    'largest_gap_s': None,
+                    'gaps_over_2x_median': None,
+                    'first_s': None,
+                    'last_s': None,
+                }
+            )
         rows.append(row)
     return rows
 
@@ -245,17 +284,32 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     data, roles = load(bag, opts.names)
     absent: dict = {}
     M: dict = {'settle_tol_m': opts.tol_m}
-    out = {'bag': str(data.path), 'duration_s': data.duration_s, 'start_s': data.start_ns * 1e-9,
-           'end_s': data.end_ns * 1e-9, 'message_count': data.message_count,
-           'ros_distro': data.ros_distro, 'custom_data': data.custom_data,
-           'topics': _topic_table(data), 'signals': roles, 'metrics': M, 'absent': absent}
+    out = {
+        'bag': str(data.path),
+        'duration_s': data.duration_s,
+        'start_s': data.start_ns * 1e-9,
+        'end_s': data.end_ns * 1e-9,
+        'message_count': data.message_count,
+        'ros_distro': data.ros_distro,
+        'custom_data': data.custom_data,
+        'topics': _topic_table(data),
+        'signals': roles,
+        'metrics': M,
+        'absent': absent,
+    }
 
     def mark(keys, reason):
         for k in keys:
             M[k] = None
             absent[k] = reason
 
-    E_KEYS = ('settle_time_s', 'initial_e_m', 'final_e_m', 'rms_e_after_settle_m', 'max_e_after_settle_m')
+    E_KEYS = (
+        'settle_time_s',
+        'initial_e_m',
+        'final_e_m',
+        'rms_e_after_settle_m',
+        'max_e_after_settle_m',
+    )
     try:
         s = tracking_series(data, roles, opts.odom_twist_frame)
     except BagReadError as exc:
@@ -279,26 +333,36 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
                 M['max_e_after_settle_m'] = _after(t, s['e'], ts, core_metrics.max_after)
             else:
                 ts = None
-                mark(('settle_time_s', 'rms_e_after_settle_m', 'max_e_after_settle_m'),
-                     f'|e| never stays below {opts.tol_m:g} m until the end of the bag')
+                mark(
+                    ('settle_time_s', 'rms_e_after_settle_m', 'max_e_after_settle_m'),
+                    f'|e| never stays below {opts.tol_m:g} m until the end of the bag',
+                )
             M['max_e_m'] = _f(np.nanmax(en))
     elif s is not None:
-        mark(E_KEYS + ('max_e_m',), f"no reference position ({roles.get('reference_pose') or opts.names.reference_pose}"
-                                    ' or a time-stamped reference/path) in the bag')
+        mark(
+            E_KEYS + ('max_e_m',),
+            f'no reference position ({roles.get("reference_pose") or opts.names.reference_pose}'
+            ' or a time-stamped reference/path) in the bag',
+        )
 
     # velocity error v~ = v - v_d (ground truth vs reference)
     V_KEYS = ('final_ev_mps', 'rms_ev_after_settle_mps', 'max_ev_after_settle_mps')
     if s is not None and 'ev' in s:
         M['final_ev_mps'] = _final(t, s['ev'])
-        M['max_ev_mps'] = _f(np.nanmax(core_metrics.norms(s['ev']))) if np.any(bm.finite_rows(s['ev'])) else None
+        M['max_ev_mps'] = (
+            _f(np.nanmax(core_metrics.norms(s['ev']))) if np.any(bm.finite_rows(s['ev'])) else None
+        )
         if ts is not None:
             M['rms_ev_after_settle_mps'] = _after(t, s['ev'], ts, core_metrics.rms_after)
             M['max_ev_after_settle_mps'] = _after(t, s['ev'], ts, core_metrics.max_after)
         else:
             mark(V_KEYS[1:], 'no settle time (see settle_time_s)')
     else:
-        why = ('no ground truth (ground_truth/odom) in the bag' if s is None or 'v' not in s
-               else 'no reference velocity (reference/twist) in the bag')
+        why = (
+            'no ground truth (ground_truth/odom) in the bag'
+            if s is None or 'v' not in s
+            else 'no reference velocity (reference/twist) in the bag'
+        )
         mark(V_KEYS + ('max_ev_mps',), why)
 
     # velocity estimate error v_hat - v
@@ -306,34 +370,55 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     if s is not None and 'vhat' in s and 'v' in s:
         d = s['vhat'] - s['v']
         M['final_vhat_err_mps'] = _final(t, d)
-        M['max_vhat_err_mps'] = _f(np.nanmax(core_metrics.norms(d))) if np.any(bm.finite_rows(d)) else None
-        M['rms_vhat_err_after_settle_mps'] = (_after(t, d, ts, core_metrics.rms_after) if ts is not None else None)
+        M['max_vhat_err_mps'] = (
+            _f(np.nanmax(core_metrics.norms(d))) if np.any(bm.finite_rows(d)) else None
+        )
+        M['rms_vhat_err_after_settle_mps'] = (
+            _after(t, d, ts, core_metrics.rms_after) if ts is not None else None
+        )
         if ts is None:
             absent['rms_vhat_err_after_settle_mps'] = 'no settle time (see settle_time_s)'
     else:
-        why = ('no controller/velocity_estimate in the bag' if s is None or 'vhat' not in s
-               else 'no ground truth (ground_truth/odom) to compare the estimate with')
+        why = (
+            'no controller/velocity_estimate in the bag'
+            if s is None or 'vhat' not in s
+            else 'no ground truth (ground_truth/odom) to compare the estimate with'
+        )
         mark(H_KEYS, why)
 
     # attitude error |q~|
     Q_KEYS = ('final_qe', 'max_qe_after_settle')
     if s is not None and 'qe' in s:
         M['final_qe'] = _final(t, s['qe'])
-        M['max_qe'] = _f(np.nanmax(core_metrics.norms(s['qe']))) if np.any(bm.finite_rows(s['qe'])) else None
-        M['max_qe_after_settle'] = _after(t, s['qe'], ts, core_metrics.max_after) if ts is not None else None
+        M['max_qe'] = (
+            _f(np.nanmax(core_metrics.norms(s['qe']))) if np.any(bm.finite_rows(s['qe'])) else None
+        )
+        M['max_qe_after_settle'] = (
+            _after(t, s['qe'], ts, core_metrics.max_after) if ts is not None else None
+        )
         if ts is None:
             absent['max_qe_after_settle'] = 'no settle time (see settle_time_s)'
     else:
-        mark(Q_KEYS + ('max_qe',), 'no controller/attitude_setpoint (or no pose orientation) in the bag')
+        mark(
+            Q_KEYS + ('max_qe',),
+            'no controller/attitude_setpoint (or no pose orientation) in the bag',
+        )
 
     # thrust and torque ranges
     w = data.series.get(roles.get('wrench') or '')
     if w is not None and len(w) and 'force' in w:
         T = w['force'][:, 2]
         tau = w['torque']
-        M.update({'thrust_min_N': _f(T.min()), 'thrust_max_N': _f(T.max()), 'peak_thrust_N': _f(T.max()),
-                  'torque_min_Nm': [_f(x) for x in tau.min(axis=0)], 'torque_max_Nm': [_f(x) for x in tau.max(axis=0)],
-                  'peak_torque_Nm': _f(core_metrics.norms(tau).max())})
+        M.update(
+            {
+                'thrust_min_N': _f(T.min()),
+                'thrust_max_N': _f(T.max()),
+                'peak_thrust_N': _f(T.max()),
+                'torque_min_Nm': [_f(x) for x in tau.min(axis=0)],
+                'torque_max_Nm': [_f(x) for x in tau.max(axis=0)],
+                'peak_torque_Nm': _f(core_metrics.norms(tau).max()),
+            }
+        )
         if opts.max_thrust_N is not None or opts.max_torque_Nm is not None:
             sat = np.zeros(T.size, dtype=bool)
             if opts.max_thrust_N is not None:
@@ -347,14 +432,29 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
             counters = _status_saturation(data, roles)
             if counters:
                 M['saturated_steps'] = max(counters.values())
-                M['saturation_source'] = 'status: ' + ', '.join(f'{k}={v}' for k, v in counters.items())
+                M['saturation_source'] = 'status: ' + ', '.join(
+                    f'{k}={v}' for k, v in counters.items()
+                )
             else:
-                mark(('saturated_steps',), 'no actuator limits given (--max-thrust/--max-torque) and no '
-                                           'saturation counter in controller/simulator status')
+                mark(
+                    ('saturated_steps',),
+                    'no actuator limits given (--max-thrust/--max-torque) and no '
+                    'saturation counter in controller/simulator status',
+                )
                 M['saturation_source'] = None
     else:
-        mark(('thrust_min_N', 'thrust_max_N', 'peak_thrust_N', 'torque_min_Nm', 'torque_max_Nm', 'peak_torque_Nm',
-              'saturated_steps'), 'no cmd/wrench in the bag')
+        mark(
+            (
+                'thrust_min_N',
+                'thrust_max_N',
+                'peak_thrust_N',
+                'torque_min_Nm',
+                'torque_max_Nm',
+                'peak_torque_Nm',
+                'saturated_steps',
+            ),
+            'no cmd/wrench in the bag',
+        )
         M['saturation_source'] = None
 
     # pose gaps (header stamps) and commands answering poses
@@ -366,24 +466,46 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
         M['pose_largest_gap_s'] = _f(g.largest_gap_s)
         M['pose_gaps_over_2x_median'] = g.gaps_over_2x_median
     else:
-        mark(('pose_rate_hz', 'pose_median_period_s', 'pose_largest_gap_s', 'pose_gaps_over_2x_median'),
-             'fewer than two pose messages')
-    C_KEYS = ('commands_missing', 'commands_late', 'command_latency_median_s', 'command_latency_max_s')
+        mark(
+            (
+                'pose_rate_hz',
+                'pose_median_period_s',
+                'pose_largest_gap_s',
+                'pose_gaps_over_2x_median',
+            ),
+            'fewer than two pose messages',
+        )
+    C_KEYS = (
+        'commands_missing',
+        'commands_late',
+        'command_latency_median_s',
+        'command_latency_max_s',
+    )
     if pose is not None and len(pose) > 1 and w is not None and len(w) > 1:
         t0 = data.start_ns
         gp, gw = bm.gaps(pose.rel(t0)), bm.gaps(w.rel(t0))
         if gw.median_period_s > gp.median_period_s * 1.01:
-            mark(C_KEYS, f'cmd/wrench is recorded at a lower rate ({gw.rate_hz:.4g} Hz) than pose '
-                         f'({gp.rate_hz:.4g} Hz), e.g. rate-limited: poses cannot all be matched')
+            mark(
+                C_KEYS,
+                f'cmd/wrench is recorded at a lower rate ({gw.rate_hz:.4g} Hz) than pose '
+                f'({gp.rate_hz:.4g} Hz), e.g. rate-limited: poses cannot all be matched',
+            )
         else:
             cm = bm.match_commands(pose.rel(t0), pose.rel_log(t0), w.rel(t0), w.rel_log(t0))
             M['commands_matched'] = cm.matched
             M['commands_missing'] = cm.missing
             src = data.custom_data.get('vtol_tracking.timestamp_source')
-            header_time = src == 'header' or (src is None and np.array_equal(pose.t_log_ns, pose.t_ns)
-                                              and np.array_equal(w.t_log_ns, w.t_ns))
+            header_time = src == 'header' or (
+                src is None
+                and np.array_equal(pose.t_log_ns, pose.t_ns)
+                and np.array_equal(w.t_log_ns, w.t_ns)
+            )
             if header_time:
-                mark(C_KEYS[1:], 'bag timestamps are header stamps (timestamp_source: header): no receive times')
+                mark(
+                    C_KEYS[1:],
+                    'bag timestamps are header stamps (timestamp_source: header): '
+                    'no receive times',
+                )
             elif cm.latencies_s.size:
                 late_after = opts.late_after_s or gp.median_period_s
                 M['late_after_s'] = late_after
@@ -399,18 +521,25 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
 
 def format_text(summary: dict) -> str:
     """The human-readable form of :func:`summarize`'s dict."""
-    lines = [f"bag       : {summary['bag']}",
-             f"duration  : {summary['duration_s']:.3f} s, {summary['message_count']} messages"
-             f" (start {summary['start_s']:.6f} s)"]
+    lines = [
+        f'bag       : {summary["bag"]}',
+        f'duration  : {summary["duration_s"]:.3f} s, {summary["message_count"]} messages'
+        f' (start {summary["start_s"]:.6f} s)',
+    ]
     lines.append('')
     w = max([len(r['name']) for r in summary['topics']] + [5])
-    lines.append(f"{'topic':<{w}}  {'type':<38} {'count':>7} {'rate Hz':>9} {'max gap s':>10} {'gaps>2x':>7}")
+    lines.append(
+        f'{"topic":<{w}}  {"type":<38} {"count":>7} {"rate Hz":>9} '
+        f'{"max gap s":>10} {"gaps>2x":>7}'
+    )
     for r in summary['topics']:
-        rate = f"{r['rate_hz']:.2f}" if r.get('rate_hz') is not None else '-'
-        gap = f"{r['largest_gap_s']:.4f}" if r.get('largest_gap_s') is not None else '-'
+        rate = f'{r["rate_hz"]:.2f}' if r.get('rate_hz') is not None else '-'
+        gap = f'{r["largest_gap_s"]:.4f}' if r.get('largest_gap_s') is not None else '-'
         ng = r.get('gaps_over_2x_median')
-        lines.append(f"{r['name']:<{w}}  {r['type']:<38} {r['count']:>7} {rate:>9} {gap:>10} "
-                     f"{'-' if ng is None else ng:>7}")
+        lines.append(
+            f'{r["name"]:<{w}}  {r["type"]:<38} {r["count"]:>7} {rate:>9} {gap:>10} '
+            f'{"-" if ng is None else ng:>7}'
+        )
     lines.append('')
     M, A = summary['metrics'], summary['absent']
 
@@ -419,31 +548,45 @@ def format_text(summary: dict) -> str:
         if v is None:
             return f'n/a ({A.get(k, "not computed")})'
         if isinstance(v, list):
-            return '[' + ', '.join(f'{x:{fmt}}' if x is not None else 'n/a' for x in v) + f']{unit}'
+            return (
+                '[' + ', '.join(f'{x:{fmt}}' if x is not None else 'n/a' for x in v) + f']{unit}'
+            )
         return f'{v:{fmt}}{unit}' if isinstance(v, float) else f'{v}{unit}'
 
     tol = M['settle_tol_m']
     lines += [
-        f"settle    : |e| < {tol:g} m for good after {val('settle_time_s', ' s')}",
-        f"|e|       : initial {val('initial_e_m', ' m')}, final {val('final_e_m', ' m')}, "
-        f"after settling RMS {val('rms_e_after_settle_m', ' m')}, max {val('max_e_after_settle_m', ' m')}",
-        f"|v~|      : final {val('final_ev_mps', ' m/s')}, after settling RMS {val('rms_ev_after_settle_mps', ' m/s')},"
-        f" max {val('max_ev_after_settle_mps', ' m/s')}",
-        f"|v^ - v|  : final {val('final_vhat_err_mps', ' m/s')}, max {val('max_vhat_err_mps', ' m/s')}",
-        f"|q~|      : final {val('final_qe')}, max after settling {val('max_qe_after_settle')}",
-        f"thrust    : {val('thrust_min_N', ' N')} .. {val('thrust_max_N', ' N')}",
-        f"torque    : min {val('torque_min_Nm', ' N m')}, max {val('torque_max_Nm', ' N m')}, "
-        f"peak |tau| {val('peak_torque_Nm', ' N m')}",
-        f"saturated : {val('saturated_steps')}"
-        + (f" ({M['saturation_source']})" if M.get('saturation_source') else ''),
-        f"pose      : {val('pose_rate_hz', ' Hz')}, largest gap {val('pose_largest_gap_s', ' s')}, "
-        f"{val('pose_gaps_over_2x_median')} gaps > 2x median",
-        f"commands  : missing {val('commands_missing')}, late {val('commands_late')}"
-        + (f" (> {M['late_after_s']:.3g} s)" if M.get('late_after_s') else '')
-        + f", latency median {val('command_latency_median_s', ' s')}, max {val('command_latency_max_s', ' s')}",
+        f'settle    : |e| < {tol:g} m for good after {val("settle_time_s", " s")}',
+        f'|e|       : initial {val("initial_e_m", " m")}, final {val("final_e_m", " m")}, '
+        f'after settling RMS {val("rms_e_after_settle_m", " m")}, '
+        f'max {val("max_e_after_settle_m", " m")}',
+        f'|v~|      : final {val("final_ev_mps", " m/s")}, '
+        f'after settling RMS {val("rms_ev_after_settle_mps", " m/s")},'
+        f' max {val("max_ev_after_settle_mps", " m/s")}',
+        f'|v^ - v|  : final {val("final_vhat_err_mps", " m/s")}, '
+        f'max {val("max_vhat_err_mps", " m/s")}',
+        f'|q~|      : final {val("final_qe")}, max after settling {val("max_qe_after_settle")}',
+        f'thrust    : {val("thrust_min_N", " N")} .. {val("thrust_max_N", " N")}',
+        f'torque    : min {val("torque_min_Nm", " N m")}, max {val("torque_max_Nm", " N m")}, '
+        f'peak |tau| {val("peak_torque_Nm", " N m")}',
+        f'saturated : {val("saturated_steps")}'
+        + (f' ({M["saturation_source"]})' if M.get('saturation_source') else ''),
+        f'pose      : {val("pose_rate_hz", " Hz")}, '
+        f'largest gap {val("pose_largest_gap_s", " s")}, '
+        f'{val("pose_gaps_over_2x_median")} gaps > 2x median',
+        f'commands  : missing {val("commands_missing")}, late {val("commands_late")}'
+        + (f' (> {M["late_after_s"]:.3g} s)' if M.get('late_after_s') else '')
+        + f', latency median {val("command_latency_median_s", " s")}, '
+        f'max {val("command_latency_max_s", " s")}',
     ]
     return '\n'.join(lines)
 
 
-__all__ = ['summarize', 'tracking_series', 'format_text', 'InspectOptions', 'load', 'resolve_roles',
-           'time_origin_ns']
+__all__ = [
+    'summarize',
+    'tracking_series',
+    'format_text',
+    'InspectOptions',
+    'load',
+    'resolve_roles',
+    'time_origin_ns',
+]

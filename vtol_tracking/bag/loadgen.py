@@ -15,6 +15,7 @@ starts once every publisher sees a subscriber (the recorder) and, with ``--go-fi
 caller has confirmed that the subscriber sees the publishers too (``recorder/status``).
 At the end one JSON line gives the count published per topic.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,6 +34,7 @@ _STAMP = struct.Struct('<iI')
 
 def _cls(msgtype: str):
     import importlib
+
     pkg, sub, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
 
@@ -76,7 +78,12 @@ def make_message(topic: str, k: int, stamp_ns: int):
     elif t == 'Vector3Stamped':
         _v3(msg.vector, a)
     elif t == 'QuaternionStamped':
-        msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = 0.0, 0.0, math.sin(a), math.cos(a)
+        msg.quaternion.x, msg.quaternion.y, msg.quaternion.z, msg.quaternion.w = (
+            0.0,
+            0.0,
+            math.sin(a),
+            math.cos(a),
+        )
     elif t == 'WrenchStamped':
         _v3(msg.wrench.force, a)
         _v3(msg.wrench.torque, 0.01 * a)
@@ -98,7 +105,9 @@ def make_message(topic: str, k: int, stamp_ns: int):
     elif t == 'DiagnosticArray':
         DiagnosticStatus = _cls('diagnostic_msgs/msg/DiagnosticStatus')
         KeyValue = _cls('diagnostic_msgs/msg/KeyValue')
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=topic, message=f'k={k}', hardware_id='loadgen')
+        st = DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=topic, message=f'k={k}', hardware_id='loadgen'
+        )
         st.values = [KeyValue(key='k', value=str(k)), KeyValue(key='a', value=repr(a))]
         msg.status = [st]
     return msg
@@ -106,9 +115,11 @@ def make_message(topic: str, k: int, stamp_ns: int):
 
 def _qos_for(topic: str, best_effort_sensors: bool):
     from ..ros import qos as q
+
     if topic in ('pose', 'imu'):
         if best_effort_sensors:
             from rclpy.qos import qos_profile_sensor_data
+
             return qos_profile_sensor_data
         return q.SENSOR_OUT
     if topic == 'reference/path':
@@ -121,19 +132,40 @@ def _qos_for(topic: str, best_effort_sensors: bool):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m vtol_tracking.bag.loadgen', description=__doc__.split('\n\n')[0])
-    ap.add_argument('--rate', type=float, default=500.0, help='Hz per topic; 0 = as fast as possible')
+    ap = argparse.ArgumentParser(
+        prog='python -m vtol_tracking.bag.loadgen', description=__doc__.split('\n\n')[0]
+    )
+    ap.add_argument(
+        '--rate', type=float, default=500.0, help='Hz per topic; 0 = as fast as possible'
+    )
     ap.add_argument('--duration', type=float, default=2.0, help='s of publishing (wall clock)')
-    ap.add_argument('--count', type=int, default=0, help='stop after this many messages per topic (0: duration)')
+    ap.add_argument(
+        '--count',
+        type=int,
+        default=0,
+        help='stop after this many messages per topic (0: duration)',
+    )
     ap.add_argument('--topics', default='all', help="comma-separated topic names or 'all'")
     ap.add_argument('--content', choices=('full', 'template'), default='full')
-    ap.add_argument('--best-effort-sensors', action='store_true', help='publish pose and imu best effort')
+    ap.add_argument(
+        '--best-effort-sensors', action='store_true', help='publish pose and imu best effort'
+    )
     ap.add_argument('--start-ns', type=int, default=1_000_000_000, help='stamp of message 0 (ns)')
-    ap.add_argument('--wait', type=float, default=30.0, help='s to wait for subscribers before giving up')
-    ap.add_argument('--linger', type=float, default=1.0, help='s to keep publishers alive after the last message')
+    ap.add_argument(
+        '--wait', type=float, default=30.0, help='s to wait for subscribers before giving up'
+    )
+    ap.add_argument(
+        '--linger',
+        type=float,
+        default=1.0,
+        help='s to keep publishers alive after the last message',
+    )
     ap.add_argument('--namespace', default='', help='node namespace (topics are relative)')
-    ap.add_argument('--go-file', help='after matching, wait until this file exists before publishing '
-                                      '(lets the caller confirm the subscriber matched us too)')
+    ap.add_argument(
+        '--go-file',
+        help='after matching, wait until this file exists before publishing '
+        '(lets the caller confirm the subscriber matched us too)',
+    )
     a = ap.parse_args(argv)
 
     import rclpy
@@ -141,26 +173,37 @@ def main(argv=None) -> int:
     from rclpy.serialization import serialize_message
     from rclpy.signals import SignalHandlerOptions
 
-    topics = TOPICS if a.topics == 'all' else tuple(t.strip() for t in a.topics.split(',') if t.strip())
+    topics = (
+        TOPICS if a.topics == 'all' else tuple(t.strip() for t in a.topics.split(',') if t.strip())
+    )
     unknown = [t for t in topics if t not in TOPICS]
     if unknown:
         ap.error(f'unknown topics {unknown}; known: {", ".join(TOPICS)}')
     rclpy.init(args=['loadgen'], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('loadgen', namespace=a.namespace or None)
     specs = {s.name: s for s in CONTRACT}
-    pubs = {t: node.create_publisher(_cls(specs[t].msgtype), t, _qos_for(t, a.best_effort_sensors)) for t in topics}
+    pubs = {
+        t: node.create_publisher(_cls(specs[t].msgtype), t, _qos_for(t, a.best_effort_sensors))
+        for t in topics
+    }
     deadline = time.monotonic() + a.wait
     while any(p.get_subscription_count() == 0 for p in pubs.values()):
         if time.monotonic() > deadline:
             missing = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
-            print(json.dumps({'error': f'no subscriber on {missing} after {a.wait} s'}), flush=True)
+            print(
+                json.dumps({'error': f'no subscriber on {missing} after {a.wait} s'}), flush=True
+            )
             return 2
         time.sleep(0.02)
     if a.go_file:
         from pathlib import Path
+
         while not Path(a.go_file).exists():
             if time.monotonic() > deadline:
-                print(json.dumps({'error': f'{a.go_file} did not appear within {a.wait} s'}), flush=True)
+                print(
+                    json.dumps({'error': f'{a.go_file} did not appear within {a.wait} s'}),
+                    flush=True,
+                )
                 return 2
             time.sleep(0.01)
     else:
@@ -169,7 +212,7 @@ def main(argv=None) -> int:
     period = 0 if a.rate <= 0 else int(round(1e9 / a.rate))
     tmpl = {t: bytearray(serialize_message(make_message(t, 0, a.start_ns))) for t in topics}
     counts = {t: 0 for t in topics}
-    step = period or 1_000_000   # saturation: stamps still advance (1 ms) so they stay unique
+    step = period or 1_000_000  # saturation: stamps still advance (1 ms) so they stay unique
     publish = {t: p.publish for t, p in pubs.items()}
     t0 = time.monotonic()
     end = t0 + a.duration
@@ -201,8 +244,18 @@ def main(argv=None) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    print(json.dumps({'published': counts, 'wall_s': wall, 'period_ns': step, 'start_ns': a.start_ns,
-                      'rate_hz': a.rate}), flush=True)
+    print(
+        json.dumps(
+            {
+                'published': counts,
+                'wall_s': wall,
+                'period_ns': step,
+                'start_ns': a.start_ns,
+                'rate_hz': a.rate,
+            }
+        ),
+        flush=True,
+    )
     return 0
 
 

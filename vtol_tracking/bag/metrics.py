@@ -6,6 +6,7 @@ converts between frame conventions (that is vtol_tracking.core.frames); rotating
 vector into the world frame *by the vehicle's attitude* is kinematics, done here.
 Times are seconds (float64), increasing.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -13,17 +14,22 @@ from dataclasses import dataclass
 import numpy as np
 
 
-# --- quaternions -----------------------------------------------------------------------------------
+# --- quaternions ---------------------------------------------------------------------------------
 def quat_mul(a, b) -> np.ndarray:
     """Hamilton product a (x) b of (..., 4) xyzw arrays."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     ax, ay, az, aw = np.moveaxis(a, -1, 0)
     bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bx + bw * ax + ay * bz - az * by,
-                     aw * by + bw * ay + az * bx - ax * bz,
-                     aw * bz + bw * az + ax * by - ay * bx,
-                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+    return np.stack(
+        [
+            aw * bx + bw * ax + ay * bz - az * by,
+            aw * by + bw * ay + az * bx - ax * bz,
+            aw * bz + bw * az + ax * by - ay * bx,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
 
 
 def quat_conj(q) -> np.ndarray:
@@ -49,7 +55,7 @@ def attitude_error(q, q_d) -> np.ndarray:
     return quat_mul(quat_conj(q_d), q)
 
 
-# --- resampling -------------------------------------------------------------------------------------
+# --- resampling ----------------------------------------------------------------------------------
 def _clean(t_src, x_src):
     t_src = np.asarray(t_src, dtype=float)
     x_src = np.asarray(x_src, dtype=float)
@@ -79,7 +85,7 @@ def interp(t_src, x_src, t, tol: float = 1e-9) -> np.ndarray:
 
 
 def hold(t_src, x_src, t) -> np.ndarray:
-    """Zero-order hold (last sample at or before t) of x_src onto t; NaN before the first sample."""
+    """Zero-order hold (last sample at or before t) of x_src onto t; NaN before the first one."""
     t_src, x_src = _clean(t_src, x_src)
     t = np.asarray(t, dtype=float)
     idx = np.searchsorted(t_src, t + 1e-12, side='right') - 1
@@ -105,13 +111,13 @@ def interp_quat(t_src, q_src, t) -> np.ndarray:
         return out / n
 
 
-# --- timing ----------------------------------------------------------------------------------------
+# --- timing --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Gaps:
     """Inter-message timing of one topic (s)."""
 
     count: int
-    rate_hz: float | None         # mean rate over the topic's span
+    rate_hz: float | None  # mean rate over the topic's span
     median_period_s: float | None
     largest_gap_s: float | None
     largest_gap_at_s: float | None
@@ -164,7 +170,9 @@ def match_commands(pose_stamp, pose_recv, cmd_stamp, cmd_recv, tol: float = 1e-6
     best = np.where(np.abs(cs[jm] - ps) < np.abs(cs[j] - ps), jm, j)
     hit = np.abs(cs[best] - ps) <= tol
     considered = np.ones(n, dtype=bool)
-    considered[np.argmax(ps)] = False  # the last pose's answer may come after the recording stopped
+    considered[np.argmax(ps)] = (
+        False  # the last pose's answer may come after the recording stopped
+    )
     missing = int(np.count_nonzero(considered & ~hit))
     lat = cr[best[hit]] - pr[hit]
     return CommandMatch(n, int(np.count_nonzero(hit)), missing, lat)
@@ -176,5 +184,17 @@ def finite_rows(x) -> np.ndarray:
     return np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
 
 
-__all__ = ['quat_mul', 'quat_conj', 'quat_rotate', 'attitude_error', 'interp', 'hold', 'interp_quat',
-           'gaps', 'Gaps', 'match_commands', 'CommandMatch', 'finite_rows']
+__all__ = [
+    'quat_mul',
+    'quat_conj',
+    'quat_rotate',
+    'attitude_error',
+    'interp',
+    'hold',
+    'interp_quat',
+    'gaps',
+    'Gaps',
+    'match_commands',
+    'CommandMatch',
+    'finite_rows',
+]

@@ -17,6 +17,7 @@
 (REP-103: world z up, body FLU) or 'paper' (z down), mapped through vtol_tracking.core.frames.
 Matplotlib runs headless (Agg).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -33,7 +34,9 @@ _QUAT_KEYS = ('q', 'q_d')
 def to_frame(series: dict, frame: str, series_frame: str = 'ros') -> dict:
     """A copy of ``series`` with vectors and quaternions expressed in ``frame``."""
     if frame not in FRAMES or series_frame not in FRAMES:
-        raise ValueError(f"frames must be one of {FRAMES}, got frame={frame!r}, series_frame={series_frame!r}")
+        raise ValueError(
+            f'frames must be one of {FRAMES}, got frame={frame!r}, series_frame={series_frame!r}'
+        )
     out = dict(series)
     if frame == series_frame:
         return out
@@ -41,7 +44,7 @@ def to_frame(series: dict, frame: str, series_frame: str = 'ros') -> dict:
     quat = frames.quat_ros_to_paper if frame == 'paper' else frames.quat_paper_to_ros
     for k in _VECTOR_KEYS:
         if out.get(k) is not None:
-            out[k] = vec(out[k])   # qe, the vector part of Q~, maps like a body vector
+            out[k] = vec(out[k])  # qe, the vector part of Q~, maps like a body vector
     for k in _QUAT_KEYS:
         if out.get(k) is not None:
             out[k] = quat(out[k])
@@ -52,10 +55,18 @@ def _have(s: dict, *keys) -> bool:
     return all(s.get(k) is not None and np.size(s[k]) for k in keys)
 
 
-def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', series_frame: str = 'ros',
-                title: str = '', dpi: int = 110) -> list[Path]:
+def plot_series(
+    series: dict,
+    out_dir,
+    frame: str = 'ros',
+    prefix: str = '',
+    series_frame: str = 'ros',
+    title: str = '',
+    dpi: int = 110,
+) -> list[Path]:
     """Write the figures of ``series`` into ``out_dir``; returns the PNG paths written."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
@@ -65,7 +76,11 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
     t = np.asarray(s['t'], dtype=float)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    where = 'REP-103: world z up, body FLU' if frame == 'ros' else 'paper frame: world z down, body FRD'
+    where = (
+        'REP-103: world z up, body FLU'
+        if frame == 'ros'
+        else 'paper frame: world z down, body FRD'
+    )
     axes_names = ('x', 'y', 'z') if frame == 'ros' else ('1', '2', '3')
     written: list[Path] = []
 
@@ -114,8 +129,14 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
         axs[-1].set_xlabel('t (s)')
         save(fig, fig_name)
 
-    measured_vs('omega', lambda a: rf'$\omega_{a}$', 'omega_d', lambda a: rf'$\omega_{{d,{a}}}$', 'rad/s',
-                'fig5_angular_velocity')
+    measured_vs(
+        'omega',
+        lambda a: rf'$\omega_{a}$',
+        'omega_d',
+        lambda a: rf'$\omega_{{d,{a}}}$',
+        'rad/s',
+        'fig5_angular_velocity',
+    )
 
     if _have(s, 'p'):
         p = np.asarray(s['p'], dtype=float)
@@ -143,8 +164,14 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
             ax.legend(fontsize=8)
         save(fig, 'fig6_trajectory')
 
-    measured_vs('v', lambda a: f'v$_{a}$ (truth)', 'vhat', lambda a: rf'$\hat v_{a}$ (estimate)', 'm/s',
-                'velocity_estimate')
+    measured_vs(
+        'v',
+        lambda a: f'v$_{a}$ (truth)',
+        'vhat',
+        lambda a: rf'$\hat v_{a}$ (estimate)',
+        'm/s',
+        'velocity_estimate',
+    )
 
     if _have(s, 'thrust') or _have(s, 'tau'):
         fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
@@ -164,10 +191,12 @@ def plot_series(series: dict, out_dir, frame: str = 'ros', prefix: str = '', ser
     return written
 
 
-def plot_bag(bag, out_dir, frame: str = 'ros', names=None, prefix: str = '',
-             odom_twist_frame: str = 'body') -> list[Path]:
+def plot_bag(
+    bag, out_dir, frame: str = 'ros', names=None, prefix: str = '', odom_twist_frame: str = 'body'
+) -> list[Path]:
     """Read ``bag`` and write its figures (see :func:`plot_series`)."""
     from .inspect import load, tracking_series
+
     data, roles = load(bag, names)
     series = tracking_series(data, roles, odom_twist_frame)
     return plot_series(series, out_dir, frame=frame, prefix=prefix, title=Path(bag).name)

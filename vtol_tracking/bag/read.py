@@ -28,6 +28,7 @@ Times: ``t`` is the header stamp (s) when the type has one, else the bag's log t
 ``t_log`` is always the bag's log time (receive time for recorded bags). Frames are whatever
 the bag says (REP-103 for vtol_tracking bags); nothing is converted here.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -103,8 +104,8 @@ class BagData:
     """A bag read into memory: topic table and the series of the topics asked for."""
 
     path: Path
-    topics: dict           # name -> TopicInfo
-    series: dict           # name -> Series
+    topics: dict  # name -> TopicInfo
+    series: dict  # name -> Series
     start_ns: int
     end_ns: int
     message_count: int
@@ -161,8 +162,10 @@ class TopicNames:
             return '/' + name
         hits = [a for a in available if a.endswith('/' + name)]
         if len(hits) > 1:
-            raise BagReadError(f"topic '{name}' is ambiguous in this bag ({', '.join(sorted(hits))}); "
-                               'give a namespace (--namespace /uav1) or an absolute topic name')
+            raise BagReadError(
+                f"topic '{name}' is ambiguous in this bag ({', '.join(sorted(hits))}); "
+                'give a namespace (--namespace /uav1) or an absolute topic name'
+            )
         return hits[0] if hits else None
 
 
@@ -184,23 +187,44 @@ def _stamp_ns(stamp) -> int:
 
 
 _EXTRACT = {
-    'geometry_msgs/msg/PoseStamped': lambda m: {'position': _xyz(m.pose.position),
-                                                'orientation': _xyzw(m.pose.orientation)},
-    'geometry_msgs/msg/PoseWithCovarianceStamped': lambda m: {'position': _xyz(m.pose.pose.position),
-                                                              'orientation': _xyzw(m.pose.pose.orientation)},
-    'geometry_msgs/msg/TransformStamped': lambda m: {'position': _xyz(m.transform.translation),
-                                                     'orientation': _xyzw(m.transform.rotation)},
-    'nav_msgs/msg/Odometry': lambda m: {'position': _xyz(m.pose.pose.position),
-                                        'orientation': _xyzw(m.pose.pose.orientation),
-                                        'linear': _xyz(m.twist.twist.linear), 'angular': _xyz(m.twist.twist.angular)},
+    'geometry_msgs/msg/PoseStamped': lambda m: {
+        'position': _xyz(m.pose.position),
+        'orientation': _xyzw(m.pose.orientation),
+    },
+    'geometry_msgs/msg/PoseWithCovarianceStamped': lambda m: {
+        'position': _xyz(m.pose.pose.position),
+        'orientation': _xyzw(m.pose.pose.orientation),
+    },
+    'geometry_msgs/msg/TransformStamped': lambda m: {
+        'position': _xyz(m.transform.translation),
+        'orientation': _xyzw(m.transform.rotation),
+    },
+    'nav_msgs/msg/Odometry': lambda m: {
+        'position': _xyz(m.pose.pose.position),
+        'orientation': _xyzw(m.pose.pose.orientation),
+        'linear': _xyz(m.twist.twist.linear),
+        'angular': _xyz(m.twist.twist.angular),
+    },
     'geometry_msgs/msg/PointStamped': lambda m: {'position': _xyz(m.point)},
-    'geometry_msgs/msg/TwistStamped': lambda m: {'linear': _xyz(m.twist.linear), 'angular': _xyz(m.twist.angular)},
-    'geometry_msgs/msg/AccelStamped': lambda m: {'linear': _xyz(m.accel.linear), 'angular': _xyz(m.accel.angular)},
+    'geometry_msgs/msg/TwistStamped': lambda m: {
+        'linear': _xyz(m.twist.linear),
+        'angular': _xyz(m.twist.angular),
+    },
+    'geometry_msgs/msg/AccelStamped': lambda m: {
+        'linear': _xyz(m.accel.linear),
+        'angular': _xyz(m.accel.angular),
+    },
     'geometry_msgs/msg/Vector3Stamped': lambda m: {'vector': _xyz(m.vector)},
     'geometry_msgs/msg/QuaternionStamped': lambda m: {'orientation': _xyzw(m.quaternion)},
-    'geometry_msgs/msg/WrenchStamped': lambda m: {'force': _xyz(m.wrench.force), 'torque': _xyz(m.wrench.torque)},
-    'sensor_msgs/msg/Imu': lambda m: {'orientation': _xyzw(m.orientation), 'angular_velocity': _xyz(m.angular_velocity),
-                                      'linear_acceleration': _xyz(m.linear_acceleration)},
+    'geometry_msgs/msg/WrenchStamped': lambda m: {
+        'force': _xyz(m.wrench.force),
+        'torque': _xyz(m.wrench.torque),
+    },
+    'sensor_msgs/msg/Imu': lambda m: {
+        'orientation': _xyzw(m.orientation),
+        'angular_velocity': _xyz(m.angular_velocity),
+        'linear_acceleration': _xyz(m.linear_acceleration),
+    },
     'rosgraph_msgs/msg/Clock': lambda m: {'clock': _stamp_s(m.clock)},
 }
 
@@ -219,12 +243,15 @@ def _stamp_of(msg):
 def open_reader(path: Path):
     """An open rosbags AnyReader on ``path``; errors say what to do (e.g. repair first)."""
     from rosbags.highlevel import AnyReader
+
     if not path.exists():
         raise BagReadError(f'{path} does not exist')
     if path.is_dir() and not (path / 'metadata.yaml').exists():
         if any(p.suffix == '.mcap' for p in path.iterdir()):
-            raise BagReadError(f'{path} has no metadata.yaml: the recorder was probably killed; '
-                               f'run `vtol-tracking bag repair {path}` first')
+            raise BagReadError(
+                f'{path} has no metadata.yaml: the recorder was probably killed; '
+                f'run `vtol-tracking bag repair {path}` first'
+            )
         raise BagReadError(f'{path} is not a rosbag2 directory (no metadata.yaml)')
     try:
         reader = AnyReader([path], default_typestore=jazzy_typestore())
@@ -248,11 +275,17 @@ def read_bag(path, topics: Iterable[str] | None = None) -> BagData:
         for c in reader.connections:
             prev = infos.get(c.topic)
             qos = tuple(getattr(c.ext, 'offered_qos_profiles', ()) or ())
-            infos[c.topic] = TopicInfo(c.topic, c.msgtype, (prev.count if prev else 0) + c.msgcount,
-                                       (prev.offered_qos if prev else ()) + qos)
+            infos[c.topic] = TopicInfo(
+                c.topic,
+                c.msgtype,
+                (prev.count if prev else 0) + c.msgcount,
+                (prev.offered_qos if prev else ()) + qos,
+            )
         wanted = set(infos) if topics is None else {t for t in topics if t in infos}
         stamped = {t: starts_with_stamp(i.msgtype) for t, i in infos.items()}
-        raw: dict[str, dict] = {t: {'t': [], 't_log': [], 'f': {}, 'extra': [], 'has_stamp': False} for t in infos}
+        raw: dict[str, dict] = {
+            t: {'t': [], 't_log': [], 'f': {}, 'extra': [], 'has_stamp': False} for t in infos
+        }
         for conn, t_log, data in reader.messages():
             r = raw[conn.topic]
             r['t_log'].append(t_log)
@@ -272,35 +305,61 @@ def read_bag(path, topics: Iterable[str] | None = None) -> BagData:
                 for k, v in fn(msg).items():
                     r['f'].setdefault(k, []).append(v)
             elif conn.msgtype == 'diagnostic_msgs/msg/DiagnosticArray':
-                r['extra'].append({s.name: {kv.key: kv.value for kv in s.values} | {'__level__': int(s.level),
-                                                                                   '__message__': s.message}
-                                   for s in msg.status})
+                r['extra'].append(
+                    {
+                        s.name: {kv.key: kv.value for kv in s.values}
+                        | {'__level__': int(s.level), '__message__': s.message}
+                        for s in msg.status
+                    }
+                )
             elif conn.msgtype == 'nav_msgs/msg/Path':
                 r['extra'].append(msg)
         series = {}
         for topic, r in raw.items():
-            s = Series(topic, infos[topic].msgtype, np.asarray(r['t'], dtype=np.int64),
-                       np.asarray(r['t_log'], dtype=np.int64),
-                       {k: np.asarray(v, dtype=float) for k, v in r['f'].items()},
-                       {'has_stamp': r['has_stamp'], 'deserialized': topic in wanted})
+            s = Series(
+                topic,
+                infos[topic].msgtype,
+                np.asarray(r['t'], dtype=np.int64),
+                np.asarray(r['t_log'], dtype=np.int64),
+                {k: np.asarray(v, dtype=float) for k, v in r['f'].items()},
+                {'has_stamp': r['has_stamp'], 'deserialized': topic in wanted},
+            )
             if infos[topic].msgtype == 'diagnostic_msgs/msg/DiagnosticArray':
                 s.extra['statuses'] = r['extra']
             elif infos[topic].msgtype == 'nav_msgs/msg/Path' and r['extra']:
                 last = r['extra'][-1]
-                s.fields['path_t_ns'] = np.asarray([_stamp_ns(p.header.stamp) for p in last.poses], dtype=np.int64)
-                s.fields['path_position'] = np.asarray([_xyz(p.pose.position) for p in last.poses],
-                                                       dtype=float).reshape(-1, 3)
+                s.fields['path_t_ns'] = np.asarray(
+                    [_stamp_ns(p.header.stamp) for p in last.poses], dtype=np.int64
+                )
+                s.fields['path_position'] = np.asarray(
+                    [_xyz(p.pose.position) for p in last.poses], dtype=float
+                ).reshape(-1, 3)
             series[topic] = s
         custom, distro = {}, None
         for rd in getattr(reader, 'readers', []):
             meta = getattr(getattr(rd, 'storage', None), 'metadata', None)
             custom = dict(getattr(meta, 'custom', None) or {})
             distro = getattr(meta, 'ros_distro', None)
-        return BagData(path=path, topics=infos, series=series, start_ns=int(reader.start_time),
-                       end_ns=int(reader.end_time), message_count=int(reader.message_count),
-                       custom_data=custom, ros_distro=distro)
+        return BagData(
+            path=path,
+            topics=infos,
+            series=series,
+            start_ns=int(reader.start_time),
+            end_ns=int(reader.end_time),
+            message_count=int(reader.message_count),
+            custom_data=custom,
+            ros_distro=distro,
+        )
     finally:
         reader.close()
 
 
-__all__ = ['read_bag', 'open_reader', 'BagData', 'Series', 'TopicInfo', 'TopicNames', 'BagReadError']
+__all__ = [
+    'read_bag',
+    'open_reader',
+    'BagData',
+    'Series',
+    'TopicInfo',
+    'TopicNames',
+    'BagReadError',
+]

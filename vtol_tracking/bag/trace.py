@@ -14,6 +14,7 @@ ground_truth/odom's twist in the body (child) frame as nav_msgs specifies.
 Used by the tests (a bag whose metrics are known from the trace) and to compare recorded
 runs with offline ones by the same tools (``vtol-tracking inspect``, ``plot``).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -42,11 +43,18 @@ def decimate_mask(stamps_ns, period_ns: int) -> np.ndarray:
     return keep
 
 
-def trace_messages(trace, world_frame: str = 'world', body_frame: str = 'base_link',
-                   command_latency_s: float = 2e-4, status_period_s: float = 0.5):
-    """Yield (topic, log time ns, stamp ns, rosbags message) for every contract topic of a trace."""
+def trace_messages(
+    trace,
+    world_frame: str = 'world',
+    body_frame: str = 'base_link',
+    command_latency_s: float = 2e-4,
+    status_period_s: float = 0.5,
+):
+    """Yield (topic, log time ns, stamp ns, rosbags message) for each contract topic of a trace."""
     if getattr(trace, 'frame', 'ros') != 'ros':
-        raise ValueError(f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')")
+        raise ValueError(
+            f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')"
+        )
     ts = jazzy_typestore()
     T = ts.types
     Time = T['builtin_interfaces/msg/Time']
@@ -84,8 +92,8 @@ def trace_messages(trace, world_frame: str = 'world', body_frame: str = 'base_li
     q = np.asarray(trace.q, dtype=float)
     v = np.asarray(trace.v, dtype=float)
     acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, GRAVITY])
-    f_body = bm.quat_rotate(bm.quat_conj(q), acc)        # specific force in the body frame
-    v_body = bm.quat_rotate(bm.quat_conj(q), v)          # nav_msgs/Odometry twist: child frame
+    f_body = bm.quat_rotate(bm.quat_conj(q), acc)  # specific force in the body frame
+    v_body = bm.quat_rotate(bm.quat_conj(q), v)  # nav_msgs/Odometry twist: child frame
     zero9 = np.zeros(9)
     zero36 = np.zeros(36)
     sat = np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int))
@@ -105,9 +113,15 @@ def trace_messages(trace, world_frame: str = 'world', body_frame: str = 'base_li
 
     ident = np.array([0.0, 0.0, 0.0, 1.0])
     path_idx = np.linspace(0, t.size - 1, min(t.size, 200)).astype(int)
-    yield ('reference/path', int(ns[0]), int(ns[0]),
-           Path_(hdr(0, world_frame), [PoseStamped(hdr(i, world_frame), pose(i, trace.p_d[i], ident))
-                                       for i in path_idx]))
+    yield (
+        'reference/path',
+        int(ns[0]),
+        int(ns[0]),
+        Path_(
+            hdr(0, world_frame),
+            [PoseStamped(hdr(i, world_frame), pose(i, trace.p_d[i], ident)) for i in path_idx],
+        ),
+    )
     next_status = 0.0
     for k in range(t.size):
         st = int(ns[k])
@@ -119,27 +133,74 @@ def trace_messages(trace, world_frame: str = 'world', body_frame: str = 'base_li
         yield 'reference/jerk', st, st, Vector3Stamped(h_w, v3(j_d[k]))
         yield 'reference/snap', st, st, Vector3Stamped(h_w, v3(s_d[k]))
         yield 'pose', st, st, PoseStamped(h_w, pose(k, trace.p[k], q[k]))
-        yield 'imu', st, st, Imu(h_b, quat(q[k]), zero9, v3(trace.omega[k]), zero9, v3(f_body[k]), zero9)
-        yield 'ground_truth/odom', st, st, Odometry(
-            h_w, body_frame, PoseWithCovariance(pose(k, trace.p[k], q[k]), zero36),
-            TwistWithCovariance(Twist(v3(v_body[k]), v3(trace.omega[k])), zero36))
-        yield 'cmd/wrench', st + lat, st, WrenchStamped(
-            h_b, Wrench(v3((0.0, 0.0, trace.thrust[k])), v3(trace.tau[k])))
-        yield 'controller/velocity_estimate', st + lat, st, TwistStamped(h_w, Twist(v3(trace.vhat[k]), v3((0, 0, 0))))
-        yield 'controller/attitude_setpoint', st + lat, st, QuaternionStamped(h_w, quat(trace.q_d[k]))
-        yield 'controller/angular_velocity_setpoint', st + lat, st, Vector3Stamped(h_b, v3(trace.omega_d[k]))
+        yield (
+            'imu',
+            st,
+            st,
+            Imu(h_b, quat(q[k]), zero9, v3(trace.omega[k]), zero9, v3(f_body[k]), zero9),
+        )
+        yield (
+            'ground_truth/odom',
+            st,
+            st,
+            Odometry(
+                h_w,
+                body_frame,
+                PoseWithCovariance(pose(k, trace.p[k], q[k]), zero36),
+                TwistWithCovariance(Twist(v3(v_body[k]), v3(trace.omega[k])), zero36),
+            ),
+        )
+        yield (
+            'cmd/wrench',
+            st + lat,
+            st,
+            WrenchStamped(h_b, Wrench(v3((0.0, 0.0, trace.thrust[k])), v3(trace.tau[k]))),
+        )
+        yield (
+            'controller/velocity_estimate',
+            st + lat,
+            st,
+            TwistStamped(h_w, Twist(v3(trace.vhat[k]), v3((0, 0, 0)))),
+        )
+        yield (
+            'controller/attitude_setpoint',
+            st + lat,
+            st,
+            QuaternionStamped(h_w, quat(trace.q_d[k])),
+        )
+        yield (
+            'controller/angular_velocity_setpoint',
+            st + lat,
+            st,
+            Vector3Stamped(h_b, v3(trace.omega_d[k])),
+        )
         yield 'controller/position_error', st + lat, st, Vector3Stamped(h_w, v3(trace.e[k]))
         if t[k] >= next_status or k == t.size - 1:
             next_status = t[k] + status_period_s
             e = float(np.linalg.norm(trace.e[k]))
-            status = DiagnosticStatus(0, 'controller', 'offline trace', 'vtol_tracking', [
-                KeyValue('steps', str(k + 1)), KeyValue('position_error_m', f'{e:.6g}'),
-                KeyValue('saturated_steps', str(int(sat[k])))])
+            status = DiagnosticStatus(
+                0,
+                'controller',
+                'offline trace',
+                'vtol_tracking',
+                [
+                    KeyValue('steps', str(k + 1)),
+                    KeyValue('position_error_m', f'{e:.6g}'),
+                    KeyValue('saturated_steps', str(int(sat[k]))),
+                ],
+            )
             yield 'controller/status', st + lat, st, DiagnosticArray(h_w, [status])
 
 
-def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = None,
-                    options: WriterOptions | None = None, namespace: str = '') -> Path:
+def write_trace_bag(
+    trace,
+    path,
+    *,
+    profile: str = 'full',
+    rates: dict | None = None,
+    options: WriterOptions | None = None,
+    namespace: str = '',
+) -> Path:
     """Write ``trace`` as a bag (see the module docstring); ``profile``/``rates`` rate-limit
     topics exactly as the recorder does (on header stamps). Returns the bag path."""
     ts = jazzy_typestore()
@@ -155,8 +216,10 @@ def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = 
         hz = contract.max_rate(table, name, full(name))
         periods[name] = int(round(1e9 / hz)) if hz else 0
     last_bucket: dict = {}
-    custom = {'vtol_tracking.source': 'offline trace',
-              'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table) or 'none'}
+    custom = {
+        'vtol_tracking.source': 'offline trace',
+        'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table) or 'none',
+    }
     with BagWriter(path, options, custom) as w:
         conns = {}
         for topic, log_ns, stamp_ns, msg in trace_messages(trace):
@@ -169,8 +232,17 @@ def write_trace_bag(trace, path, *, profile: str = 'full', rates: dict | None = 
             c = conns.get(topic)
             if c is None:
                 spec = specs[topic]
-                c = conns[topic] = w.add_topic(full(topic), spec.msgtype, [make_qos(
-                    reliable=True, transient_local=spec.qos == 'latched' or topic.startswith('reference/'))])
+                c = conns[topic] = w.add_topic(
+                    full(topic),
+                    spec.msgtype,
+                    [
+                        make_qos(
+                            reliable=True,
+                            transient_local=spec.qos == 'latched'
+                            or topic.startswith('reference/'),
+                        )
+                    ],
+                )
             w.write(c, int(log_ns), bytes(ts.serialize_cdr(msg, type(msg).__msgtype__)))
     return Path(path)
 

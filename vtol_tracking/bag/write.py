@@ -22,6 +22,7 @@ rosbag2 (Jazzy) write:
 Timestamps are ROS time in integer nanoseconds (receive time or header stamp, as chosen by
 the recorder); message bytes are CDR exactly as received.
 """
+
 from __future__ import annotations
 
 import os
@@ -35,12 +36,29 @@ from io import BytesIO
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-from rosbags.rosbag2.storage_mcap import (McapWriter, PendingChunk, Schema, write_channel,
-                                          write_record, write_schema, write_string, write_uint16,
-                                          write_uint32, write_uint64, Channel)
+from rosbags.rosbag2.storage_mcap import (
+    McapWriter,
+    PendingChunk,
+    Schema,
+    write_channel,
+    write_record,
+    write_schema,
+    write_string,
+    write_uint16,
+    write_uint32,
+    write_uint64,
+    Channel,
+)
 from rosbags.typesys import Stores, get_typestore
 
 #: rosbag2's bag format version written (Jazzy writes 9).
@@ -57,6 +75,7 @@ DEFAULT_CHUNK_SIZE = 768 * 1024
 def _with_distro(metadata_yaml: str) -> str:
     """rosbags' metadata YAML with ``ros_distro: jazzy`` in place of ``rosbags``."""
     return _DISTRO_LINE.sub(rf'\1 {ROS_DISTRO}', metadata_yaml, count=1)
+
 
 _typestore = None
 
@@ -88,7 +107,9 @@ class WriterOptions:
 
     def __post_init__(self):
         if self.compression not in COMPRESSIONS:
-            raise ValueError(f'compression must be one of {COMPRESSIONS}, got {self.compression!r}')
+            raise ValueError(
+                f'compression must be one of {COMPRESSIONS}, got {self.compression!r}'
+            )
         if not 1024 <= int(self.chunk_size) <= 1 << 30:
             raise ValueError(f'chunk_size must be 1 KiB .. 1 GiB, got {self.chunk_size}')
 
@@ -116,7 +137,7 @@ def starts_with_stamp(msgtype: str) -> bool:
     return first[1] in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
 
 
-# --- QoS ------------------------------------------------------------------------------------------
+# --- QoS -----------------------------------------------------------------------------------------
 _INFINITE_NS = (1 << 63) - 1
 
 
@@ -148,10 +169,17 @@ def qos_from_rclpy(profile) -> Qos:
 def make_qos(reliable: bool = True, transient_local: bool = False, depth: int = 10) -> Qos:
     """A plain keep-last Qos (for bags written without a ROS graph, e.g. tests and repair)."""
     inf = _qos_time(None)
-    return Qos(QosHistory.KEEP_LAST, depth,
-               QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
-               QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
-               inf, inf, QosLiveliness.AUTOMATIC, inf, False)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        depth,
+        QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+        QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+        inf,
+        inf,
+        QosLiveliness.AUTOMATIC,
+        inf,
+        False,
+    )
 
 
 # --- storage ------------------------------------------------------------------------------------
@@ -195,7 +223,7 @@ class DurableMcapStorage(McapWriter):
         super().__init__(path, compression)
         self.chunk_size = DEFAULT_CHUNK_SIZE
         self.fsync = False
-        self.chunk_opened = 0.0      # time.monotonic() of the pending chunk's first message
+        self.chunk_opened = 0.0  # time.monotonic() of the pending chunk's first message
         self.chunks_written = 0
         self.bytes_flushed = 0
         self.bio.flush()
@@ -206,7 +234,9 @@ class DurableMcapStorage(McapWriter):
     # Schema/Channel: straight into the data section, flushed, so a cut bag still declares them.
     def add_msgtype(self, connection) -> None:
         fmt = 'ros2msg' if connection.msgdef.format.name == 'MSG' else 'ros2idl'
-        self.schemas.append(Schema(len(self.schemas) + 1, connection.msgtype, fmt, connection.msgdef.data))
+        self.schemas.append(
+            Schema(len(self.schemas) + 1, connection.msgtype, fmt, connection.msgdef.data)
+        )
         write_schema(self.bio, self.schemas[-1])
         self._flush()
 
@@ -216,8 +246,15 @@ class DurableMcapStorage(McapWriter):
         write_string(meta, offered_qos_profiles)
         write_string(meta, 'topic_type_hash')
         write_string(meta, connection.digest)
-        self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
-                                     connection.ext.serialization_format, meta.getvalue()))
+        self.channels.append(
+            Channel(
+                connection.id,
+                connection.msgtype,
+                connection.topic,
+                connection.ext.serialization_format,
+                meta.getvalue(),
+            )
+        )
         self.channel_stats[connection.id] = 0
         write_channel(self.bio, self.channels[-1], self.schemas)
         self._flush()
@@ -310,7 +347,7 @@ class DurableMcapStorage(McapWriter):
 
 _MSG_HEAD = struct.Struct('<BQHIQQ')
 _U64X2 = struct.Struct('<QQ')
-_FOOTER = struct.Struct('<BQQQI')   # opcode, length, summary_start, summary_offset_start, crc
+_FOOTER = struct.Struct('<BQQQI')  # opcode, length, summary_start, summary_offset_start, crc
 _DATA_END_LEN = 1 + 8 + 4
 
 
@@ -327,7 +364,7 @@ def _patch_crcs(path: Path, marks: Mapping[int, int]) -> None:
             f.seek(data_end + 9)
             f.write(struct.pack('<I', marks[data_end]))
         f.seek(summary_start)
-        summary = f.read(size - 8 - 4 - summary_start)   # through Footer.summary_offset_start
+        summary = f.read(size - 8 - 4 - summary_start)  # through Footer.summary_offset_start
         f.seek(size - 8 - 4)
         f.write(struct.pack('<I', zlib.crc32(summary)))
         f.flush()
@@ -355,14 +392,21 @@ class BagWriter:
     metadata.yaml's ``custom_data``.
     """
 
-    def __init__(self, path, options: WriterOptions | None = None,
-                 custom_data: Mapping[str, str] | None = None, typestore=None):
+    def __init__(
+        self,
+        path,
+        options: WriterOptions | None = None,
+        custom_data: Mapping[str, str] | None = None,
+        typestore=None,
+    ):
         self.path = Path(path)
         self.options = options or WriterOptions()
         self.typestore = typestore or jazzy_typestore()
         if self.path.exists():
-            raise BagWriteError(f'{self.path} exists already; give a new output directory '
-                                '(bags are never overwritten)')
+            raise BagWriteError(
+                f'{self.path} exists already; give a new output directory '
+                '(bags are never overwritten)'
+            )
         self._w = _Rosbag2Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         if self.options.compression == 'zstd':
             self._w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
@@ -376,10 +420,18 @@ class BagWriter:
 
     @property
     def mcap_path(self) -> Path:
-        return self.storage.path if self.storage is not None else self.path / f'{self.path.name}.mcap'
+        return (
+            self.storage.path if self.storage is not None else self.path / f'{self.path.name}.mcap'
+        )
 
-    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (),
-                  msgdef: str | None = None, rihs01: str | None = None):
+    def add_topic(
+        self,
+        topic: str,
+        msgtype: str,
+        offered_qos: Sequence[Qos] = (),
+        msgdef: str | None = None,
+        rihs01: str | None = None,
+    ):
         """Declare a topic; returns the connection to :meth:`write` to.
 
         The message definition (ros2msg text) and RIHS01 hash come from the Jazzy typestore
@@ -387,11 +439,19 @@ class BagWriter:
         """
         if msgdef is None or rihs01 is None:
             if msgtype not in self.typestore.fielddefs:
-                raise BagWriteError(f"message type {msgtype!r} (topic {topic}) is not in the ROS 2 Jazzy "
-                                    'typestore; pass its msgdef and rihs01')
-        return self._w.add_connection(topic, msgtype, typestore=self.typestore, msgdef=msgdef,
-                                      rihs01=rihs01, serialization_format='cdr',
-                                      offered_qos_profiles=list(offered_qos))
+                raise BagWriteError(
+                    f'message type {msgtype!r} (topic {topic}) is not in the ROS 2 Jazzy '
+                    'typestore; pass its msgdef and rihs01'
+                )
+        return self._w.add_connection(
+            topic,
+            msgtype,
+            typestore=self.typestore,
+            msgdef=msgdef,
+            rihs01=rihs01,
+            serialization_format='cdr',
+            offered_qos_profiles=list(offered_qos),
+        )
 
     def write(self, connection, timestamp_ns: int, data) -> None:
         """Append one serialized (CDR) message stamped ``timestamp_ns`` (ROS time, ns)."""
@@ -446,6 +506,15 @@ class BagWriter:
             self.abort()
 
 
-__all__ = ['header_stamp_ns', 'starts_with_stamp', 'BagWriter', 'BagWriteError', 'WriterOptions',
-           'DurableMcapStorage', 'qos_from_rclpy',
-           'make_qos', 'jazzy_typestore', 'BAG_VERSION']
+__all__ = [
+    'header_stamp_ns',
+    'starts_with_stamp',
+    'BagWriter',
+    'BagWriteError',
+    'WriterOptions',
+    'DurableMcapStorage',
+    'qos_from_rclpy',
+    'make_qos',
+    'jazzy_typestore',
+    'BAG_VERSION',
+]

@@ -5,6 +5,7 @@ would make one step several hundred us. Two deliberate rewrites, both exact iden
 R(Q~) is formed from Q~ directly instead of R(Q) R(Q_d)^T, and S(a)^T b is written -(a x b).
 ``test/core/test_controller.py::test_fast_form_equals_reference_form`` pins the forms together.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,9 +24,17 @@ def _fl(v):
 def _rot(q1, q2, q3, eta):
     """R(Q) row-major, inertial -> body (paper Sec. 2)."""
     s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
-    return (s + 2 * q1 * q1, 2 * q1 * q2 + 2 * eta * q3, 2 * q1 * q3 - 2 * eta * q2,
-            2 * q2 * q1 - 2 * eta * q3, s + 2 * q2 * q2, 2 * q2 * q3 + 2 * eta * q1,
-            2 * q3 * q1 + 2 * eta * q2, 2 * q3 * q2 - 2 * eta * q1, s + 2 * q3 * q3)
+    return (
+        s + 2 * q1 * q1,
+        2 * q1 * q2 + 2 * eta * q3,
+        2 * q1 * q3 - 2 * eta * q2,
+        2 * q2 * q1 - 2 * eta * q3,
+        s + 2 * q2 * q2,
+        2 * q2 * q3 + 2 * eta * q1,
+        2 * q3 * q1 + 2 * eta * q2,
+        2 * q3 * q2 - 2 * eta * q1,
+        s + 2 * q3 * q3,
+    )
 
 
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
@@ -67,12 +76,15 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     arg = 0.5 + 0.5 * gm / g1 if g1 > 0.0 else 0.0
     if g1 <= 1e-12 or arg <= 1e-15:
         raise ExtractionError(
-            f"F = ({mu1:.6g}, {mu2:.6g}, {mu3:.6g}) m/s^2 violates condition (8) (F = (0, 0, x), x >= g = {g}): "
-            "thrust and attitude cannot be extracted; check Assumption 1 for the gains and trajectory")
+            f'F = ({mu1:.6g}, {mu2:.6g}, {mu3:.6g}) m/s^2 violates condition (8) '
+            f'(F = (0, 0, x), x >= g = {g}): '
+            'thrust and attitude cannot be extracted; '
+            'check Assumption 1 for the gains and trajectory'
+        )
     T = m * g1
     etad = _sqrt(arg)
     c = 1.0 / (2.0 * g1 * etad)
-    qa, qb_ = c * mu2, -c * mu1          # q_d = (qa, qb_, 0)
+    qa, qb_ = c * mu2, -c * mu1  # q_d = (qa, qb_, 0)
     # (A.1): F_dot
     h1, h2, h3 = 1.0 - tt1 * tt1, 1.0 - tt2 * tt2, 1.0 - tt3 * tt3
     hv1, hv2, hv3 = 1.0 - tv1 * tv1, 1.0 - tv2 * tv2, 1.0 - tv3 * tv3
@@ -129,9 +141,21 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     tddd1 = -k1 * h1 * td1 - k2 * hv1 * tdd1 - kd * psd1
     tddd2 = -k1 * h2 * td2 - k2 * hv2 * tdd2 - kd * psd2
     tddd3 = -k1 * h3 * td3 - k2 * hv3 * tdd3 - kd * psd3
-    Fdd1 = sd1 - k1 * (-2.0 * td1 * h1 * tt1 * td1 + h1 * tdd1) - k2 * (-2.0 * tdd1 * hv1 * tv1 * tdd1 + hv1 * tddd1)
-    Fdd2 = sd2 - k1 * (-2.0 * td2 * h2 * tt2 * td2 + h2 * tdd2) - k2 * (-2.0 * tdd2 * hv2 * tv2 * tdd2 + hv2 * tddd2)
-    Fdd3 = sd3 - k1 * (-2.0 * td3 * h3 * tt3 * td3 + h3 * tdd3) - k2 * (-2.0 * tdd3 * hv3 * tv3 * tdd3 + hv3 * tddd3)
+    Fdd1 = (
+        sd1
+        - k1 * (-2.0 * td1 * h1 * tt1 * td1 + h1 * tdd1)
+        - k2 * (-2.0 * tdd1 * hv1 * tv1 * tdd1 + hv1 * tddd1)
+    )
+    Fdd2 = (
+        sd2
+        - k1 * (-2.0 * td2 * h2 * tt2 * td2 + h2 * tdd2)
+        - k2 * (-2.0 * tdd2 * hv2 * tv2 * tdd2 + hv2 * tddd2)
+    )
+    Fdd3 = (
+        sd3
+        - k1 * (-2.0 * td3 * h3 * tt3 * td3 + h3 * tdd3)
+        - k2 * (-2.0 * tdd3 * hv3 * tv3 * tdd3 + hv3 * tddd3)
+    )
     g1d = (mu1 * Fd1 + mu2 * Fd2 - gm * Fd3) / g1
     g2d = g1d - Fd3
     Nd11 = -(Fd1 * mu2 + mu1 * Fd2)
@@ -142,7 +166,7 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     Nd23 = -Fd1 * g2 - mu1 * g2d
     Nd31 = Fd2 * g1 + mu2 * g1d
     Nd32 = -Fd1 * g1 - mu1 * g1d
-    k = (2.0 * g1d / g1 + g2d / g2)
+    k = 2.0 * g1d / g1 + g2d / g2
     Y11, Y12, Y13 = (Nd11 - N11 * k) * den, (Nd12 - N12 * k) * den, (Nd13 - N13 * k) * den
     Y21, Y22, Y23 = (Nd21 - N21 * k) * den, (Nd22 - N22 * k) * den, (Nd23 - N23 * k) * den
     Y31, Y32 = (Nd31 - N31 * k) * den, (Nd32 - N32 * k) * den
@@ -175,7 +199,8 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     G31 = J3 * (Rt31 * S11 + Rt32 * S21 + Rt33 * S31)
     G32 = J3 * (Rt31 * S12 + Rt32 * S22 + Rt33 * S32)
     G33 = J3 * (Rt31 * S13 + Rt32 * S23)
-    # (28): Phi = F - theta_ddot - p_ddot_d - (T/m) f;  upsilon_dot = Phi + Gamma^T Omega - L_v^2 xi~
+    # (28): Phi = F - theta_ddot - p_ddot_d - (T/m) f;
+    #       upsilon_dot = Phi + Gamma^T Omega - L_v^2 xi~
     Lv2 = Lv * Lv
     ud1 = mu1 - tdd1 - ad1 - g1 * f1 + (G11 * O1 + G21 * O2 + G31 * O3) - Lv2 * xt1
     ud2 = mu2 - tdd2 - ad2 - g1 * f2 + (G12 * O1 + G22 * O2 + G32 * O3) - Lv2 * xt2
@@ -187,7 +212,8 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     etd = -0.5 * (qt1 * wt1 + qt2 * wt2 + qt3 * wt3)
     bd1, bd2, bd3 = qtd2, -qtd1, -etd
     Tdot = m * g1d
-    # r = Tdot u + T (-w x u) + T R(Q) upsilon_dot, then beta_dot = -kb q~' - c [q_bar x r + T q_bar' x u]
+    # r = Tdot u + T (-w x u) + T R(Q) upsilon_dot,
+    # then beta_dot = -kb q~' - c [q_bar x r + T q_bar' x u]
     Ru1 = R11 * ud1 + R12 * ud2 + R13 * ud3
     Ru2 = R21 * ud1 + R22 * ud2 + R23 * ud3
     Ru3 = R31 * ud1 + R32 * ud2 + R33 * ud3
@@ -205,10 +231,25 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     tau3 = H3 + J3 * bt3 - kq * qt3 - kO * O3 - (G31 * y1 + G32 * y2 + G33 * y3)
 
     diag = Diagnostics.from_floats(
-        (e1, e2, e3), (mu1, mu2, mu3), T, (qa, qb_, 0.0, etad), (wd1, wd2, wd3), (qt1, qt2, qt3, et),
-        (wt1, wt2, wt3), (be1, be2, be3), (O1, O2, O3), (th1, th2, th3), (td1, td2, td3),
-        (ps1, ps2, ps3), (xh1, xh2, xh3), (up1, up2, up3), (zh1, zh2, zh3),
-        (zh1 + td1 + vd1, zh2 + td2 + vd2, zh3 + td3 + vd3), (P11, P12, P13),
-        ((S11, S12, S13), (S21, S22, S23), (S31, S32, 0.0)), (bt1, bt2, bt3))
+        (e1, e2, e3),
+        (mu1, mu2, mu3),
+        T,
+        (qa, qb_, 0.0, etad),
+        (wd1, wd2, wd3),
+        (qt1, qt2, qt3, et),
+        (wt1, wt2, wt3),
+        (be1, be2, be3),
+        (O1, O2, O3),
+        (th1, th2, th3),
+        (td1, td2, td3),
+        (ps1, ps2, ps3),
+        (xh1, xh2, xh3),
+        (up1, up2, up3),
+        (zh1, zh2, zh3),
+        (zh1 + td1 + vd1, zh2 + td2 + vd2, zh3 + td3 + vd3),
+        (P11, P12, P13),
+        ((S11, S12, S13), (S21, S22, S23), (S31, S32, 0.0)),
+        (bt1, bt2, bt3),
+    )
     x_dot = [td1, td2, td3, tdd1, tdd2, tdd3, psd1, psd2, psd3, zh1, zh2, zh3, ud1, ud2, ud3]
     return ControlOutput(T, (tau1, tau2, tau3), diag), x_dot

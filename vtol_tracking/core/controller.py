@@ -14,6 +14,7 @@ Two forms of one law:
 The controller never takes a linear velocity: its inputs are time, position, attitude, body
 rate and the reference (p_d, p_ddot_d, p_d^(3), p_d^(4); p_dot_d only for the v_hat estimate).
 """
+
 from __future__ import annotations
 
 import math
@@ -24,14 +25,14 @@ import numpy as np
 
 from . import _fastlaw
 from .gains import Gains, Vehicle
-from .rotation import E3, inverse, multiply, rotation, skew
+from .rotation import inverse, multiply, rotation, skew
 
 
 class ExtractionError(ValueError):
     """F violates condition (8): F = (0, 0, x) with x >= g, so (6)-(7) are undefined."""
 
 
-# --- Lemma 1 ---------------------------------------------------------------------------------------
+# --- Lemma 1 -------------------------------------------------------------------------------------
 def extract_thrust_attitude(F, mass: float, g: float):
     """Thrust T (N) and desired attitude Q_d from the intermediary force F (m/s^2), (6)-(7).
 
@@ -42,12 +43,15 @@ def extract_thrust_attitude(F, mass: float, g: float):
     arg = 0.5 + 0.5 * (g - mu3) / gamma1 if gamma1 > 0.0 else 0.0
     if gamma1 <= 1e-12 or arg <= 1e-15:
         raise ExtractionError(
-            f"F = ({mu1:.6g}, {mu2:.6g}, {mu3:.6g}) m/s^2 violates condition (8) (F = (0, 0, x), x >= g = {g}): "
-            "thrust and attitude cannot be extracted; check Assumption 1 for the gains and trajectory")
-    T = mass * gamma1                                                   # (6)
-    eta_d = math.sqrt(arg)                                              # (7)
+            f'F = ({mu1:.6g}, {mu2:.6g}, {mu3:.6g}) m/s^2 violates condition (8) '
+            f'(F = (0, 0, x), x >= g = {g}): '
+            'thrust and attitude cannot be extracted; '
+            'check Assumption 1 for the gains and trajectory'
+        )
+    T = mass * gamma1  # (6)
+    eta_d = math.sqrt(arg)  # (7)
     c = mass / (2.0 * T * eta_d)
-    return T, np.array([c * mu2, -c * mu1, 0.0, eta_d])                 # (7)
+    return T, np.array([c * mu2, -c * mu1, 0.0, eta_d])  # (7)
 
 
 def Xi(F, g: float) -> np.ndarray:
@@ -55,26 +59,41 @@ def Xi(F, g: float) -> np.ndarray:
     mu1, mu2, mu3 = (float(x) for x in F)
     g1 = math.sqrt(mu1 * mu1 + mu2 * mu2 + (g - mu3) ** 2)
     g2 = g1 + g - mu3
-    N = np.array([[-mu1 * mu2, -mu2 * mu2 + g1 * g2, mu2 * g2],
-                  [mu1 * mu1 - g1 * g2, mu1 * mu2, -mu1 * g2],
-                  [mu2 * g1, -mu1 * g1, 0.0]])
+    N = np.array(
+        [
+            [-mu1 * mu2, -mu2 * mu2 + g1 * g2, mu2 * g2],
+            [mu1 * mu1 - g1 * g2, mu1 * mu2, -mu1 * g2],
+            [mu2 * g1, -mu1 * g1, 0.0],
+        ]
+    )
     return N / (g1 * g1 * g2)
 
 
 def Xi_dot(F, F_dot, g: float) -> np.ndarray:
-    """d/dt Xi(F) along F_dot (PAPER_NOTES 3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1)."""
+    """d/dt Xi(F) along F_dot.
+
+    PAPER_NOTES 3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1.
+    """
     mu1, mu2, mu3 = (float(x) for x in F)
     d1, d2, d3 = (float(x) for x in F_dot)
     g1 = math.sqrt(mu1 * mu1 + mu2 * mu2 + (g - mu3) ** 2)
     g2 = g1 + g - mu3
     g1d = (mu1 * d1 + mu2 * d2 - (g - mu3) * d3) / g1
     g2d = g1d - d3
-    N = np.array([[-mu1 * mu2, -mu2 * mu2 + g1 * g2, mu2 * g2],
-                  [mu1 * mu1 - g1 * g2, mu1 * mu2, -mu1 * g2],
-                  [mu2 * g1, -mu1 * g1, 0.0]])
-    Nd = np.array([[-(d1 * mu2 + mu1 * d2), -2 * mu2 * d2 + g1d * g2 + g1 * g2d, d2 * g2 + mu2 * g2d],
-                   [2 * mu1 * d1 - g1d * g2 - g1 * g2d, d1 * mu2 + mu1 * d2, -d1 * g2 - mu1 * g2d],
-                   [d2 * g1 + mu2 * g1d, -d1 * g1 - mu1 * g1d, 0.0]])
+    N = np.array(
+        [
+            [-mu1 * mu2, -mu2 * mu2 + g1 * g2, mu2 * g2],
+            [mu1 * mu1 - g1 * g2, mu1 * mu2, -mu1 * g2],
+            [mu2 * g1, -mu1 * g1, 0.0],
+        ]
+    )
+    Nd = np.array(
+        [
+            [-(d1 * mu2 + mu1 * d2), -2 * mu2 * d2 + g1d * g2 + g1 * g2d, d2 * g2 + mu2 * g2d],
+            [2 * mu1 * d1 - g1d * g2 - g1 * g2d, d1 * mu2 + mu1 * d2, -d1 * g2 - mu1 * g2d],
+            [d2 * g1 + mu2 * g1d, -d1 * g1 - mu1 * g1d, 0.0],
+        ]
+    )
     den = g1 * g1 * g2
     return Nd / den - N * (2.0 * g1d / g1 + g2d / g2) / den
 
@@ -87,7 +106,7 @@ def h(u) -> np.ndarray:
 def h_bar(u, u_dot) -> np.ndarray:
     """h_bar(u, u_dot) = d/dt h(u) = diag(-2 u_dot_i (1 - tanh^2 u_i) tanh u_i) (Appendix)."""
     th = np.tanh(u)
-    return np.diag(-2.0 * np.asarray(u_dot) * (1.0 - th ** 2) * th)
+    return np.diag(-2.0 * np.asarray(u_dot) * (1.0 - th**2) * th)
 
 
 def q_bar(Q_tilde) -> np.ndarray:
@@ -95,10 +114,13 @@ def q_bar(Q_tilde) -> np.ndarray:
     return np.array([Q_tilde[1], -Q_tilde[0], -Q_tilde[3]])
 
 
-# --- states and outputs ----------------------------------------------------------------------------
+# --- states and outputs --------------------------------------------------------------------------
 @dataclass
 class ControllerState:
-    """The 15 controller states (paper world frame): theta (m), theta_dot (m/s), psi (m), xi_hat (m), upsilon (m/s)."""
+    """The 15 controller states (paper world frame).
+
+    theta (m), theta_dot (m/s), psi (m), xi_hat (m), upsilon (m/s).
+    """
 
     theta: np.ndarray
     theta_dot: np.ndarray
@@ -175,6 +197,7 @@ def _diag_property(i: int, doc: str):
     def get(self):
         v = self._raw[i]
         return float(v) if isinstance(v, (float, int, np.floating)) else np.array(v, dtype=float)
+
     return property(get, doc=doc)
 
 
@@ -183,14 +206,25 @@ for _i, (_n, _doc) in enumerate(DIAGNOSTIC_FIELDS):
 
 
 class ControlOutput(NamedTuple):
-    thrust: float            # N along the body thrust axis (paper: -e3b; ROS FLU: +z)
-    tau: tuple               # (3,) floats, N m, paper body
+    thrust: float  # N along the body thrust axis (paper: -e3b; ROS FLU: +z)
+    tau: tuple  # (3,) floats, N m, paper body
     diag: Diagnostics
 
 
-# --- the law, as the paper writes it ---------------------------------------------------------------
-def law_reference(gains: Gains, vehicle: Vehicle, state: ControllerState, p, Q, omega,
-                  p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
+# --- the law, as the paper writes it -------------------------------------------------------------
+def law_reference(
+    gains: Gains,
+    vehicle: Vehicle,
+    state: ControllerState,
+    p,
+    Q,
+    omega,
+    p_d,
+    p_dot_d,
+    p_ddot_d,
+    p3_d,
+    p4_d,
+):
     """One evaluation of Theorem 1's law (numpy). Returns (ControlOutput, state derivative (15,)).
 
     Inputs in paper frames: p (m), Q (q, eta), omega (rad/s body), reference p_d and its
@@ -202,62 +236,95 @@ def law_reference(gains: Gains, vehicle: Vehicle, state: ControllerState, p, Q, 
     theta, theta_dot, psi = state.theta, state.theta_dot, state.psi
     xi_hat, upsilon = state.xi_hat, state.upsilon
 
-    e = p - p_d                                                          # (2)
-    xi = e - theta                                                       # (15)
-    theta_ddot = (-G.k_theta1 * np.tanh(theta) - G.k_theta2 * np.tanh(theta_dot)
-                  + G.k_p * xi + G.k_d * (xi - psi))                     # (22)
+    e = p - p_d  # (2)
+    xi = e - theta  # (15)
+    theta_ddot = (
+        -G.k_theta1 * np.tanh(theta)
+        - G.k_theta2 * np.tanh(theta_dot)
+        + G.k_p * xi
+        + G.k_d * (xi - psi)
+    )  # (22)
     F = p_ddot_d - G.k_theta1 * np.tanh(theta) - G.k_theta2 * np.tanh(theta_dot)  # (21)
-    T, Q_d = extract_thrust_attitude(F, m, g)                            # (6)-(7)
-    F_dot = p3_d - G.k_theta1 * h(theta) @ theta_dot - G.k_theta2 * h(theta_dot) @ theta_ddot  # (A.1)
+    T, Q_d = extract_thrust_attitude(F, m, g)  # (6)-(7)
+    F_dot = (
+        p3_d - G.k_theta1 * h(theta) @ theta_dot - G.k_theta2 * h(theta_dot) @ theta_ddot
+    )  # (A.1)
     Xi_F = Xi(F, g)
-    omega_d = Xi_F @ F_dot                                               # (9)
+    omega_d = Xi_F @ F_dot  # (9)
 
-    Q_tilde = multiply(inverse(Q_d), Q)                                  # (11)
+    Q_tilde = multiply(inverse(Q_d), Q)  # (11)
     q_t, eta_t = Q_tilde[:3], Q_tilde[3]
     R_Q = rotation(Q)
-    R_t = R_Q @ rotation(Q_d).T                                          # R(Q~) = R(Q) R(Q_d)^T
-    omega_tilde = omega - R_t @ omega_d                                  # (13)
+    R_t = R_Q @ rotation(Q_d).T  # R(Q~) = R(Q) R(Q_d)^T
+    omega_tilde = omega - R_t @ omega_d  # (13)
     qb = q_bar(Q_tilde)
-    f = 2.0 * R_Q.T @ skew(qb) @ q_t                                     # (14)
+    f = 2.0 * R_Q.T @ skew(qb) @ q_t  # (14)
 
-    xi_tilde = xi_hat - xi                                               # (28)
-    z_hat = upsilon - G.L_p * xi_tilde                                   # (28)
+    xi_tilde = xi_hat - xi  # (28)
+    z_hat = upsilon - G.L_p * xi_tilde  # (28)
     beta = -G.k_beta * q_t + (2.0 * T / (G.k_q * m)) * skew(qb).T @ R_Q @ upsilon  # (35)
-    Omega = omega_tilde - beta                                           # (26)
+    Omega = omega_tilde - beta  # (26)
 
     # (25), (A.2)-(A.3): omega_d_dot = Psi1 - Psi2 z, with z the only velocity term.
-    psi_dot = G.lam * (xi - psi)                                         # (34)
+    psi_dot = G.lam * (xi - psi)  # (34)
     h_th, h_thd = h(theta), h(theta_dot)
-    theta_dddot_0 = -G.k_theta1 * h_th @ theta_dot - G.k_theta2 * h_thd @ theta_ddot - G.k_d * psi_dot
-    F_ddot_0 = (p4_d - G.k_theta1 * (h_bar(theta, theta_dot) @ theta_dot + h_th @ theta_ddot)
-                - G.k_theta2 * (h_bar(theta_dot, theta_ddot) @ theta_ddot + h_thd @ theta_dddot_0))
-    Psi1 = Xi_dot(F, F_dot, g) @ F_dot + Xi_F @ F_ddot_0                 # (A.2)
-    Psi2 = G.k_theta2 * (G.k_p + G.k_d) * Xi_F @ h_thd                   # (A.3)
+    theta_dddot_0 = (
+        -G.k_theta1 * h_th @ theta_dot - G.k_theta2 * h_thd @ theta_ddot - G.k_d * psi_dot
+    )
+    F_ddot_0 = (
+        p4_d
+        - G.k_theta1 * (h_bar(theta, theta_dot) @ theta_dot + h_th @ theta_ddot)
+        - G.k_theta2 * (h_bar(theta_dot, theta_ddot) @ theta_ddot + h_thd @ theta_dddot_0)
+    )
+    Psi1 = Xi_dot(F, F_dot, g) @ F_dot + Xi_F @ F_ddot_0  # (A.2)
+    Psi2 = G.k_theta2 * (G.k_p + G.k_d) * Xi_F @ h_thd  # (A.3)
 
-    H = (np.cross(omega, J @ omega) - J @ skew(omega_tilde) @ R_t @ omega_d
-         + J @ R_t @ Psi1)                                               # (27)
-    Gamma = J @ R_t @ Psi2                                               # (27)
-    Phi = F - theta_ddot - p_ddot_d - (T / m) * f                        # (28): Phi = z_dot
-    upsilon_dot = Phi + Gamma.T @ Omega - G.L_v ** 2 * xi_tilde          # (28)
+    H = np.cross(omega, J @ omega) - J @ skew(omega_tilde) @ R_t @ omega_d + J @ R_t @ Psi1  # (27)
+    Gamma = J @ R_t @ Psi2  # (27)
+    Phi = F - theta_ddot - p_ddot_d - (T / m) * f  # (28): Phi = z_dot
+    upsilon_dot = Phi + Gamma.T @ Omega - G.L_v**2 * xi_tilde  # (28)
 
     # beta_dot: (35) differentiated; every factor is known without velocity (PAPER_NOTES 3.7).
-    q_t_dot = 0.5 * (eta_t * omega_tilde + np.cross(q_t, omega_tilde))   # (12)
-    eta_t_dot = -0.5 * q_t @ omega_tilde                                 # (12)
+    q_t_dot = 0.5 * (eta_t * omega_tilde + np.cross(q_t, omega_tilde))  # (12)
+    eta_t_dot = -0.5 * q_t @ omega_tilde  # (12)
     qb_dot = np.array([q_t_dot[1], -q_t_dot[0], -eta_t_dot])
     R_Q_dot = -skew(omega) @ R_Q
     g1 = T / m
     T_dot = m * (F[0] * F_dot[0] + F[1] * F_dot[1] - (g - F[2]) * F_dot[2]) / g1
     c = 2.0 / (G.k_q * m)
-    beta_dot = (-G.k_beta * q_t_dot
-                + c * (T_dot * skew(qb).T @ R_Q @ upsilon + T * skew(qb_dot).T @ R_Q @ upsilon
-                       + T * skew(qb).T @ R_Q_dot @ upsilon + T * skew(qb).T @ R_Q @ upsilon_dot))
+    beta_dot = -G.k_beta * q_t_dot + c * (
+        T_dot * skew(qb).T @ R_Q @ upsilon
+        + T * skew(qb_dot).T @ R_Q @ upsilon
+        + T * skew(qb).T @ R_Q_dot @ upsilon
+        + T * skew(qb).T @ R_Q @ upsilon_dot
+    )
 
-    tau = H + J @ beta_dot - G.k_q * q_t - G.k_Omega * Omega - Gamma @ (z_hat + G.L_v * xi_tilde)  # (32)
+    tau = (
+        H + J @ beta_dot - G.k_q * q_t - G.k_Omega * Omega - Gamma @ (z_hat + G.L_v * xi_tilde)
+    )  # (32)
 
     v_hat = z_hat + theta_dot + p_dot_d
-    diag = Diagnostics(e, F, T, Q_d, omega_d, Q_tilde, omega_tilde, beta, Omega, theta.copy(),
-                       theta_dot.copy(), psi.copy(), xi_hat.copy(), upsilon.copy(), z_hat, v_hat,
-                       Psi1, Psi2, beta_dot)
+    diag = Diagnostics(
+        e,
+        F,
+        T,
+        Q_d,
+        omega_d,
+        Q_tilde,
+        omega_tilde,
+        beta,
+        Omega,
+        theta.copy(),
+        theta_dot.copy(),
+        psi.copy(),
+        xi_hat.copy(),
+        upsilon.copy(),
+        z_hat,
+        v_hat,
+        Psi1,
+        Psi2,
+        beta_dot,
+    )
     tau = tuple(tau.tolist())
     x_dot = np.concatenate((theta_dot, theta_ddot, psi_dot, z_hat, upsilon_dot))
     return ControlOutput(T, tau, diag), x_dot
@@ -284,8 +351,13 @@ class VelocityFreeController:
         Use the float form (default) or the numpy reference form. Both compute the same law.
     """
 
-    def __init__(self, gains: Gains | None = None, vehicle: Vehicle | None = None,
-                 state: ControllerState | None = None, fast: bool = True):
+    def __init__(
+        self,
+        gains: Gains | None = None,
+        vehicle: Vehicle | None = None,
+        state: ControllerState | None = None,
+        fast: bool = True,
+    ):
         self.gains = gains or Gains()
         self.vehicle = vehicle or Vehicle()
         self.fast = fast
@@ -320,20 +392,22 @@ class VelocityFreeController:
         """Integrate the states to t and evaluate the law.
 
         t : float, s (monotonic; a sample with t < t_prev raises ValueError)
-        p : (3,) m, paper world;  Q : (4,) (q, eta), normalized here;  omega : (3,) rad/s, paper body
+        p : (3,) m, paper world;  Q : (4,) (q, eta), normalized here
+        omega : (3,) rad/s, paper body
         ref : a Reference (p, v, a, j, s) in the paper world frame at time t
         """
         t = float(t)
         if self._t_prev is not None:
             dt = t - self._t_prev
             if not dt >= 0.0:
-                raise ValueError(f"sample time {t} is before the previous sample {self._t_prev}")
+                raise ValueError(f'sample time {t} is before the previous sample {self._t_prev}')
             if dt > 0.0:
                 x, xd = self._x, self._x_dot
                 self._x = [x[i] + dt * xd[i] for i in range(15)]
         Qn = _normalized(Q)
         # Q and -Q are one attitude but the law is not even in Q (its V holds 2 k_q (1 - eta~)):
-        # follow the continuous lift, taking the sign nearest the previous sample (first: eta >= 0).
+        # follow the continuous lift, taking the sign nearest the previous sample
+        # (first: eta >= 0).
         ref_Q = self._Q_prev
         if ref_Q is None:
             flip = _first_sign_negative(Qn)
@@ -343,12 +417,23 @@ class VelocityFreeController:
             Qn = (-Qn[0], -Qn[1], -Qn[2], -Qn[3])
         self._Q_prev = Qn
         if self.fast:
-            out, x_dot = _fastlaw.law(self.gains, self.vehicle, self._x, p, Qn, omega,
-                                      ref.p, ref.v, ref.a, ref.j, ref.s)
+            out, x_dot = _fastlaw.law(
+                self.gains, self.vehicle, self._x, p, Qn, omega, ref.p, ref.v, ref.a, ref.j, ref.s
+            )
         else:
-            out, xd = law_reference(self.gains, self.vehicle, ControllerState.from_vector(self._x),
-                                    p, Qn, omega, np.asarray(ref.p, float), np.asarray(ref.v, float),
-                                    np.asarray(ref.a, float), np.asarray(ref.j, float), np.asarray(ref.s, float))
+            out, xd = law_reference(
+                self.gains,
+                self.vehicle,
+                ControllerState.from_vector(self._x),
+                p,
+                Qn,
+                omega,
+                np.asarray(ref.p, float),
+                np.asarray(ref.v, float),
+                np.asarray(ref.a, float),
+                np.asarray(ref.j, float),
+                np.asarray(ref.s, float),
+            )
             x_dot = xd.tolist()
         self._x_dot = x_dot
         self._t_prev = t
@@ -367,5 +452,5 @@ def _normalized(Q):
     q1, q2, q3, eta = (float(v) for v in Q)
     n = math.sqrt(q1 * q1 + q2 * q2 + q3 * q3 + eta * eta)
     if not (n > 1e-9 and math.isfinite(n)):
-        raise ValueError(f"attitude quaternion {list(Q)} is not a valid rotation (norm {n})")
+        raise ValueError(f'attitude quaternion {list(Q)} is not a valid rotation (norm {n})')
     return (q1 / n, q2 / n, q3 / n, eta / n)

@@ -13,6 +13,7 @@ and body frames (PAPER_NOTES section 2). It is an exact symmetry of the dynamics
 errors are unchanged. ENU/FLU <-> NED/FRD is a different map (swap x/y, flip z; FLU->FRD flips
 y and z); do not confuse the two.
 """
+
 from __future__ import annotations
 
 import math
@@ -89,10 +90,14 @@ def _hamilton(a, b) -> np.ndarray:
     """Hamilton product of (x, y, z, w) quaternions (same algebra as the paper's product)."""
     ax, ay, az, aw = a
     bx, by, bz, bw = b
-    return np.array([aw * bx + bw * ax + ay * bz - az * by,
-                     aw * by + bw * ay + az * bx - ax * bz,
-                     aw * bz + bw * az + ax * by - ay * bx,
-                     aw * bw - ax * bx - ay * by - az * bz])
+    return np.array(
+        [
+            aw * bx + bw * ax + ay * bz - az * by,
+            aw * by + bw * ay + az * bx - ax * bz,
+            aw * bz + bw * az + ax * by - ay * bx,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ]
+    )
 
 
 # Quaternion (x, y, z, w) of the world map ENU->NED, and of the body map FLU->FRD (pi about x).
@@ -111,11 +116,12 @@ def quat_enu_flu_to_ned_frd(q_xyzw) -> np.ndarray:
 def quat_ned_frd_to_enu_flu(q_xyzw) -> np.ndarray:
     """Inverse of :func:`quat_enu_flu_to_ned_frd`."""
     inv = np.array([-1.0, -1.0, -1.0, 1.0])
-    return _hamilton(_hamilton(_Q_NED_FROM_ENU * inv, np.asarray(q_xyzw, dtype=float)),
-                     _Q_FLU_FROM_FRD * inv)
+    return _hamilton(
+        _hamilton(_Q_NED_FROM_ENU * inv, np.asarray(q_xyzw, dtype=float)), _Q_FLU_FROM_FRD * inv
+    )
 
 
-# --- quaternion component order -------------------------------------------------------------------
+# --- quaternion component order ------------------------------------------------------------------
 def xyzw_to_wxyz(q) -> np.ndarray:
     """(x, y, z, w) -> (w, x, y, z). Works on (4,) or (N, 4)."""
     q = np.asarray(q, dtype=float)
@@ -128,16 +134,23 @@ def wxyz_to_xyzw(q) -> np.ndarray:
     return q[..., [1, 2, 3, 0]]
 
 
-# --- composite objects ------------------------------------------------------------------------------
+# --- composite objects ---------------------------------------------------------------------------
 def reference_ros_to_paper(ref):
     """A trajectory Reference with every vector mapped REP-103 world -> paper world (D x).
 
     yaw is measured about world z, which D flips: yaw_paper = -yaw_ros.
     """
     import dataclasses
-    return dataclasses.replace(ref, p=vec_ros_to_paper(ref.p), v=vec_ros_to_paper(ref.v),
-                               a=vec_ros_to_paper(ref.a), j=vec_ros_to_paper(ref.j),
-                               s=vec_ros_to_paper(ref.s), yaw=-ref.yaw)
+
+    return dataclasses.replace(
+        ref,
+        p=vec_ros_to_paper(ref.p),
+        v=vec_ros_to_paper(ref.v),
+        a=vec_ros_to_paper(ref.a),
+        j=vec_ros_to_paper(ref.j),
+        s=vec_ros_to_paper(ref.s),
+        yaw=-ref.yaw,
+    )
 
 
 reference_paper_to_ros = reference_ros_to_paper

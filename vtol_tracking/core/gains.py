@@ -10,6 +10,7 @@ Checks (all numpy, no ROS):
 
 :func:`certificate` runs all three and renders a readable report.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,15 +22,19 @@ import numpy as np
 
 def _require(cond: bool, where: str, msg: str) -> None:
     if not cond:
-        raise ValueError(f"{where}: {msg}")
+        raise ValueError(f'{where}: {msg}')
 
 
 def _finite_positive(name: str, value, where: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{where}.{name}: expected a number, got {value!r}") from None
-    _require(math.isfinite(v) and v > 0.0, f"{where}.{name}", f"must be a finite number > 0, got {value!r}")
+        raise ValueError(f'{where}.{name}: expected a number, got {value!r}') from None
+    _require(
+        math.isfinite(v) and v > 0.0,
+        f'{where}.{name}',
+        f'must be a finite number > 0, got {value!r}',
+    )
     return v
 
 
@@ -37,13 +42,15 @@ def _vec3(name: str, value, where: str, positive: bool = False, nonneg: bool = F
     try:
         arr = [float(x) for x in value]
     except (TypeError, ValueError):
-        raise ValueError(f"{where}.{name}: expected 3 numbers, got {value!r}") from None
-    _require(len(arr) == 3, f"{where}.{name}", f"expected 3 numbers, got {len(arr)}")
-    _require(all(math.isfinite(x) for x in arr), f"{where}.{name}", f"must be finite, got {arr}")
+        raise ValueError(f'{where}.{name}: expected 3 numbers, got {value!r}') from None
+    _require(len(arr) == 3, f'{where}.{name}', f'expected 3 numbers, got {len(arr)}')
+    _require(all(math.isfinite(x) for x in arr), f'{where}.{name}', f'must be finite, got {arr}')
     if positive:
-        _require(all(x > 0 for x in arr), f"{where}.{name}", f"every entry must be > 0, got {arr}")
+        _require(all(x > 0 for x in arr), f'{where}.{name}', f'every entry must be > 0, got {arr}')
     if nonneg:
-        _require(all(x >= 0 for x in arr), f"{where}.{name}", f"every entry must be >= 0, got {arr}")
+        _require(
+            all(x >= 0 for x in arr), f'{where}.{name}', f'every entry must be >= 0, got {arr}'
+        )
     return tuple(arr)
 
 
@@ -67,22 +74,37 @@ class Gains:
     L_v: float = 0.8
 
     #: YAML / ROS parameter key (under ``gains.``) for each field.
-    PARAM_KEYS = {'k_p': 'k_p', 'k_d': 'k_d', 'lam': 'lambda', 'k_theta1': 'k_theta1',
-                  'k_theta2': 'k_theta2', 'k_beta': 'k_beta', 'k_q': 'k_q',
-                  'k_Omega': 'k_omega', 'L_p': 'l_p', 'L_v': 'l_v'}
+    PARAM_KEYS = {
+        'k_p': 'k_p',
+        'k_d': 'k_d',
+        'lam': 'lambda',
+        'k_theta1': 'k_theta1',
+        'k_theta2': 'k_theta2',
+        'k_beta': 'k_beta',
+        'k_q': 'k_q',
+        'k_Omega': 'k_omega',
+        'L_p': 'l_p',
+        'L_v': 'l_v',
+    }
 
     def __post_init__(self):
         for f in fields(self):
-            object.__setattr__(self, f.name,
-                               _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'))
+            object.__setattr__(
+                self,
+                f.name,
+                _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
+            )
 
     @classmethod
     def from_dict(cls, d: Mapping) -> 'Gains':
-        """Build from YAML keys (k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_omega, l_p, l_v)."""
+        """Build from YAML keys.
+
+        k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_omega, l_p, l_v.
+        """
         by_key = {v: k for k, v in cls.PARAM_KEYS.items()}
         unknown = sorted(set(d) - set(by_key))
         if unknown:
-            raise ValueError(f"gains.{unknown[0]}: unknown gain; expected one of {sorted(by_key)}")
+            raise ValueError(f'gains.{unknown[0]}: unknown gain; expected one of {sorted(by_key)}')
         return cls(**{by_key[k]: v for k, v in d.items()})
 
     def to_dict(self) -> dict:
@@ -91,7 +113,10 @@ class Gains:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """The controller's rigid-body model: mass m (kg), diagonal inertia J (kg m^2, body), gravity g (m/s^2)."""
+    """The controller's rigid-body model.
+
+    mass m (kg), diagonal inertia J (kg m^2, body), gravity g (m/s^2).
+    """
 
     mass: float = 3.0
     inertia: tuple = (0.13, 0.13, 0.04)
@@ -100,14 +125,18 @@ class Vehicle:
     def __post_init__(self):
         object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'vehicle'))
         object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'vehicle'))
-        object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True))
+        object.__setattr__(
+            self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True)
+        )
 
     @classmethod
     def from_dict(cls, d: Mapping, where: str = 'vehicle') -> 'Vehicle':
         allowed = {'mass', 'inertia', 'gravity'}
         unknown = sorted(set(d) - allowed)
         if unknown:
-            raise ValueError(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}")
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
         return cls(**dict(d))
 
     @property
@@ -116,7 +145,7 @@ class Vehicle:
         return np.diag(self.inertia)
 
 
-# --- certificate checks ---------------------------------------------------------------------------
+# --- certificate checks --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class CheckResult:
     """One check: ``ok``, a signed ``margin`` (>= 0 passes), and lines for the report."""
@@ -133,8 +162,9 @@ def _acceleration_samples(trajectory, horizon: float, dt: float) -> np.ndarray:
     return np.asarray(trajectory.sample_many(ts)['a'], dtype=float)
 
 
-def check_assumption1(gains: Gains, vehicle: Vehicle, trajectory, horizon: float = 200.0,
-                      dt: float = 0.01) -> CheckResult:
+def check_assumption1(
+    gains: Gains, vehicle: Vehicle, trajectory, horizon: float = 200.0, dt: float = 0.01
+) -> CheckResult:
     """Assumption 1 (a)-(d) on the sampled reference acceleration over [0, horizon] s.
 
     Uses |p_ddot_d| components, which are the same in the paper and REP-103 frames.
@@ -148,29 +178,55 @@ def check_assumption1(gains: Gains, vehicle: Vehicle, trajectory, horizon: float
     alpha = float(np.max(np.abs(a[:, 2])))
     delta = float(np.max(np.linalg.norm(a, axis=1)))
     cases = {
-        'a': (min_a1 - ksum, min_a1 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_1| = {min_a1:.4g}"),
-        'b': (min_a2 - ksum, min_a2 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_2| = {min_a2:.4g}"),
+        'a': (
+            min_a1 - ksum,
+            min_a1 - ksum > 0,
+            f'k_theta1+k_theta2 = {ksum:.4g} < min|a_1| = {min_a1:.4g}',
+        ),
+        'b': (
+            min_a2 - ksum,
+            min_a2 - ksum > 0,
+            f'k_theta1+k_theta2 = {ksum:.4g} < min|a_2| = {min_a2:.4g}',
+        ),
         # alpha > 0 is required: with a_3 == 0, any small alpha works iff ksum < g.
-        'c': (g - alpha - ksum, (g - alpha - ksum > 0) if alpha == 0.0 else (g - alpha - ksum >= 0),
-              f"max|a_3| = alpha = {alpha:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= g - alpha = {g - alpha:.4g}"),
-        'd': ((g - delta) / math.sqrt(3.0) - ksum, delta < g and (g - delta) / math.sqrt(3.0) - ksum >= 0,
-              f"max||a|| = delta = {delta:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= (g-delta)/sqrt3 = {(g - delta) / math.sqrt(3):.4g}"),
+        'c': (
+            g - alpha - ksum,
+            (g - alpha - ksum > 0) if alpha == 0.0 else (g - alpha - ksum >= 0),
+            f'max|a_3| = alpha = {alpha:.4g}, k_theta1+k_theta2 = {ksum:.4g} '
+            f'<= g - alpha = {g - alpha:.4g}',
+        ),
+        'd': (
+            (g - delta) / math.sqrt(3.0) - ksum,
+            delta < g and (g - delta) / math.sqrt(3.0) - ksum >= 0,
+            f'max||a|| = delta = {delta:.4g}, k_theta1+k_theta2 = {ksum:.4g} '
+            f'<= (g-delta)/sqrt3 = {(g - delta) / math.sqrt(3):.4g}',
+        ),
     }
     held = [k for k, (_, ok, _) in cases.items() if ok]
     best = max(cases, key=lambda k: cases[k][0])
-    lines = [f"case ({k}) {'holds' if ok else 'fails'}: {txt} (margin {m:+.4g} m/s^2)"
-             for k, (m, ok, txt) in cases.items()]
-    lines.append(f"sampled over [0, {horizon:g}] s every {dt:g} s")
-    return CheckResult('assumption1', bool(held), float(cases[held[0]][0] if held else cases[best][0]),
-                       tuple(lines))
+    lines = [
+        f'case ({k}) {"holds" if ok else "fails"}: {txt} (margin {m:+.4g} m/s^2)'
+        for k, (m, ok, txt) in cases.items()
+    ]
+    lines.append(f'sampled over [0, {horizon:g}] s every {dt:g} s')
+    return CheckResult(
+        'assumption1',
+        bool(held),
+        float(cases[held[0]][0] if held else cases[best][0]),
+        tuple(lines),
+    )
 
 
 def lambda_bound(gains: Gains, vehicle: Vehicle, delta_d: float) -> float:
     """Lambda of (24): m (g + delta_d + sqrt(3) (k_theta1 + k_theta2)), in N; T <= Lambda."""
-    return vehicle.mass * (vehicle.gravity + delta_d + math.sqrt(3.0) * (gains.k_theta1 + gains.k_theta2))
+    return vehicle.mass * (
+        vehicle.gravity + delta_d + math.sqrt(3.0) * (gains.k_theta1 + gains.k_theta2)
+    )
 
 
-def check_condition36(gains: Gains, vehicle: Vehicle, delta_d: float, grid: int = 200) -> CheckResult:
+def check_condition36(
+    gains: Gains, vehicle: Vehicle, delta_d: float, grid: int = 200
+) -> CheckResult:
     """Condition (36), searching sigma1 in (0, L_p - L_v) and sigma2 in (0, L_v^3).
 
     The margin is k_q k_beta - (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) at the best pair found
@@ -178,22 +234,30 @@ def check_condition36(gains: Gains, vehicle: Vehicle, delta_d: float, grid: int 
     upper ends). delta_d = sup ||p_ddot_d|| (m/s^2).
     """
     Lam_m = lambda_bound(gains, vehicle, delta_d) / vehicle.mass
-    s1_max, s2_max = gains.L_p - gains.L_v, gains.L_v ** 3
+    s1_max, s2_max = gains.L_p - gains.L_v, gains.L_v**3
     kqkb = gains.k_q * gains.k_beta
     if s1_max <= 0:
-        return CheckResult('condition36', False, -math.inf,
-                           (f"L_p - L_v = {s1_max:.4g} must be > 0 for any sigma1 > 0",))
-    frac = (np.arange(1, grid + 1) / (grid + 1.0))
+        return CheckResult(
+            'condition36',
+            False,
+            -math.inf,
+            (f'L_p - L_v = {s1_max:.4g} must be > 0 for any sigma1 > 0',),
+        )
+    frac = np.arange(1, grid + 1) / (grid + 1.0)
     s1, s2 = np.meshgrid(frac * s1_max, frac * s2_max, indexing='ij')
-    need = Lam_m ** 2 * (1.0 / s1 + gains.L_p ** 2 / s2)
+    need = Lam_m**2 * (1.0 / s1 + gains.L_p**2 / s2)
     i, j = np.unravel_index(int(np.argmin(need)), need.shape)
     best_need = float(need[i, j])
     margin = kqkb - best_need
-    sup_need = Lam_m ** 2 * (1.0 / s1_max + gains.L_p ** 2 / s2_max)
-    lines = (f"Lambda/m = g + delta_d + sqrt3 (k_theta1+k_theta2) = {Lam_m:.4f} m/s^2 (delta_d = {delta_d:.4g})",
-             f"L_p - L_v = {s1_max:.4g} > sigma1 = {s1[i, j]:.4g};  L_v^3 = {s2_max:.4g} > sigma2 = {s2[i, j]:.4g}",
-             f"k_q k_beta = {kqkb:.6g} > (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) = {best_need:.6g} "
-             f"(margin {margin:+.6g}; infimum {sup_need:.6g})")
+    sup_need = Lam_m**2 * (1.0 / s1_max + gains.L_p**2 / s2_max)
+    lines = (
+        f'Lambda/m = g + delta_d + sqrt3 (k_theta1+k_theta2) = {Lam_m:.4f} m/s^2 '
+        f'(delta_d = {delta_d:.4g})',
+        f'L_p - L_v = {s1_max:.4g} > sigma1 = {s1[i, j]:.4g};  '
+        f'L_v^3 = {s2_max:.4g} > sigma2 = {s2[i, j]:.4g}',
+        f'k_q k_beta = {kqkb:.6g} > (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) = {best_need:.6g} '
+        f'(margin {margin:+.6g}; infimum {sup_need:.6g})',
+    )
     return CheckResult('condition36', margin > 0, float(margin), lines)
 
 
@@ -211,8 +275,15 @@ def attitude_loop_rates(gains: Gains, vehicle: Vehicle) -> np.ndarray:
     """
     rates = []
     for Ji in vehicle.inertia:
-        A = np.array([[0.0, 0.5],
-                      [-(gains.k_q + gains.k_Omega * gains.k_beta) / Ji, -(0.5 * Ji * gains.k_beta + gains.k_Omega) / Ji]])
+        A = np.array(
+            [
+                [0.0, 0.5],
+                [
+                    -(gains.k_q + gains.k_Omega * gains.k_beta) / Ji,
+                    -(0.5 * Ji * gains.k_beta + gains.k_Omega) / Ji,
+                ],
+            ]
+        )
         rates.append(np.sort(np.abs(np.linalg.eigvals(A).real)))
     return np.array(rates)
 
@@ -229,15 +300,21 @@ def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> Check
     ratio = h * lam_max
     min_rate = lam_max / SAMPLING_LIMIT
     ok = ratio <= SAMPLING_LIMIT
-    lines = (f"fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s (time constant {1e3 / lam_max:.3f} ms)",
-             f"control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} "
-             f"({'<=' if ok else '>'} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz",)
+    lines = (
+        f'fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s '
+        f'(time constant {1e3 / lam_max:.3f} ms)',
+        f'control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} '
+        f'({"<=" if ok else ">"} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz',
+    )
     return CheckResult('sampling', ok, float(SAMPLING_LIMIT - ratio), lines, warning=True)
 
 
 @dataclass(frozen=True)
 class Certificate:
-    """The three checks together. ``ok`` is False if (36) or Assumption 1 fails, or sampling is flagged."""
+    """The three checks together.
+
+    ``ok`` is False if (36) or Assumption 1 fails, or sampling is flagged.
+    """
 
     checks: tuple = field(default_factory=tuple)
 
@@ -259,21 +336,36 @@ class Certificate:
 
     def text(self) -> str:
         out = []
-        titles = {'assumption1': 'Assumption 1 (condition (8) holds, (6)-(7) well defined)',
-                  'condition36': 'Condition (36) (Theorem 1 gain condition)',
-                  'sampling': 'Sampled-data check (zero-order-hold control)'}
+        titles = {
+            'assumption1': 'Assumption 1 (condition (8) holds, (6)-(7) well defined)',
+            'condition36': 'Condition (36) (Theorem 1 gain condition)',
+            'sampling': 'Sampled-data check (zero-order-hold control)',
+        }
         for c in self.checks:
             verdict = 'PASS' if c.ok else ('WARN' if c.warning else 'FAIL')
-            out.append(f"[{verdict}] {titles.get(c.name, c.name)}: margin {c.margin:+.4g}")
+            out.append(f'[{verdict}] {titles.get(c.name, c.name)}: margin {c.margin:+.4g}')
             out.extend('       ' + ln for ln in c.lines)
-        out.append('certificate: ' + ('valid' if self.ok else
-                   'NOT valid (' + ', '.join(self.errors + self.warnings) + ')'))
+        out.append(
+            'certificate: '
+            + (
+                'valid'
+                if self.ok
+                else 'NOT valid (' + ', '.join(self.errors + self.warnings) + ')'
+            )
+        )
         return '\n'.join(out)
 
 
-def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: float | None = None,
-                horizon: float = 200.0, dt: float = 0.01, delta_d: float | None = None) -> Certificate:
-    """Run Assumption 1 (if a trajectory is given), (36) and the sampling check (if a rate is given).
+def certificate(
+    gains: Gains,
+    vehicle: Vehicle,
+    trajectory=None,
+    control_rate: float | None = None,
+    horizon: float = 200.0,
+    dt: float = 0.01,
+    delta_d: float | None = None,
+) -> Certificate:
+    """Run Assumption 1 (given a trajectory), (36) and the sampling check (given a rate).
 
     delta_d defaults to the sampled sup ||p_ddot_d|| of the trajectory (0 without one).
     """
@@ -281,7 +373,9 @@ def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: f
     if trajectory is not None:
         checks.append(check_assumption1(gains, vehicle, trajectory, horizon, dt))
         if delta_d is None:
-            delta_d = float(np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1)))
+            delta_d = float(
+                np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1))
+            )
     checks.append(check_condition36(gains, vehicle, 0.0 if delta_d is None else delta_d))
     if control_rate is not None:
         checks.append(check_sampling(gains, vehicle, control_rate))

@@ -3,6 +3,7 @@
 All functions take a time vector ``t`` (s, increasing) and a series of shape (N,) or (N, 3);
 for (N, 3) the Euclidean norm per sample is used.
 """
+
 from __future__ import annotations
 
 import numpy as np

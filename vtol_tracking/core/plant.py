@@ -5,6 +5,7 @@ omega (rad/s, body). Inputs: thrust T (N, along -e3b) and torque tau (N m, body)
 limits belong to the plant (the truth), not to the controller's model, so they can differ.
 Written on floats: RK4 at 1 kHz is on the offline simulator's hot path.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,16 +36,22 @@ class PlantParams:
         object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'plant', positive=True))
         mt = float(self.max_thrust)
         if not (math.isfinite(mt) and mt >= 0.0):
-            raise ValueError(f"plant.max_thrust: must be >= 0 (0 disables the limit), got {self.max_thrust!r}")
+            raise ValueError(
+                f'plant.max_thrust: must be >= 0 (0 disables the limit), got {self.max_thrust!r}'
+            )
         object.__setattr__(self, 'max_thrust', mt)
-        object.__setattr__(self, 'max_torque', _vec3('max_torque', self.max_torque, 'plant', nonneg=True))
+        object.__setattr__(
+            self, 'max_torque', _vec3('max_torque', self.max_torque, 'plant', nonneg=True)
+        )
 
     @classmethod
     def from_dict(cls, d: Mapping, where: str = 'plant') -> 'PlantParams':
         allowed = {'mass', 'inertia', 'gravity', 'max_thrust', 'max_torque'}
         unknown = sorted(set(d) - allowed)
         if unknown:
-            raise ValueError(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}")
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
         return cls(**dict(d))
 
     def saturate(self, thrust: float, tau) -> tuple:
@@ -62,7 +69,10 @@ class PlantParams:
 
 @dataclass
 class PlantState:
-    """Plant state in paper frames: p (m), v (m/s), Q (q, eta), omega (rad/s body), as float tuples."""
+    """Plant state in paper frames, as float tuples.
+
+    p (m), v (m/s), Q (q, eta), omega (rad/s body).
+    """
 
     p: tuple = (0.0, 0.0, 0.0)
     v: tuple = (0.0, 0.0, 0.0)
@@ -71,20 +81,31 @@ class PlantState:
 
     @classmethod
     def from_ros(cls, position, velocity, orientation_xyzw, angular_velocity) -> 'PlantState':
-        """From REP-103 world (ENU-like) / body FLU values; quaternion as geometry_msgs (x, y, z, w)."""
+        """From REP-103 world (ENU-like) / body FLU values.
+
+        The quaternion is ordered as in geometry_msgs: (x, y, z, w).
+        """
         Q = frames.quat_ros_to_paper(orientation_xyzw)
         n = float(np.linalg.norm(Q))
         if not (n > 1e-9 and math.isfinite(n)):
-            raise ValueError(f"initial.orientation: {list(orientation_xyzw)} is not a rotation quaternion")
-        return cls(tuple(frames.vec_ros_to_paper(position).tolist()),
-                   tuple(frames.vec_ros_to_paper(velocity).tolist()),
-                   tuple((Q / n).tolist()),
-                   tuple(frames.vec_ros_to_paper(angular_velocity).tolist()))
+            raise ValueError(
+                f'initial.orientation: {list(orientation_xyzw)} is not a rotation quaternion'
+            )
+        return cls(
+            tuple(frames.vec_ros_to_paper(position).tolist()),
+            tuple(frames.vec_ros_to_paper(velocity).tolist()),
+            tuple((Q / n).tolist()),
+            tuple(frames.vec_ros_to_paper(angular_velocity).tolist()),
+        )
 
     def to_ros(self) -> tuple:
         """(position, velocity, orientation_xyzw, angular_velocity) in REP-103 frames as arrays."""
-        return (frames.vec_paper_to_ros(self.p), frames.vec_paper_to_ros(self.v),
-                frames.quat_paper_to_ros(self.Q), frames.vec_paper_to_ros(self.omega))
+        return (
+            frames.vec_paper_to_ros(self.p),
+            frames.vec_paper_to_ros(self.v),
+            frames.quat_paper_to_ros(self.Q),
+            frames.vec_paper_to_ros(self.omega),
+        )
 
 
 def _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3):
@@ -94,15 +115,21 @@ def _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3):
     r1 = 2.0 * (q1 * q3 + eta * q2)
     r2 = 2.0 * (q2 * q3 - eta * q1)
     r3 = eta * eta - q1 * q1 - q2 * q2 + q3 * q3
-    return (v1, v2, v3,
-            -T_m * r1, -T_m * r2, g - T_m * r3,
-            0.5 * (eta * w1 + q2 * w3 - q3 * w2),
-            0.5 * (eta * w2 + q3 * w1 - q1 * w3),
-            0.5 * (eta * w3 + q1 * w2 - q2 * w1),
-            -0.5 * (q1 * w1 + q2 * w2 + q3 * w3),
-            (t1 - (w2 * J3 * w3 - w3 * J2 * w2)) / J1,
-            (t2 - (w3 * J1 * w1 - w1 * J3 * w3)) / J2,
-            (t3 - (w1 * J2 * w2 - w2 * J1 * w1)) / J3)
+    return (
+        v1,
+        v2,
+        v3,
+        -T_m * r1,
+        -T_m * r2,
+        g - T_m * r3,
+        0.5 * (eta * w1 + q2 * w3 - q3 * w2),
+        0.5 * (eta * w2 + q3 * w1 - q1 * w3),
+        0.5 * (eta * w3 + q1 * w2 - q2 * w1),
+        -0.5 * (q1 * w1 + q2 * w2 + q3 * w3),
+        (t1 - (w2 * J3 * w3 - w3 * J2 * w2)) / J1,
+        (t2 - (w3 * J1 * w1 - w1 * J3 * w3)) / J2,
+        (t3 - (w1 * J2 * w2 - w2 * J1 * w1)) / J3,
+    )
 
 
 class RigidBodyPlant:
@@ -130,7 +157,10 @@ class RigidBodyPlant:
         return _deriv(self._s, thrust / P.mass, *tau, P.gravity, *P.inertia)
 
     def step(self, thrust: float, tau, dt: float, substeps: int = 1) -> bool:
-        """Hold (thrust N, tau N m body) for dt s, in ``substeps`` RK4 steps. Returns True if limited."""
+        """Hold (thrust N, tau N m body) for dt s, in ``substeps`` RK4 steps.
+
+        Returns True if limited.
+        """
         P = self.params
         T, tq, sat = P.saturate(thrust, tau)
         self.saturation_count += sat
@@ -142,8 +172,12 @@ class RigidBodyPlant:
         s = self._s
         for _ in range(substeps):
             k1 = _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3)
-            k2 = _deriv(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3)
-            k3 = _deriv(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k2 = _deriv(
+                tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3
+            )
+            k3 = _deriv(
+                tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3
+            )
             k4 = _deriv(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
             h6 = h / 6.0
             s = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
@@ -157,11 +191,16 @@ class RigidBodyPlant:
         return sat
 
     def specific_force_body(self) -> tuple:
-        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b, m/s^2, paper body (last input)."""
+        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b, m/s^2, paper body.
+
+        From the last input.
+        """
         return (0.0, 0.0, -self.last_input[0] / self.params.mass)
 
     def kinetic_energy(self) -> float:
         """Rotational plus translational kinetic energy, J."""
         s, P = self._s, self.params
         J1, J2, J3 = P.inertia
-        return 0.5 * (J1 * s[10] ** 2 + J2 * s[11] ** 2 + J3 * s[12] ** 2) + 0.5 * P.mass * (s[3] ** 2 + s[4] ** 2 + s[5] ** 2)
+        return 0.5 * (J1 * s[10] ** 2 + J2 * s[11] ** 2 + J3 * s[12] ** 2) + 0.5 * P.mass * (
+            s[3] ** 2 + s[4] ** 2 + s[5] ** 2
+        )

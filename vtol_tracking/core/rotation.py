@@ -5,6 +5,7 @@ A quaternion is a length-4 array ``Q = (q1, q2, q3, eta)``: vector part first, s
 quaternion (x, y, z, w), the same four numbers give the body-to-world rotation ``R(Q)^T``.
 Frame conversions live in :mod:`vtol_tracking.core.frames`, not here.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,9 +16,7 @@ E3 = np.array([0.0, 0.0, 1.0])
 
 def skew(x) -> np.ndarray:
     """S(x): the cross-product matrix, ``S(x) @ u == np.cross(x, u)``."""
-    return np.array([[0.0, -x[2], x[1]],
-                     [x[2], 0.0, -x[0]],
-                     [-x[1], x[0], 0.0]])
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
 
 
 def rotation(Q) -> np.ndarray:
@@ -45,26 +44,32 @@ def normalize(Q) -> np.ndarray:
     Q = np.asarray(Q, dtype=float)
     n = float(np.linalg.norm(Q))
     if not np.isfinite(n) or n < 1e-12:
-        raise ValueError(f"quaternion {Q.tolist()} cannot be normalized (norm {n})")
+        raise ValueError(f'quaternion {Q.tolist()} cannot be normalized (norm {n})')
     return Q / n
 
 
 def kinematics(Q, omega) -> np.ndarray:
-    """dQ/dt for body rate omega (rad/s, body frame): q' = 1/2 (eta I + S(q)) w, eta' = -1/2 q^T w (1)."""
+    """dQ/dt for body rate omega (rad/s, body frame).
+
+    q' = 1/2 (eta I + S(q)) w, eta' = -1/2 q^T w (1)
+    """
     q, eta = np.asarray(Q[:3], dtype=float), float(Q[3])
     w = np.asarray(omega, dtype=float)
     return np.concatenate((0.5 * (eta * w + np.cross(q, w)), [-0.5 * q @ w]))
 
 
 def rate_from_derivative(Q, Q_dot) -> np.ndarray:
-    """Body rate omega from Q and dQ/dt: omega = 2 [(eta I - S(q)) q' - eta' q] (inverse of kinematics)."""
+    """Body rate omega from Q and dQ/dt (inverse of kinematics).
+
+    omega = 2 [(eta I - S(q)) q' - eta' q]
+    """
     q, eta = np.asarray(Q[:3], dtype=float), float(Q[3])
     qd, etad = np.asarray(Q_dot[:3], dtype=float), float(Q_dot[3])
     return 2.0 * (eta * qd - np.cross(q, qd) - etad * q)
 
 
 def from_axis_angle(axis, angle: float) -> np.ndarray:
-    """Q = (k sin(angle/2), cos(angle/2)) for a rotation of the body by angle (rad) about axis k."""
+    """Q = (k sin(angle/2), cos(angle/2)) for the body rotated by angle (rad) about axis k."""
     k = np.asarray(axis, dtype=float)
     k = k / np.linalg.norm(k)
     return np.concatenate((k * np.sin(0.5 * angle), [np.cos(0.5 * angle)]))

@@ -5,6 +5,7 @@ Scenario numbers are REP-103 (``input_frame='ros'``, the YAML convention) or the
 (``input_frame='paper'``); the loop itself always runs in the paper's frames, and the Trace is
 reported in REP-103 frames (world ENU-like, body FLU) unless ``output_frame='paper'``.
 """
+
 from __future__ import annotations
 
 import math
@@ -68,30 +69,88 @@ class Trace:
 
     def series(self) -> dict:
         """The arrays as a dict (the same keys the bag reader produces)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        }
 
     def at(self, t_query: float) -> int:
         """Index of the sample nearest to t_query."""
         return int(np.argmin(np.abs(self.t - t_query)))
 
-    CSV_COLUMNS = ('t', 'e_x', 'e_y', 'e_z', 'ev_x', 'ev_y', 'ev_z', 'qe_x', 'qe_y', 'qe_z', 'thrust',
-                   'tau_x', 'tau_y', 'tau_z', 'vhat_x', 'vhat_y', 'vhat_z', 'p_x', 'p_y', 'p_z',
-                   'pd_x', 'pd_y', 'pd_z', 'omega_x', 'omega_y', 'omega_z', 'omegad_x', 'omegad_y', 'omegad_z',
-                   'q_x', 'q_y', 'q_z', 'q_w')
+    CSV_COLUMNS = (
+        't',
+        'e_x',
+        'e_y',
+        'e_z',
+        'ev_x',
+        'ev_y',
+        'ev_z',
+        'qe_x',
+        'qe_y',
+        'qe_z',
+        'thrust',
+        'tau_x',
+        'tau_y',
+        'tau_z',
+        'vhat_x',
+        'vhat_y',
+        'vhat_z',
+        'p_x',
+        'p_y',
+        'p_z',
+        'pd_x',
+        'pd_y',
+        'pd_z',
+        'omega_x',
+        'omega_y',
+        'omega_z',
+        'omegad_x',
+        'omegad_y',
+        'omegad_z',
+        'q_x',
+        'q_y',
+        'q_z',
+        'q_w',
+    )
 
     def to_csv(self, path) -> None:
-        """Write the CSV: one header line (CSV_COLUMNS), then a row per control step, in ``self.frame``."""
-        data = np.column_stack((self.t, self.e, self.ev, self.qe, self.thrust, self.tau, self.vhat,
-                                self.p, self.p_d, self.omega, self.omega_d, self.q))
+        """Write the CSV in ``self.frame``: one header line (CSV_COLUMNS), then a row per
+        control step."""
+        data = np.column_stack(
+            (
+                self.t,
+                self.e,
+                self.ev,
+                self.qe,
+                self.thrust,
+                self.tau,
+                self.vhat,
+                self.p,
+                self.p_d,
+                self.omega,
+                self.omega_d,
+                self.q,
+            )
+        )
         with open(path, 'w') as fh:
             fh.write(','.join(self.CSV_COLUMNS) + '\n')
             np.savetxt(fh, data, delimiter=',', fmt='%.9g')
 
 
-def simulate(scenario, duration: float | None = None, control_rate: float | None = None,
-             plant_rate: float | None = None, input_frame: str = 'ros', output_frame: str = 'ros',
-             controller: VelocityFreeController | None = None, initial_state: PlantState | None = None,
-             progress: Callable[[float, float], None] | None = None, fast: bool = True) -> Trace:
+def simulate(
+    scenario,
+    duration: float | None = None,
+    control_rate: float | None = None,
+    plant_rate: float | None = None,
+    input_frame: str = 'ros',
+    output_frame: str = 'ros',
+    controller: VelocityFreeController | None = None,
+    initial_state: PlantState | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    fast: bool = True,
+) -> Trace:
     """Run the closed loop and return its Trace.
 
     scenario : vtol_tracking.config.Scenario (vehicle, plant, gains, trajectory, initial)
@@ -123,10 +182,16 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
         if input_frame == 'ros':
             initial_state = ini.plant_state()
         else:
-            initial_state = PlantState(tuple(ini.position), tuple(ini.velocity), tuple(ini.orientation),
-                                       tuple(ini.angular_velocity))
+            initial_state = PlantState(
+                tuple(ini.position),
+                tuple(ini.velocity),
+                tuple(ini.orientation),
+                tuple(ini.angular_velocity),
+            )
     plant = RigidBodyPlant(scenario.plant, initial_state)
-    ctrl = controller or VelocityFreeController(scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast)
+    ctrl = controller or VelocityFreeController(
+        scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast
+    )
 
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
@@ -139,7 +204,9 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
             diverged_at = t
             break
         try:
-            out = ctrl.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]))
+            out = ctrl.step(
+                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k])
+            )
         except ValueError:  # condition (8) broken or attitude lost: the run has diverged
             diverged_at = t
             break
@@ -169,15 +236,36 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     else:
         vec, quat = (lambda x: x), (lambda x: x)
         qe = qt
-    return Trace(frame=output_frame, t=ts, p=vec(p), p_d=vec(p_d), v=vec(v), v_d=vec(v_d),
-                 e=vec(p - p_d), ev=vec(v - v_d), q=quat(Q), q_d=quat(Q_d), qe=qe, omega=vec(w),
-                 omega_d=vec(w_d), thrust=U[:, 0], thrust_applied=U[:, 4], tau=vec(tau), vhat=vec(vhat),
-                 F=vec(F), saturated=U[:, 5].astype(bool), wall_time=wall, diverged_at=diverged_at)
+    return Trace(
+        frame=output_frame,
+        t=ts,
+        p=vec(p),
+        p_d=vec(p_d),
+        v=vec(v),
+        v_d=vec(v_d),
+        e=vec(p - p_d),
+        ev=vec(v - v_d),
+        q=quat(Q),
+        q_d=quat(Q_d),
+        qe=qe,
+        omega=vec(w),
+        omega_d=vec(w_d),
+        thrust=U[:, 0],
+        thrust_applied=U[:, 4],
+        tau=vec(tau),
+        vhat=vec(vhat),
+        F=vec(F),
+        saturated=U[:, 5].astype(bool),
+        wall_time=wall,
+        diverged_at=diverged_at,
+    )
 
 
 def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
-    """Settle time of |e| (m), final |e|, |ev|, |qe|, peak thrust (N) and |tau| (N m), sim speed."""
+    """Settle time of |e| (m), final |e|, |ev|, |qe|, peak thrust (N) and |tau| (N m),
+    sim speed."""
     from .metrics import norms, settle_time
+
     ts = settle_time(trace.t, trace.e, settle_tol)
     dur = float(trace.t[-1] - trace.t[0]) if trace.t.size else 0.0
     return {

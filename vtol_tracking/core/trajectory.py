@@ -22,6 +22,7 @@ accepted where floats are expected) with ``type`` naming the family; see :func:`
 :func:`parameter_specs`. Errors raise :class:`TrajectorySpecError` whose message starts with
 the offending key, prefixed ``trajectory.``.
 """
+
 from __future__ import annotations
 
 import array
@@ -35,8 +36,14 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
-    'Reference', 'TrajectorySpecError', 'Trajectory', 'TRAJECTORY_TYPES',
-    'from_spec', 'parameter_specs', 'extrapolate', 'velocity_from_samples',
+    'Reference',
+    'TrajectorySpecError',
+    'Trajectory',
+    'TRAJECTORY_TYPES',
+    'from_spec',
+    'parameter_specs',
+    'extrapolate',
+    'velocity_from_samples',
 ]
 
 TRAJECTORY_TYPES: tuple[str, ...] = ('helix', 'circle', 'figure_eight', 'hover', 'waypoints')
@@ -53,18 +60,21 @@ class Reference:
 
     Vectors are np.ndarray shape (3,), in the world frame of the spec.
     """
+
     t: float
-    p: np.ndarray   # m
-    v: np.ndarray   # m/s     (p_dot)
-    a: np.ndarray   # m/s^2   (p_ddot)
-    j: np.ndarray   # m/s^3   (p^(3))
-    s: np.ndarray   # m/s^4   (p^(4))
+    p: np.ndarray  # m
+    v: np.ndarray  # m/s     (p_dot)
+    a: np.ndarray  # m/s^2   (p_ddot)
+    j: np.ndarray  # m/s^3   (p^(3))
+    s: np.ndarray  # m/s^4   (p^(4))
     yaw: float = 0.0  # rad (heading; the paper's law is yaw-free)
 
     def __repr__(self) -> str:
         f = lambda x: np.array2string(np.asarray(x), precision=6)  # noqa: E731
-        return (f'Reference(t={self.t!r}, p={f(self.p)}, v={f(self.v)}, a={f(self.a)}, '
-                f'j={f(self.j)}, s={f(self.s)}, yaw={self.yaw!r})')
+        return (
+            f'Reference(t={self.t!r}, p={f(self.p)}, v={f(self.v)}, a={f(self.a)}, '
+            f'j={f(self.j)}, s={f(self.s)}, yaw={self.yaw!r})'
+        )
 
 
 class TrajectorySpecError(ValueError):
@@ -97,7 +107,7 @@ def _rest(t: float, p: np.ndarray) -> Reference:
 class _Param:
     default: object
     description: str
-    kind: str          # 'number' | 'vector' (n numbers) | 'list' (any length) | 'choice'
+    kind: str  # 'number' | 'vector' (n numbers) | 'list' (any length) | 'choice'
     n: int = 0
     choices: tuple = ()
 
@@ -126,8 +136,11 @@ def _numbers(key: str, x, n: int = 0) -> list[float]:
     out = []
     for i, e in enumerate(x):
         if isinstance(e, (list, tuple, np.ndarray, array.array)):
-            raise _err(key, f'expected a flat list of numbers (ROS parameters cannot nest), '
-                            f'element {i} is a {type(e).__name__}')
+            raise _err(
+                key,
+                f'expected a flat list of numbers (ROS parameters cannot nest), '
+                f'element {i} is a {type(e).__name__}',
+            )
         if not _is_number(e):
             raise _err(key, f'element {i}: expected a number, got {type(e).__name__} {e!r}')
         f = float(e)
@@ -148,7 +161,7 @@ def _parse(key: str, p: _Param, x):
         return _numbers(key, x)
     if p.kind == 'choice':
         if not isinstance(x, str) or x not in p.choices:
-            raise _err(key, f"expected one of {', '.join(repr(c) for c in p.choices)}, got {x!r}")
+            raise _err(key, f'expected one of {", ".join(repr(c) for c in p.choices)}, got {x!r}')
         return x
     raise AssertionError(p.kind)
 
@@ -207,7 +220,7 @@ class _Harmonic(Trajectory):
         ax = []
         for ck, Ak, Bk, wk, phk, rk in zip(*(x.tolist() for x in self._np)):
             osc = Ak != 0.0 or Bk != 0.0
-            ax.append((ck, Ak, Bk, wk, phk, rk, wk * wk, wk ** 3, wk ** 4, osc))
+            ax.append((ck, Ak, Bk, wk, phk, rk, wk * wk, wk**3, wk**4, osc))
         self._ax = tuple(ax)
 
     def sample(self, t: float) -> Reference:
@@ -248,12 +261,18 @@ class Helix(_Harmonic):
     The paper's p_d = (10 cos(0.1t+2), 10 sin(0.1t+2.4), t) (z down) is, in REP-103 frames,
     center 0, radius [10, -10], omega [0.1, 0.1], phase [2.0, 2.4], climb_rate -1 (the defaults).
     """
+
     type_name = 'helix'
     _PARAMS = {
-        'center': _Param([0.0, 0.0, 0.0], 'm, world (x, y, z): axis point at tau = 0',
-                         'vector', 3),
-        'radius': _Param([10.0, -10.0], 'm, signed (rx, ry): x = cx + rx cos(wx tau + phx), '
-                                        'y = cy + ry sin(wy tau + phy)', 'vector', 2),
+        'center': _Param(
+            [0.0, 0.0, 0.0], 'm, world (x, y, z): axis point at tau = 0', 'vector', 3
+        ),
+        'radius': _Param(
+            [10.0, -10.0],
+            'm, signed (rx, ry): x = cx + rx cos(wx tau + phx), y = cy + ry sin(wy tau + phy)',
+            'vector',
+            2,
+        ),
         'omega': _Param([0.1, 0.1], 'rad/s (wx, wy)', 'vector', 2),
         'phase': _Param([2.0, 2.4], 'rad (phx, phy)', 'vector', 2),
         'climb_rate': _Param(-1.0, 'm/s along world z: z = cz + climb_rate tau', 'number'),
@@ -262,12 +281,19 @@ class Helix(_Harmonic):
     def __init__(self, spec):
         super().__init__(spec)
         (rx, ry), (wx, wy), (px, py) = spec['radius'], spec['omega'], spec['phase']
-        self._set_axes(spec['center'], (rx, 0.0, 0.0), (0.0, ry, 0.0), (wx, wy, 0.0),
-                       (px, py, 0.0), (0.0, 0.0, spec['climb_rate']))
+        self._set_axes(
+            spec['center'],
+            (rx, 0.0, 0.0),
+            (0.0, ry, 0.0),
+            (wx, wy, 0.0),
+            (px, py, 0.0),
+            (0.0, 0.0, spec['climb_rate']),
+        )
 
 
 class Circle(_Harmonic):
     """Planar: x = cx + r cos(w tau + ph), y = cy + r sin(w tau + ph), z = cz."""
+
     type_name = 'circle'
     _PARAMS = {
         'center': _Param([0.0, 0.0, 1.0], 'm, world (x, y, z)', 'vector', 3),
@@ -279,8 +305,14 @@ class Circle(_Harmonic):
     def __init__(self, spec):
         super().__init__(spec)
         r, w, ph = spec['radius'], spec['omega'], spec['phase']
-        self._set_axes(spec['center'], (r, 0.0, 0.0), (0.0, r, 0.0), (w, w, 0.0),
-                       (ph, ph, 0.0), (0.0, 0.0, 0.0))
+        self._set_axes(
+            spec['center'],
+            (r, 0.0, 0.0),
+            (0.0, r, 0.0),
+            (w, w, 0.0),
+            (ph, ph, 0.0),
+            (0.0, 0.0, 0.0),
+        )
 
 
 class FigureEight(_Harmonic):
@@ -290,23 +322,35 @@ class FigureEight(_Harmonic):
     Starts at the center (crossing point) heading +x (for ax w > 0); period 2 pi / w;
     extent |x - cx| <= |ax|, |y - cy| <= |ay|/2.
     """
+
     type_name = 'figure_eight'
     _PARAMS = {
         'center': _Param([0.0, 0.0, 1.0], 'm, world (x, y, z): crossing point', 'vector', 3),
-        'amplitude': _Param([2.0, 2.0], 'm (ax, ay): x = cx + ax sin(w tau), '
-                                        'y = cy + ay sin(w tau) cos(w tau)', 'vector', 2),
+        'amplitude': _Param(
+            [2.0, 2.0],
+            'm (ax, ay): x = cx + ax sin(w tau), y = cy + ay sin(w tau) cos(w tau)',
+            'vector',
+            2,
+        ),
         'omega': _Param(0.3, 'rad/s; period 2 pi / omega', 'number'),
     }
 
     def __init__(self, spec):
         super().__init__(spec)
         (ax, ay), w = spec['amplitude'], spec['omega']
-        self._set_axes(spec['center'], (0.0, 0.0, 0.0), (ax, 0.5 * ay, 0.0), (w, 2.0 * w, 0.0),
-                       (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        self._set_axes(
+            spec['center'],
+            (0.0, 0.0, 0.0),
+            (ax, 0.5 * ay, 0.0),
+            (w, 2.0 * w, 0.0),
+            (0.0, 0.0, 0.0),
+            (0.0, 0.0, 0.0),
+        )
 
 
 class Hover(Trajectory):
     """Constant position; all derivatives zero."""
+
     type_name = 'hover'
     _PARAMS = {'position': _Param([0.0, 0.0, 1.0], 'm, world (x, y, z)', 'vector', 3)}
 
@@ -332,8 +376,9 @@ _FALL = np.array([[math.perm(k, r) for k in range(_NC)] for r in range(_NC)], dt
 
 def _drow(r: int, x: float) -> np.ndarray:
     """(d/ds)^r s^k / r! at s = x, k = 0..9 (x = -1 or 1)."""
-    return np.array([_FALL[r, k] * x ** (k - r) if k >= r else 0.0 for k in range(_NC)]) \
-        / math.factorial(r)
+    return np.array(
+        [_FALL[r, k] * x ** (k - r) if k >= r else 0.0 for k in range(_NC)]
+    ) / math.factorial(r)
 
 
 # Per segment the polynomial is in s = 2 (tau - tau_i) / h_i - 1, in [-1, 1] (time normalized
@@ -341,8 +386,11 @@ def _drow(r: int, x: float) -> np.ndarray:
 _LO = [_drow(r, -1.0) for r in range(_NC)]
 _HI = [_drow(r, 1.0) for r in range(_NC)]
 # Rest-to-rest step on [-1, 1]: 0 -> 1, derivatives 1..4 zero at both ends ('stop' segments).
-_SIGMA = (np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
-          (np.polynomial.Polynomial([0.5, 0.5]))).coef
+_SIGMA = (
+    np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])(
+        np.polynomial.Polynomial([0.5, 0.5])
+    )
+).coef
 
 
 def _snap_matrix(h: np.ndarray) -> np.ndarray:
@@ -366,20 +414,20 @@ def _snap_matrix(h: np.ndarray) -> np.ndarray:
     def block(i):
         return slice(_NC * i, _NC * (i + 1))
 
-    for r in range(5):                        # start: first segment at s = -1
+    for r in range(5):  # start: first segment at s = -1
         A[row, block(0)] = _LO[r]
         row += 1
     for i in range(1, m):
         ha, hb = h[i - 1], h[i]
         hm = math.sqrt(ha * hb)
-        A[row, block(i - 1)] = _HI[0]         # left segment ends at P_i
-        A[row + 1, block(i)] = _LO[0]         # right segment starts at P_i
+        A[row, block(i - 1)] = _HI[0]  # left segment ends at P_i
+        A[row + 1, block(i)] = _LO[0]  # right segment starts at P_i
         row += 2
-        for r in range(1, _DEG):              # (2/h)^r d^r/ds^r equal, times (hm/2)^r / r!
+        for r in range(1, _DEG):  # (2/h)^r d^r/ds^r equal, times (hm/2)^r / r!
             A[row, block(i - 1)] = (hm / ha) ** r * _HI[r]
-            A[row, block(i)] = -(hm / hb) ** r * _LO[r]
+            A[row, block(i)] = -((hm / hb) ** r) * _LO[r]
             row += 1
-    for r in range(5):                        # end: last segment at s = 1
+    for r in range(5):  # end: last segment at s = 1
         A[row, block(m - 1)] = _HI[r]
         row += 1
     assert row == n
@@ -417,35 +465,56 @@ class Waypoints(Trajectory):
     when adjacent segment durations differ a lot: keep them comparable (ratio below ~2) or use
     'stop'. Before tau_0 / after tau_{N-1} the first / last point is held, derivatives zero.
     """
+
     type_name = 'waypoints'
     _PARAMS = {
-        'points': _Param([0.0, 0.0, 1.0, 2.0, 0.0, 1.5, 2.0, 2.0, 1.0],
-                         'm, world; flat list x0, y0, z0, x1, y1, z1, ... (N >= 2 points)',
-                         'list'),
-        'times': _Param([0.0, 5.0, 10.0], 's, N strictly increasing trajectory times '
-                                          '(relative to start_time), one per point', 'list'),
-        'continuity': _Param('snap', "'snap': C4 through all points, at rest only at the ends; "
-                                     "'stop': at rest (v = a = j = s = 0) at every point",
-                             'choice', choices=WAYPOINT_CONTINUITY),
+        'points': _Param(
+            [0.0, 0.0, 1.0, 2.0, 0.0, 1.5, 2.0, 2.0, 1.0],
+            'm, world; flat list x0, y0, z0, x1, y1, z1, ... (N >= 2 points)',
+            'list',
+        ),
+        'times': _Param(
+            [0.0, 5.0, 10.0],
+            's, N strictly increasing trajectory times (relative to start_time), one per point',
+            'list',
+        ),
+        'continuity': _Param(
+            'snap',
+            "'snap': C4 through all points, at rest only at the ends; "
+            "'stop': at rest (v = a = j = s = 0) at every point",
+            'choice',
+            choices=WAYPOINT_CONTINUITY,
+        ),
     }
 
     @staticmethod
     def _check(spec: dict) -> None:
         pts, times = spec['points'], spec['times']
         if len(pts) % 3 or len(pts) < 6:
-            raise _err('points', 'expected a flat list of 3N numbers with N >= 2 '
-                                 f'(x0, y0, z0, x1, ...), got {len(pts)}')
+            raise _err(
+                'points',
+                'expected a flat list of 3N numbers with N >= 2 '
+                f'(x0, y0, z0, x1, ...), got {len(pts)}',
+            )
         n = len(pts) // 3
         if len(times) != n:
-            raise _err('times', f'expected {n} numbers (one per point of trajectory.points), '
-                                f'got {len(times)}')
+            raise _err(
+                'times',
+                f'expected {n} numbers (one per point of trajectory.points), got {len(times)}',
+            )
         for i in range(1, n):
             if not times[i] > times[i - 1]:
-                raise _err('times', f'must be strictly increasing, got times[{i}] = {times[i]!r} '
-                                    f'after times[{i - 1}] = {times[i - 1]!r}')
+                raise _err(
+                    'times',
+                    f'must be strictly increasing, got times[{i}] = {times[i]!r} '
+                    f'after times[{i - 1}] = {times[i - 1]!r}',
+                )
         if spec['continuity'] == 'snap' and n > MAX_SNAP_WAYPOINTS:
-            raise _err('points', f"continuity 'snap' supports at most {MAX_SNAP_WAYPOINTS} "
-                                 f"points, got {n} (use 'stop' or split the path)")
+            raise _err(
+                'points',
+                f"continuity 'snap' supports at most {MAX_SNAP_WAYPOINTS} "
+                f"points, got {n} (use 'stop' or split the path)",
+            )
 
     def __init__(self, spec):
         self._check(spec)
@@ -455,11 +524,11 @@ class Waypoints(Trajectory):
         h = np.diff(knots)
         m = h.size
         if spec['continuity'] == 'stop':
-            coef = _SIGMA[None, :, None] * (P[1:] - P[:-1])[:, None, :]   # (m, 10, 3)
+            coef = _SIGMA[None, :, None] * (P[1:] - P[:-1])[:, None, :]  # (m, 10, 3)
             coef[:, 0, :] += P[:-1]
         else:
             coef = np.linalg.solve(*_snap_system(h, P)).reshape(m, _NC, 3)
-        self._coef = coef          # coefficients of s^k per segment, (m, 10, 3)
+        self._coef = coef  # coefficients of s^k per segment, (m, 10, 3)
         self._P = P
         self._knots = knots
         self._knot_list = knots.tolist()
@@ -470,7 +539,7 @@ class Waypoints(Trajectory):
         for r in range(5):
             scale = (2.0 / h) ** r
             for k in range(_NC - r):
-                M[:, k, 3 * r:3 * r + 3] = coef[:, k + r, :] * (_FALL[r, k + r] * scale)[:, None]
+                M[:, k, 3 * r : 3 * r + 3] = coef[:, k + r, :] * (_FALL[r, k + r] * scale)[:, None]
         self._M = M
         self._Mk = np.ascontiguousarray(M.transpose(1, 0, 2))  # (10, m, 15) for sample_many
 
@@ -502,8 +571,8 @@ class Waypoints(Trajectory):
         i = np.clip(np.searchsorted(kn, tau, side='right') - 1, 0, kn.size - 2)
         x = ((tau - kn[i]) * (2.0 / self._h[i]) - 1.0)[:, None]
         Mk = self._Mk
-        acc = Mk[_DEG][i]                             # (N, 15)
-        for k in range(_DEG - 1, -1, -1):            # Horner in s
+        acc = Mk[_DEG][i]  # (N, 15)
+        for k in range(_DEG - 1, -1, -1):  # Horner in s
             acc *= x
             acc += Mk[k][i]
         out = acc.reshape(-1, 5, 3).transpose(1, 0, 2).copy()  # (5, N, 3)
@@ -515,14 +584,18 @@ class Waypoints(Trajectory):
 
 # --- registry and public functions -----------------------------------------------------------
 _FAMILIES: dict[str, type[Trajectory]] = {
-    c.type_name: c for c in (Helix, Circle, FigureEight, Hover, Waypoints)}
+    c.type_name: c for c in (Helix, Circle, FigureEight, Hover, Waypoints)
+}
 assert tuple(_FAMILIES) == TRAJECTORY_TYPES
 
 
 def _family(type_name) -> type[Trajectory]:
     if not isinstance(type_name, str) or type_name not in _FAMILIES:
-        raise _err('type', f"unknown trajectory type {type_name!r}; expected one of "
-                           f"{', '.join(TRAJECTORY_TYPES)}")
+        raise _err(
+            'type',
+            f'unknown trajectory type {type_name!r}; expected one of '
+            f'{", ".join(TRAJECTORY_TYPES)}',
+        )
     return _FAMILIES[type_name]
 
 
@@ -548,16 +621,21 @@ def from_spec(spec: Mapping) -> Trajectory:
     :class:`TrajectorySpecError` naming the key (``trajectory.<key>``).
     """
     if not isinstance(spec, Mapping):
-        raise TrajectorySpecError(f'trajectory: expected a mapping of parameters, '
-                                  f'got {type(spec).__name__}', key='trajectory')
+        raise TrajectorySpecError(
+            f'trajectory: expected a mapping of parameters, got {type(spec).__name__}',
+            key='trajectory',
+        )
     if 'type' not in spec:
-        raise _err('type', f"missing; expected one of {', '.join(TRAJECTORY_TYPES)}")
+        raise _err('type', f'missing; expected one of {", ".join(TRAJECTORY_TYPES)}')
     cls = _family(spec['type'])
     params = _params(cls)
     for k in spec:
         if k != 'type' and k not in params:
-            raise _err(str(k), f"unknown key for trajectory type {cls.type_name!r}; accepted: "
-                               f"{', '.join(['type', *params])}")
+            raise _err(
+                str(k),
+                f'unknown key for trajectory type {cls.type_name!r}; accepted: '
+                f'{", ".join(["type", *params])}',
+            )
     norm = {'type': cls.type_name}
     for k, p in params.items():
         norm[k] = _parse(k, p, spec[k]) if k in spec else copy.deepcopy(p.default)
@@ -567,9 +645,16 @@ def from_spec(spec: Mapping) -> Trajectory:
 def extrapolate(ref: Reference, t: float) -> Reference:
     """4th-order Taylor expansion of ``ref`` to time t (s); snap held. Exact for quartic p."""
     d = t - ref.t
-    d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d ** 4 / 24.0
-    T = np.array([[1.0, d, d2, d3, d4], [0.0, 1.0, d, d2, d3], [0.0, 0.0, 1.0, d, d2],
-                  [0.0, 0.0, 0.0, 1.0, d], [0.0, 0.0, 0.0, 0.0, 1.0]])
+    d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d**4 / 24.0
+    T = np.array(
+        [
+            [1.0, d, d2, d3, d4],
+            [0.0, 1.0, d, d2, d3],
+            [0.0, 0.0, 1.0, d, d2],
+            [0.0, 0.0, 0.0, 1.0, d],
+            [0.0, 0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     b = T @ np.array((ref.p, ref.v, ref.a, ref.j, ref.s), dtype=float)
     return Reference(float(t), b[0], b[1], b[2], b[3], b[4], ref.yaw)
 
@@ -584,5 +669,9 @@ def velocity_from_samples(prev: Reference, cur: Reference) -> np.ndarray:
     D = cur.t - prev.t
     if not D > 0.0:
         raise ValueError(f'velocity_from_samples: need cur.t > prev.t, got D = {D!r} s')
-    return ((np.asarray(cur.p, dtype=float) - prev.p) / D + cur.a * (D / 2.0)
-            - cur.j * (D * D / 6.0) + cur.s * (D ** 3 / 24.0))
+    return (
+        (np.asarray(cur.p, dtype=float) - prev.p) / D
+        + cur.a * (D / 2.0)
+        - cur.j * (D * D / 6.0)
+        + cur.s * (D**3 / 24.0)
+    )

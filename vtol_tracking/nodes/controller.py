@@ -21,6 +21,7 @@ controller/status (DiagnosticArray) every ``status_period`` wall seconds.
 Gains may change at run time (``ros2 param set``); a change is applied between two steps only
 if the gain certificate stays valid, otherwise it is rejected with the reason.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,14 @@ from rclpy.clock import Clock, ClockType
 from rcl_interfaces.msg import SetParametersResult
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (AccelStamped, PoseStamped, QuaternionStamped, TwistStamped,
-                               Vector3Stamped, WrenchStamped)
+from geometry_msgs.msg import (
+    AccelStamped,
+    PoseStamped,
+    QuaternionStamped,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
 from sensor_msgs.msg import Imu
 
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
@@ -90,24 +97,37 @@ class ControllerNode(RuntimeNode):
         if 'trajectory.type' in v:
             self.trajectory = from_spec(params.trajectory_from_values(v))
         else:
-            self.get_logger().warning('no trajectory.* parameters: the gain certificate cannot check '
-                                      'Assumption 1 and uses sup|p_ddot_d| = 0 in (36)')
+            self.get_logger().warning(
+                'no trajectory.* parameters: the gain certificate cannot check '
+                'Assumption 1 and uses sup|p_ddot_d| = 0 in (36)'
+            )
         self.vehicle = vehicle
         self.cert = self._certificate(gains)
         if not self.cert.ok:
             msg = 'the gain certificate is not valid:\n' + self.cert.text()
             if self.require_certificate:
-                raise params.ParameterError('gains', msg + '\n(set require_certificate: false to run anyway)')
+                raise params.ParameterError(
+                    'gains', msg + '\n(set require_certificate: false to run anyway)'
+                )
             self.get_logger().warning(msg)
         self.ctrl = VelocityFreeController(gains, vehicle)
 
         self.refs = ReferenceAssembler()
         self.imu = ImuBuffer()
         self._last_ns = -1
-        self._pending = deque()       # (ns, (p, Q), wall time) waiting for imu/reference, in order
+        self._pending = deque()  # (ns, (p, Q), wall time) waiting for imu/reference, in order
         self._k = 0
-        self.counts = dict(rejected_nonfinite=0, rejected_stale=0, repeated=0, rejected_imu=0, deferred=0,
-                           sync_timeouts=0, pending_dropped=0, no_input=0, law_errors=0)
+        self.counts = dict(
+            rejected_nonfinite=0,
+            rejected_stale=0,
+            repeated=0,
+            rejected_imu=0,
+            deferred=0,
+            sync_timeouts=0,
+            pending_dropped=0,
+            no_input=0,
+            law_errors=0,
+        )
         self.last_error = ''
         self.peak_thrust = 0.0
         self.peak_torque = 0.0
@@ -128,49 +148,93 @@ class ControllerNode(RuntimeNode):
         self.m_err.header.frame_id = self.world_frame
 
         self.raw = bool(v['raw_io'])
-        rq = qos.REFERENCE if v['reference_durability'] == 'transient_local' else qos.REFERENCE_VOLATILE
+        rq = (
+            qos.REFERENCE
+            if v['reference_durability'] == 'transient_local'
+            else qos.REFERENCE_VOLATILE
+        )
         r = self.raw
-        self.create_subscription(PoseStamped, 'pose', self._on_pose_raw if r else self._on_pose_msg,
-                                 qos.SENSOR_IN, raw=r)
-        self.create_subscription(Imu, 'imu', self._on_imu_raw if r else self._on_imu_msg, qos.SENSOR_IN, raw=r)
-        self.create_subscription(PoseStamped, 'reference/pose', self._on_ref_pose_raw if r else self._on_ref_pose,
-                                 rq, raw=r)
-        self.create_subscription(AccelStamped, 'reference/accel', self._on_ref_accel_raw if r else self._on_ref_accel,
-                                 rq, raw=r)
-        self.create_subscription(Vector3Stamped, 'reference/jerk', self._on_ref_jerk_raw if r else self._on_ref_jerk,
-                                 rq, raw=r)
-        self.create_subscription(Vector3Stamped, 'reference/snap', self._on_ref_snap_raw if r else self._on_ref_snap,
-                                 rq, raw=r)
+        self.create_subscription(
+            PoseStamped,
+            'pose',
+            self._on_pose_raw if r else self._on_pose_msg,
+            qos.SENSOR_IN,
+            raw=r,
+        )
+        self.create_subscription(
+            Imu, 'imu', self._on_imu_raw if r else self._on_imu_msg, qos.SENSOR_IN, raw=r
+        )
+        self.create_subscription(
+            PoseStamped,
+            'reference/pose',
+            self._on_ref_pose_raw if r else self._on_ref_pose,
+            rq,
+            raw=r,
+        )
+        self.create_subscription(
+            AccelStamped,
+            'reference/accel',
+            self._on_ref_accel_raw if r else self._on_ref_accel,
+            rq,
+            raw=r,
+        )
+        self.create_subscription(
+            Vector3Stamped,
+            'reference/jerk',
+            self._on_ref_jerk_raw if r else self._on_ref_jerk,
+            rq,
+            raw=r,
+        )
+        self.create_subscription(
+            Vector3Stamped,
+            'reference/snap',
+            self._on_ref_snap_raw if r else self._on_ref_snap,
+            rq,
+            raw=r,
+        )
         self.p_wrench = self.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
-        self.p_vel = self.create_publisher(TwistStamped, 'controller/velocity_estimate', qos.RELIABLE)
-        self.p_att = self.create_publisher(QuaternionStamped, 'controller/attitude_setpoint', qos.RELIABLE)
-        self.p_rate = self.create_publisher(Vector3Stamped, 'controller/angular_velocity_setpoint', qos.RELIABLE)
-        self.p_err = self.create_publisher(Vector3Stamped, 'controller/position_error', qos.RELIABLE)
+        self.p_vel = self.create_publisher(
+            TwistStamped, 'controller/velocity_estimate', qos.RELIABLE
+        )
+        self.p_att = self.create_publisher(
+            QuaternionStamped, 'controller/attitude_setpoint', qos.RELIABLE
+        )
+        self.p_rate = self.create_publisher(
+            Vector3Stamped, 'controller/angular_velocity_setpoint', qos.RELIABLE
+        )
+        self.p_err = self.create_publisher(
+            Vector3Stamped, 'controller/position_error', qos.RELIABLE
+        )
         self.p_status = self.create_publisher(DiagnosticArray, 'controller/status', qos.RELIABLE)
         self.k_wrench = cdr.StampedPacker(self.body_frame, 6)
         self.k_vel = cdr.StampedPacker(self.world_frame, 6)
         self.k_att = cdr.StampedPacker(self.world_frame, 4)
         self.k_rate = cdr.StampedPacker(self.body_frame, 3)
         self.k_err = cdr.StampedPacker(self.world_frame, 3)
-        self._last_wrench = None     # what answered the last stamp (bytes or message)
+        self._last_wrench = None  # what answered the last stamp (bytes or message)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(float(v['status_period']), self._publish_status, clock=steady)
         if self.lockstep:
-            self.create_timer(min(0.05, self.sync_timeout / 4.0), self._check_pending, clock=steady)
+            self.create_timer(
+                min(0.05, self.sync_timeout / 4.0), self._check_pending, clock=steady
+            )
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.get_logger().info(
-            f"{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}; "
-            f"certificate {'valid' if self.cert.ok else 'NOT valid'} "
-            + ', '.join(f'{k} {m:+.3g}' for k, m in self.cert.margins.items()))
+            f'{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}; '
+            f'certificate {"valid" if self.cert.ok else "NOT valid"} '
+            + ', '.join(f'{k} {m:+.3g}' for k, m in self.cert.margins.items())
+        )
 
     def _certificate(self, gains: Gains):
         return certificate(gains, self.vehicle, self.trajectory, control_rate=self.control_rate)
 
     # --- parameters at run time ---------------------------------------------------------------
     def _on_set_parameters(self, changed) -> SetParametersResult:
-        gain_changes = {p.name[len('gains.'):]: p.value for p in changed if p.name.startswith('gains.')}
+        gain_changes = {
+            p.name[len('gains.') :]: p.value for p in changed if p.name.startswith('gains.')
+        }
         for p in changed:
             spec = params.SPEC_BY_NAME.get(p.name)
             if spec is not None:
@@ -191,7 +255,10 @@ class ControllerNode(RuntimeNode):
             failed = ', '.join(cert.errors + cert.warnings)
             return SetParametersResult(
                 successful=False,
-                reason=f'rejected: the gain certificate would not be valid ({failed}):\n{cert.text()}')
+                reason=(
+                    f'rejected: the gain certificate would not be valid ({failed}):\n{cert.text()}'
+                ),
+            )
         self._next_gains, self._next_cert = gains, cert
         return SetParametersResult(successful=True)
 
@@ -199,12 +266,18 @@ class ControllerNode(RuntimeNode):
         for p in changed:
             if p.name == 'diagnostics_decimation':
                 self.decimation = int(p.value)
-        if any(p.name.startswith('gains.') for p in changed) and getattr(self, '_next_gains', None):
+        if any(p.name.startswith('gains.') for p in changed) and getattr(
+            self, '_next_gains', None
+        ):
             self.ctrl.set_gains(self._next_gains)
             self.cert = self._next_cert
             self._next_gains = None
-            self.get_logger().info('gains changed: ' + ', '.join(f'{p.name}={p.value}' for p in changed)
-                                   + '; certificate ' + ('valid' if self.cert.ok else 'NOT valid'))
+            self.get_logger().info(
+                'gains changed: '
+                + ', '.join(f'{p.name}={p.value}' for p in changed)
+                + '; certificate '
+                + ('valid' if self.cert.ok else 'NOT valid')
+            )
 
     # --- inputs (raw CDR bytes, or messages with raw_io: false) -------------------------------
     def _on_imu_raw(self, buf) -> None:
@@ -251,11 +324,17 @@ class ControllerNode(RuntimeNode):
         self._on_ref(ns, SNAP, convert.finite3(v))
 
     def _on_ref_pose(self, msg: PoseStamped) -> None:
-        self._on_ref(convert.stamp_ns(msg.header.stamp), POSE, convert.vector3_tuple(msg.pose.position),
-                     convert.yaw_of(msg.pose.orientation))
+        self._on_ref(
+            convert.stamp_ns(msg.header.stamp),
+            POSE,
+            convert.vector3_tuple(msg.pose.position),
+            convert.yaw_of(msg.pose.orientation),
+        )
 
     def _on_ref_accel(self, msg: AccelStamped) -> None:
-        self._on_ref(convert.stamp_ns(msg.header.stamp), ACCEL, convert.vector3_tuple(msg.accel.linear))
+        self._on_ref(
+            convert.stamp_ns(msg.header.stamp), ACCEL, convert.vector3_tuple(msg.accel.linear)
+        )
 
     def _on_ref_jerk(self, msg: Vector3Stamped) -> None:
         self._on_ref(convert.stamp_ns(msg.header.stamp), JERK, convert.vector3_tuple(msg.vector))
@@ -278,19 +357,21 @@ class ControllerNode(RuntimeNode):
                 if self._last_wrench is not None:
                     self.p_wrench.publish(self._last_wrench)
             else:
-                self.counts['rejected_stale'] += 1   # stamps going backwards: ignored
+                self.counts['rejected_stale'] += 1  # stamps going backwards: ignored
             return
         pq = convert.pose_values_to_paper(vals)
         if pq is None:
             self.counts['rejected_nonfinite'] += 1
-            self.last_error = f'rejected a non-finite or degenerate pose at stamp {ns * 1e-9:.6f} s'
+            self.last_error = (
+                f'rejected a non-finite or degenerate pose at stamp {ns * 1e-9:.6f} s'
+            )
             self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
             return
         self.win.pose += 1
         pending = self._pending
         if pending:
             last = pending[-1][0]
-            if ns <= last:     # a resend of a sample still waiting, or older than one: not twice
+            if ns <= last:  # a resend of a sample still waiting, or older than one: not twice
                 if ns < last:
                     self.counts['rejected_stale'] += 1
                 return
@@ -322,8 +403,10 @@ class ControllerNode(RuntimeNode):
         ns, pq, _ = pending.popleft()
         self.counts['sync_timeouts'] += 1
         missing = [n for n, b in (('imu', self.imu), ('reference', self.refs)) if b.last_ns < ns]
-        self.last_error = (f'no {" and no ".join(missing)} sample for pose stamp {ns * 1e-9:.6f} s '
-                           f'within sync_timeout = {self.sync_timeout:g} s: using the latest, extrapolated')
+        self.last_error = (
+            f'no {" and no ".join(missing)} sample for pose stamp {ns * 1e-9:.6f} s '
+            f'within sync_timeout = {self.sync_timeout:g} s: using the latest, extrapolated'
+        )
         self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
         self._step(ns, pq)
         self._try_pending()
@@ -338,14 +421,15 @@ class ControllerNode(RuntimeNode):
         if imu is None or ref is None:
             self.counts['no_input'] += 1
             self.last_error = 'waiting for ' + ' and '.join(
-                n for n, x in (('imu', imu), ('reference', ref)) if x is None)
+                n for n, x in (('imu', imu), ('reference', ref)) if x is None
+            )
             self.get_logger().warning(self.last_error, throttle_duration_sec=2.0)
             return
         p, Q = pq
         t = ns * 1e-9
         try:
             out = self.ctrl.step(t, p, Q, imu[1], ref[1])
-        except ValueError as exc:   # (8) violated or a degenerate attitude: no command
+        except ValueError as exc:  # (8) violated or a degenerate attitude: no command
             self.counts['law_errors'] += 1
             self.last_error = f'control law failed at t = {t:.6f} s: {exc}'
             self.get_logger().error(self.last_error, throttle_duration_sec=1.0)
@@ -408,22 +492,41 @@ class ControllerNode(RuntimeNode):
     def _publish_status(self) -> None:
         win = self.win
         wall = max(1e-9, time.monotonic() - win.wall0)
-        span = (win.t_last - win.t_first) if win.t_first is not None and win.t_last is not None else 0.0
-        st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}', hardware_id='vtol_tracking')
+        span = (
+            (win.t_last - win.t_first)
+            if win.t_first is not None and win.t_last is not None
+            else 0.0
+        )
+        st = DiagnosticStatus(
+            name=f'{self.get_fully_qualified_name()}', hardware_id='vtol_tracking'
+        )
         problems = []
         if not self.cert.ok:
-            problems.append('gain certificate not valid: ' + ', '.join(self.cert.errors + self.cert.warnings))
+            problems.append(
+                'gain certificate not valid: ' + ', '.join(self.cert.errors + self.cert.warnings)
+            )
         if self.counts['law_errors'] or self.counts['no_input']:
             problems.append(self.last_error)
         level = DiagnosticStatus.OK
         if problems:
             level = DiagnosticStatus.ERROR if self.counts['law_errors'] else DiagnosticStatus.WARN
-        elif self.counts['sync_timeouts'] or self.counts['rejected_nonfinite'] or self.counts['rejected_stale']:
+        elif (
+            self.counts['sync_timeouts']
+            or self.counts['rejected_nonfinite']
+            or self.counts['rejected_stale']
+        ):
             level = DiagnosticStatus.WARN
             problems.append(self.last_error or 'inputs rejected (see counters)')
         st.level = level
-        st.message = '; '.join(problems) if problems else (
-            f'{self.mode}: tracking, |e| = {self.last_e:.4g} m' if self._k else f'{self.mode}: waiting for pose')
+        st.message = (
+            '; '.join(problems)
+            if problems
+            else (
+                f'{self.mode}: tracking, |e| = {self.last_e:.4g} m'
+                if self._k
+                else f'{self.mode}: waiting for pose'
+            )
+        )
         vals = {
             'mode': self.mode,
             'executor': self.executor_kind,
@@ -436,7 +539,9 @@ class ControllerNode(RuntimeNode):
             'imu_rate_hz_wall': f'{win.imu / wall:.1f}',
             'reference_rate_hz_wall': f'{win.ref / wall:.1f}',
             'step_rate_hz_sim': f'{(win.steps - 1) / span:.1f}' if span > 0 else 'nan',
-            'step_compute_mean_us': f'{1e6 * win.step_sum / win.steps:.1f}' if win.steps else 'nan',
+            'step_compute_mean_us': f'{1e6 * win.step_sum / win.steps:.1f}'
+            if win.steps
+            else 'nan',
             'step_compute_max_us': f'{1e6 * win.step_max:.1f}',
             'realtime_factor': f'{span / wall:.3f}' if span > 0 else 'nan',
         }
@@ -453,9 +558,11 @@ class ControllerNode(RuntimeNode):
     def on_shutdown(self) -> None:
         if getattr(self, 'ctrl', None) is not None and self._k:
             self.get_logger().info(
-                f'{self._k} steps; last t = {self.last_t:.3f} s, |e| = {self.last_e:.4g} m, peak thrust '
+                f'{self._k} steps; last t = {self.last_t:.3f} s, |e| = {self.last_e:.4g} m, '
+                f'peak thrust '
                 f'{self.peak_thrust:.4g} N, peak |tau| {self.peak_torque:.4g} N m; '
-                + ', '.join(f'{k} {n}' for k, n in self.counts.items() if n))
+                + ', '.join(f'{k} {n}' for k, n in self.counts.items() if n)
+            )
 
 
 def _floats(v):

@@ -44,6 +44,7 @@ the poll below, ``last_stamp:<topic>`` = header stamp (ns) of the latest message
 Start a run's publishers once ``publishers:`` is >= 1 for the topics that matter: DDS discovery
 is not symmetric, and what a publisher sends before the recorder has matched it is lost.
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -62,8 +63,14 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from ..bag import contract
 from ..bag.contract import parse_rates  # noqa: F401  (re-exported: the config's rate syntax)
-from ..bag.write import (BagWriter, WriterOptions, header_stamp_ns, jazzy_typestore, qos_from_rclpy,
-                         starts_with_stamp)
+from ..bag.write import (
+    BagWriter,
+    WriterOptions,
+    header_stamp_ns,
+    jazzy_typestore,
+    qos_from_rclpy,
+    starts_with_stamp,
+)
 from ..ros.runtime import RuntimeNode, run
 
 NODE_NAME = 'recorder'
@@ -101,13 +108,16 @@ class RecorderConfig:
     """Everything the recorder does, validated on construction (units in the names).
 
     output: bag directory ('' = bags/<scenario>-<UTC time>); rates: (topic glob, max Hz) with
-    0 = unlimited, the first matching glob wins (see :func:`vtol_tracking.bag.contract.parse_rates`);
+    0 = unlimited, the first matching glob wins
+    (see :func:`vtol_tracking.bag.contract.parse_rates`);
     flush_interval_s: longest a received message waits in memory before its chunk
     is written (bounds what SIGKILL can lose); queue_depth: subscription history (messages)
     that absorbs scheduling hiccups.
     """
 
-    topics: tuple[TopicRequest, ...] = tuple(TopicRequest(s.name, s.msgtype) for s in contract.CONTRACT)
+    topics: tuple[TopicRequest, ...] = tuple(
+        TopicRequest(s.name, s.msgtype) for s in contract.CONTRACT
+    )
     all_topics: bool = False
     exclude: tuple[str, ...] = ()
     output: str = ''
@@ -126,7 +136,10 @@ class RecorderConfig:
         if not self.topics and not self.all_topics:
             raise ValueError('nothing to record: give topics, extra_topics or all_topics:=true')
         if self.timestamp_source not in TIMESTAMP_SOURCES:
-            raise ValueError(f'timestamp_source must be one of {TIMESTAMP_SOURCES}, got {self.timestamp_source!r}')
+            raise ValueError(
+                f'timestamp_source must be one of {TIMESTAMP_SOURCES}, '
+                f'got {self.timestamp_source!r}'
+            )
         if self.executor not in EXECUTORS:
             raise ValueError(f'executor must be one of {EXECUTORS}, got {self.executor!r}')
         if not self.scenario or '/' in self.scenario:
@@ -136,25 +149,29 @@ class RecorderConfig:
         if not 1 <= self.queue_depth <= 1_000_000:
             raise ValueError(f'queue_depth must be 1 .. 1000000, got {self.queue_depth}')
         if not 0.01 <= self.discovery_period_s <= 60:
-            raise ValueError(f'discovery_period must be 0.01 .. 60 s, got {self.discovery_period_s}')
+            raise ValueError(
+                f'discovery_period must be 0.01 .. 60 s, got {self.discovery_period_s}'
+            )
         if not 0.05 <= self.status_period_s <= 3600:
             raise ValueError(f'status_period must be 0.05 .. 3600 s, got {self.status_period_s}')
         if not self.duration_s >= 0:
-            raise ValueError(f'max_duration must be >= 0 s (0 = until SIGINT/SIGTERM), got {self.duration_s}')
+            raise ValueError(
+                f'max_duration must be >= 0 s (0 = until SIGINT/SIGTERM), got {self.duration_s}'
+            )
         names = [t.name for t in self.topics]
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
             raise ValueError(f'topics listed twice: {dup}')
 
     def max_rate(self, *names: str) -> float:
-        """Rate limit (Hz, 0 = none) of a topic known by any of ``names`` (first glob that matches)."""
+        """Rate limit (Hz, 0 = none) of a topic known by any of ``names`` (first matching glob)."""
         return contract.max_rate(self.rates, *names)
 
     def excluded(self, *names: str) -> bool:
         return any(fnmatch.fnmatchcase(n, g) for g in self.exclude for n in names)
 
     def output_dir(self, now: datetime | None = None) -> Path:
-        """The bag directory: ``output`` or bags/<scenario>-<UTC YYYYmmddTHHMMSSZ> (made unique)."""
+        """The bag directory: ``output`` or bags/<scenario>-<UTC YYYYmmddTHHMMSSZ>, made unique."""
         if self.output:
             return Path(self.output)
         stamp = (now or datetime.now(timezone.utc)).strftime('%Y%m%dT%H%M%SZ')
@@ -165,19 +182,34 @@ class RecorderConfig:
         return out
 
 
-# --- parameters -----------------------------------------------------------------------------------
+# --- parameters ----------------------------------------------------------------------------------
 _PARAMS = (
     # name, default (or Parameter.Type for an unset array), description
-    ('topics', [s.name for s in contract.CONTRACT],
-     "topics to record: 'name' (relative names follow the namespace) or 'name:pkg/msg/Type'"),
+    (
+        'topics',
+        [s.name for s in contract.CONTRACT],
+        "topics to record: 'name' (relative names follow the namespace) or 'name:pkg/msg/Type'",
+    ),
     ('extra_topics', Parameter.Type.STRING_ARRAY, 'more topics, added to topics (same syntax)'),
     ('all_topics', False, 'also record every topic that appears on the graph'),
     ('exclude', Parameter.Type.STRING_ARRAY, 'topic globs never recorded'),
     ('output', '', "bag directory; '' = bags/<scenario>-<UTC YYYYmmddTHHMMSSZ>"),
     ('scenario', 'run', 'scenario (config) name used in the default output directory'),
-    ('timestamp_source', 'receive', "'receive' (ROS time at reception; sim time with use_sim_time) or 'header'"),
-    ('profile', 'full', "rate-limit profile: 'full' (everything) or 'compact' (a 40 s paper run in a few MB)"),
-    ('max_rates', Parameter.Type.STRING_ARRAY, "per-topic rate limits 'glob=Hz' (0 = unlimited); override the profile"),
+    (
+        'timestamp_source',
+        'receive',
+        "'receive' (ROS time at reception; sim time with use_sim_time) or 'header'",
+    ),
+    (
+        'profile',
+        'full',
+        "rate-limit profile: 'full' (everything) or 'compact' (a 40 s paper run in a few MB)",
+    ),
+    (
+        'max_rates',
+        Parameter.Type.STRING_ARRAY,
+        "per-topic rate limits 'glob=Hz' (0 = unlimited); override the profile",
+    ),
     ('compression', 'zstd', "MCAP chunk compression: 'zstd' or 'none'"),
     ('chunk_size', 768 * 1024, 'MCAP chunk size, bytes of uncompressed messages'),
     ('flush_interval', 1.0, 's: longest a message stays in memory before its chunk is written'),
@@ -186,7 +218,11 @@ _PARAMS = (
     ('discovery_period', 0.5, 's between graph scans for new publishers and topics'),
     ('status_period', 1.0, 's between recorder/status messages'),
     # not 'duration': the scenario files set that for the whole run (/** ros__parameters)
-    ('max_duration', 0.0, 's of recording (ROS time) after which the recorder stops; 0 = until a signal'),
+    (
+        'max_duration',
+        0.0,
+        's of recording (ROS time) after which the recorder stops; 0 = until a signal',
+    ),
     ('executor', 'events', "'events' (rclpy.experimental.EventsExecutor) or 'single'"),
 )
 
@@ -211,9 +247,11 @@ def config_from_parameters(v: dict) -> RecorderConfig:
         scenario=str(v.get('scenario', 'run')),
         timestamp_source=str(v.get('timestamp_source', 'receive')),
         rates=parse_rates(v.get('max_rates'), str(v.get('profile', 'full'))),
-        writer=WriterOptions(compression=str(v.get('compression', 'zstd')),
-                             chunk_size=int(v.get('chunk_size', 768 * 1024)),
-                             fsync=bool(v.get('fsync', False))),
+        writer=WriterOptions(
+            compression=str(v.get('compression', 'zstd')),
+            chunk_size=int(v.get('chunk_size', 768 * 1024)),
+            fsync=bool(v.get('fsync', False)),
+        ),
         flush_interval_s=float(v.get('flush_interval', 1.0)),
         queue_depth=int(v.get('queue_depth', 1000)),
         discovery_period_s=float(v.get('discovery_period', 0.5)),
@@ -223,9 +261,12 @@ def config_from_parameters(v: dict) -> RecorderConfig:
     )
 
 
-# --- helpers --------------------------------------------------------------------------------------
+# --- helpers -------------------------------------------------------------------------------------
 def message_class(msgtype: str):
-    """'geometry_msgs/msg/PoseStamped' -> the rclpy message class (ImportError says what is missing)."""
+    """'geometry_msgs/msg/PoseStamped' -> the rclpy message class.
+
+    The ImportError says what is missing.
+    """
     pkg, sub, name = msgtype.split('/')
     try:
         return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
@@ -239,23 +280,40 @@ def adapted_qos(offers, depth: int) -> QoSProfile | None:
         return None
     reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
     latched = all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def fallback_qos(kind: str, depth: int) -> QoSProfile:
     """Subscription QoS of a 'reliable' or 'latched' contract kind before discovery ('sensor'
     topics wait for a publisher instead; see vtol_tracking.bag.contract)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if kind == 'latched' else DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL
+        if kind == 'latched'
+        else DurabilityPolicy.VOLATILE,
+    )
 
 
 def _incompatible(sub_qos: QoSProfile, offers) -> bool:
     """A publisher offers less than the subscription requests (so DDS will not match them)."""
-    return any((sub_qos.reliability == ReliabilityPolicy.RELIABLE and o.reliability != ReliabilityPolicy.RELIABLE)
-               or (sub_qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                   and o.durability != DurabilityPolicy.TRANSIENT_LOCAL) for o in offers)
+    return any(
+        (
+            sub_qos.reliability == ReliabilityPolicy.RELIABLE
+            and o.reliability != ReliabilityPolicy.RELIABLE
+        )
+        or (
+            sub_qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            and o.durability != DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        for o in offers
+    )
 
 
 def _same_qos(a: QoSProfile, b: QoSProfile) -> bool:
@@ -265,9 +323,26 @@ def _same_qos(a: QoSProfile, b: QoSProfile) -> bool:
 class _Topic:
     """Recording state of one topic (kept small: the callback touches it per message)."""
 
-    __slots__ = ('request', 'resolved', 'msgtype', 'msg_cls', 'kind', 'sub', 'qos', 'adapted',
-                 'conn', 'count', 'skipped', 'period_ns', 'bucket', 'stamped', 'use_header', 'callback',
-                 'polled', 'last_stamp')
+    __slots__ = (
+        'request',
+        'resolved',
+        'msgtype',
+        'msg_cls',
+        'kind',
+        'sub',
+        'qos',
+        'adapted',
+        'conn',
+        'count',
+        'skipped',
+        'period_ns',
+        'bucket',
+        'stamped',
+        'use_header',
+        'callback',
+        'polled',
+        'last_stamp',
+    )
 
     def __init__(self, request: TopicRequest, msgtype: str, kind: str):
         self.request = request
@@ -291,7 +366,10 @@ class _Topic:
 
 
 class Recorder(RuntimeNode):
-    """The recording node (see the module docstring). Built by :func:`vtol_tracking.ros.runtime.run`."""
+    """The recording node (see the module docstring).
+
+    Built by :func:`vtol_tracking.ros.runtime.run`.
+    """
 
     NODE_NAME = NODE_NAME
 
@@ -312,15 +390,16 @@ class Recorder(RuntimeNode):
             'vtol_tracking.scenario': self.cfg.scenario,
             'vtol_tracking.timestamp_source': self.cfg.timestamp_source,
             'vtol_tracking.use_sim_time': str(self.use_sim_time).lower(),
-            'vtol_tracking.max_rates': ','.join(f'{g}={hz:g}' for g, hz in self.cfg.rates) or 'none',
+            'vtol_tracking.max_rates': ','.join(f'{g}={hz:g}' for g, hz in self.cfg.rates)
+            or 'none',
             'vtol_tracking.recorder_node': self.get_fully_qualified_name(),
         }
         self.out.parent.mkdir(parents=True, exist_ok=True)
         self.writer = BagWriter(self.out, self.cfg.writer, custom)
         self._write = self.writer.write
-        self.topics: dict[str, _Topic] = {}   # by configured name
+        self.topics: dict[str, _Topic] = {}  # by configured name
         self.pending: list[TopicRequest] = []  # type unknown: wait for the graph
-        self._skipped: set[str] = set()         # all_topics: names not to try again
+        self._skipped: set[str] = set()  # all_topics: names not to try again
         self.started_ns = self._now()
         self.status_name = self.resolve_topic_name(STATUS_TOPIC)
         for req in self.cfg.topics:
@@ -329,6 +408,7 @@ class Recorder(RuntimeNode):
             else:
                 self._start(req, req.msgtype)
         from diagnostic_msgs.msg import DiagnosticArray
+
         self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, 10)
         # Housekeeping runs on the steady clock: under use_sim_time a paused /clock must not
         # stop chunk flushes, discovery or the status.
@@ -339,7 +419,8 @@ class Recorder(RuntimeNode):
         self.get_logger().info(
             f'recording {len(self.topics)} topics ({len(self.pending)} waiting for a publisher'
             f'{", all topics" if self.cfg.all_topics else ""}) to {self.out} '
-            f'[{self.cfg.timestamp_source} time, {self.cfg.writer.compression}]')
+            f'[{self.cfg.timestamp_source} time, {self.cfg.writer.compression}]'
+        )
         print(f'[recorder] bag: {self.out}', flush=True)
 
     # --- subscriptions ------------------------------------------------------------------------
@@ -412,6 +493,7 @@ class Recorder(RuntimeNode):
                 conn = self._connect(st)
             write(conn, t, data)
             st.count += 1
+
         return on_message
 
     def _connect(self, st: _Topic):
@@ -427,8 +509,10 @@ class Recorder(RuntimeNode):
             ours = ts.hash_rihs01(st.msgtype)
             theirs = {str(i.topic_type_hash) for i in infos} - {'', 'None'}
             if theirs and theirs != {ours}:
-                self.get_logger().warn(f'{st.resolved}: publisher type hash {sorted(theirs)} differs from '
-                                       f'the Jazzy definition {ours}; recording with the Jazzy definition')
+                self.get_logger().warn(
+                    f'{st.resolved}: publisher type hash {sorted(theirs)} differs from '
+                    f'the Jazzy definition {ours}; recording with the Jazzy definition'
+                )
         st.conn = self.writer.add_topic(st.resolved, st.msgtype, offered)
         return st.conn
 
@@ -442,7 +526,9 @@ class Recorder(RuntimeNode):
                 types = graph.get(resolved)
                 if types:
                     if len(types) > 1:
-                        self.get_logger().warn(f'{resolved} has several types {types}; recording {types[0]}')
+                        self.get_logger().warn(
+                            f'{resolved} has several types {types}; recording {types[0]}'
+                        )
                     self._start(req, types[0])
                 else:
                     still.append(req)
@@ -451,11 +537,16 @@ class Recorder(RuntimeNode):
                 known = {st.resolved for st in self.topics.values()} | self._skipped
                 for name, types in graph.items():
                     hidden = any(part.startswith('_') for part in name.split('/'))
-                    if (name in known or name in _SKIP_ALWAYS or name == self.status_name or hidden
-                            or any(self.resolve_topic_name(r.name) == name for r in self.pending)):
+                    if (
+                        name in known
+                        or name in _SKIP_ALWAYS
+                        or name == self.status_name
+                        or hidden
+                        or any(self.resolve_topic_name(r.name) == name for r in self.pending)
+                    ):
                         continue
                     if not self._start(TopicRequest(name, types[0]), types[0]):
-                        self._skipped.add(name)   # excluded or not installed: do not retry
+                        self._skipped.add(name)  # excluded or not installed: do not retry
         for st in self.topics.values():
             if st.adapted:
                 continue
@@ -465,12 +556,17 @@ class Recorder(RuntimeNode):
             if st.sub is None:
                 self._subscribe(st, offers)
             elif _incompatible(st.qos, offers):
-                # DDS will never match these: take what they offer (nothing was received from them).
+                # DDS will never match these: take what they offer (nothing was received from
+                # them).
                 self.get_logger().warn(
-                    f'{st.resolved}: publishers offer {[(o.reliability.name, o.durability.name) for o in offers]}, '
-                    'incompatible with the subscription; re-subscribing to match them')
+                    f'{st.resolved}: publishers offer '
+                    f'{[(o.reliability.name, o.durability.name) for o in offers]}, '
+                    'incompatible with the subscription; re-subscribing to match them'
+                )
                 self._subscribe(st, offers)
-            elif st.count == 0 and st.skipped == 0 and not _same_qos(st.qos, adapted_qos(offers, 1)):
+            elif (
+                st.count == 0 and st.skipped == 0 and not _same_qos(st.qos, adapted_qos(offers, 1))
+            ):
                 # Nothing received yet: take what they offer (best effort -> reliable), as
                 # `ros2 bag record` would have, at no cost. A launcher waits for the new match.
                 self._subscribe(st, offers)
@@ -511,10 +607,15 @@ class Recorder(RuntimeNode):
             self.done = True
 
     def status_values(self) -> dict:
-        vals = {'output': str(self.out), 'messages': str(self.writer.message_count if self.writer else 0),
-                'bytes': str(self.writer.bytes_written if self.writer else 0),
-                'pending_bytes': str(self.writer.storage.pending_bytes() if self.writer and self.writer.storage else 0),
-                'waiting_for_type': ','.join(r.name for r in self.pending)}
+        vals = {
+            'output': str(self.out),
+            'messages': str(self.writer.message_count if self.writer else 0),
+            'bytes': str(self.writer.bytes_written if self.writer else 0),
+            'pending_bytes': str(
+                self.writer.storage.pending_bytes() if self.writer and self.writer.storage else 0
+            ),
+            'waiting_for_type': ','.join(r.name for r in self.pending),
+        }
         for st in self.topics.values():
             vals[f'count:{st.resolved}'] = str(st.count)
             if st.skipped:
@@ -527,14 +628,20 @@ class Recorder(RuntimeNode):
             # before starting a run so that no first message is lost to discovery
             # before the QoS is settled (adapted to the offers) the count says 0: the subscription
             # may yet be re-created
-            vals[f'publishers:{st.resolved}'] = str(st.sub.get_publisher_count() if st.sub and st.adapted else 0)
+            vals[f'publishers:{st.resolved}'] = str(
+                st.sub.get_publisher_count() if st.sub and st.adapted else 0
+            )
         return vals
 
     def _publish_status(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        st = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id='vtol_tracking',
-                              level=DiagnosticStatus.OK,
-                              message=f'recording to {self.out}')
+
+        st = DiagnosticStatus(
+            name=self.get_fully_qualified_name(),
+            hardware_id='vtol_tracking',
+            level=DiagnosticStatus.OK,
+            message=f'recording to {self.out}',
+        )
         st.values = [KeyValue(key=k, value=v) for k, v in self.status_values().items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -545,12 +652,14 @@ class Recorder(RuntimeNode):
         if self.writer is None or self.writer.closed:
             return
         try:
-            self._poll()        # what already arrived belongs in the bag
+            self._poll()  # what already arrived belongs in the bag
         except Exception as exc:  # noqa: BLE001 - e.g. the context is gone: close the bag anyway
             self.get_logger().warn(f'could not take the last queued messages: {exc}')
         self.writer.close()
-        lines = [f'[recorder] closed {self.out}: {self.writer.message_count} messages, '
-                 f'{sum(p.stat().st_size for p in self.out.iterdir()) / 1e6:.2f} MB']
+        lines = [
+            f'[recorder] closed {self.out}: {self.writer.message_count} messages, '
+            f'{sum(p.stat().st_size for p in self.out.iterdir()) / 1e6:.2f} MB'
+        ]
         for st in self.topics.values():
             extra = f' ({st.skipped} rate-limited)' if st.skipped else ''
             if st.polled:
@@ -559,8 +668,15 @@ class Recorder(RuntimeNode):
         print('\n'.join(lines), flush=True)
 
 
-def ros_args(output: str = '', scenario: str | None = None, profile: str | None = None,
-             use_sim_time: bool = False, topics=None, extra=(), namespace: str = '') -> list[str]:
+def ros_args(
+    output: str = '',
+    scenario: str | None = None,
+    profile: str | None = None,
+    use_sim_time: bool = False,
+    topics=None,
+    extra=(),
+    namespace: str = '',
+) -> list[str]:
     """``--ros-args ...`` for a recorder process (what ``vtol-tracking sim --record`` can spawn).
 
     ``extra``: more 'name:=value' parameter assignments.
@@ -586,7 +702,10 @@ def ros_args(output: str = '', scenario: str | None = None, profile: str | None 
 
 
 def command(**kw) -> list[str]:
-    """argv of a recorder process: ``[python, -m, vtol_tracking.nodes.recorder, --ros-args, ...]``."""
+    """argv of a recorder process.
+
+    ``[python, -m, vtol_tracking.nodes.recorder, --ros-args, ...]``
+    """
     return [sys.executable, '-m', 'vtol_tracking.nodes.recorder'] + ros_args(**kw)
 
 

@@ -22,6 +22,7 @@ At start it waits (start_timeout) until the controller has matched pose, imu and
 (and, with wait_for_reference, a reference/snap publisher exists). With stop_time > 0 it exits
 (code 0) when simulated time reaches it.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,8 +53,11 @@ class SimulatorNode(RuntimeNode):
     def setup(self) -> None:
         ov = {n: p.value for n, p in self._parameter_overrides.items()}
         # plant.* default to the controller's model vehicle.* (as the offline simulator does)
-        plant_defaults = {f'plant.{k}': ov[f'vehicle.{k}'] for k in ('mass', 'inertia', 'gravity')
-                          if f'vehicle.{k}' in ov}
+        plant_defaults = {
+            f'plant.{k}': ov[f'vehicle.{k}']
+            for k in ('mass', 'inertia', 'gravity')
+            if f'vehicle.{k}' in ov
+        }
         v = params.declare(self, params.SIMULATOR, default_overrides=plant_defaults)
         self.values = v
         self.executor_kind = v['executor']
@@ -62,8 +66,12 @@ class SimulatorNode(RuntimeNode):
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
         try:
             self.plant_params = PlantParams.from_dict(params.section(v, 'plant'))
-            init = PlantState.from_ros(v['initial.position'], v['initial.velocity'],
-                                       v['initial.orientation'], v['initial.angular_velocity'])
+            init = PlantState.from_ros(
+                v['initial.position'],
+                v['initial.velocity'],
+                v['initial.orientation'],
+                v['initial.angular_velocity'],
+            )
         except ValueError as exc:
             name, _, msg = str(exc).partition(':')
             raise params.ParameterError(name, msg.strip()) from None
@@ -74,14 +82,19 @@ class SimulatorNode(RuntimeNode):
         self.h_sub = self.h / self.substeps
         self.imu_rate = float(v['imu_rate'])
         if self.imu_rate > rate * self.substeps * (1 + 1e-9):
-            raise params.ParameterError('imu_rate', f'{self.imu_rate:g} Hz is above the plant step rate '
-                                        f'{rate * self.substeps:g} Hz (raise plant_rate)')
+            raise params.ParameterError(
+                'imu_rate',
+                f'{self.imu_rate:g} Hz is above the plant step rate '
+                f'{rate * self.substeps:g} Hz (raise plant_rate)',
+            )
         if self.lockstep:
             n = self.imu_rate / rate
             if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-9:
                 raise params.ParameterError(
-                    'imu_rate', f'{self.imu_rate:g} Hz: lockstep needs an imu sample at every control step '
-                    f'(imu_rate = n x control_rate = n x {rate:g} Hz, n = 1, 2, ...)')
+                    'imu_rate',
+                    f'{self.imu_rate:g} Hz: lockstep needs an imu sample at every control step '
+                    f'(imu_rate = n x control_rate = n x {rate:g} Hz, n = 1, 2, ...)',
+                )
         self.gt_rate = float(v['ground_truth_rate'])
         self.clock_every = int(v['clock_decimation'])
         self.stop_ns = int(round(float(v['stop_time']) * 1e9))
@@ -97,7 +110,9 @@ class SimulatorNode(RuntimeNode):
             try:
                 self.wait_for.append((topic.strip(), int(n) if n else 1))
             except ValueError:
-                raise params.ParameterError('wait_for', f"entry {entry!r} is not 'topic' or 'topic=N'") from None
+                raise params.ParameterError(
+                    'wait_for', f"entry {entry!r} is not 'topic' or 'topic=N'"
+                ) from None
 
         # the simulator is the clock: it does not listen to its own /clock
         if self.get_parameter('use_sim_time').value:
@@ -118,28 +133,34 @@ class SimulatorNode(RuntimeNode):
         self.p_status = self.create_publisher(DiagnosticArray, 'simulator/status', qos.RELIABLE)
         self.raw = bool(v['raw_io'])
         self.s_wrench = self.create_subscription(
-            WrenchStamped, 'cmd/wrench', self._on_wrench_raw if self.raw else self._on_wrench_msg,
-            qos.RELIABLE, raw=self.raw)
+            WrenchStamped,
+            'cmd/wrench',
+            self._on_wrench_raw if self.raw else self._on_wrench_msg,
+            qos.RELIABLE,
+            raw=self.raw,
+        )
         self.k_pose = cdr.StampedPacker(self.world_frame, 7)
         self.k_imu = cdr.ImuPacker(self.body_frame)
         self.k_clock = cdr.ClockPacker()
         self._last_pose = None
 
         # state of the loop
-        self.k = 0                    # control step index; the plant is at t_k
-        self.t_ns = 0                 # = grid_ns(k, control_rate)
-        self.imu_j = 0                # next imu grid index
-        self.gt_j = 0                 # next ground-truth grid index
+        self.k = 0  # control step index; the plant is at t_k
+        self.t_ns = 0  # = grid_ns(k, control_rate)
+        self.imu_j = 0  # next imu grid index
+        self.gt_j = 0  # next ground-truth grid index
         self.wrench = (0.0, (0.0, 0.0, 0.0))
-        self.wrench_ns = -1           # stamp of the latest applied/received wrench
+        self.wrench_ns = -1  # stamp of the latest applied/received wrench
         self.state = 'waiting'
-        self.counts = dict(wrenches=0, rejected_nonfinite=0, stale=0, resends=0, late=0, overruns=0)
+        self.counts = dict(
+            wrenches=0, rejected_nonfinite=0, stale=0, resends=0, late=0, overruns=0
+        )
         self.last_error = ''
         self.t_wait0 = time.monotonic()
         self.t_progress = None
         self.t_run0 = None
-        self.lat = []                 # realtime: pose -> wrench latencies (s)
-        self._pub_wall = {}           # realtime: stamp ns -> wall time the pose was published
+        self.lat = []  # realtime: pose -> wrench latencies (s)
+        self._pub_wall = {}  # realtime: stamp ns -> wall time the pose was published
         self._lock = threading.Lock()
         self._thread = None
         self._last_send = 0.0
@@ -148,16 +169,23 @@ class SimulatorNode(RuntimeNode):
         self.create_timer(0.02, self._watchdog, clock=steady)
         self.create_timer(float(v['status_period']), self._publish_status, clock=steady)
         self.get_logger().info(
-            f'{self.mode} at {rate:g} Hz (plant RK4 {rate * self.substeps:g} Hz, imu {self.imu_rate:g} Hz, '
-            f'ground truth {self.gt_rate:g} Hz), executor {self.executor_kind}; waiting for the controller')
+            f'{self.mode} at {rate:g} Hz (plant RK4 {rate * self.substeps:g} Hz, '
+            f'imu {self.imu_rate:g} Hz, ground truth {self.gt_rate:g} Hz), '
+            f'executor {self.executor_kind}; waiting for the controller'
+        )
 
-    # --- publishing -------------------------------------------------------------------------------
+    # --- publishing ------------------------------------------------------------------------------
     def _publish_imu(self, ns: int) -> None:
         s = self.plant._s
         if self.raw:
-            self.p_imu.publish(self.k_imu.pack(
-                ns, convert.quat_p2r(s[6:10]), convert.vec_p2r(s[10:13]),
-                convert.vec_p2r(self.plant.specific_force_body())))
+            self.p_imu.publish(
+                self.k_imu.pack(
+                    ns,
+                    convert.quat_p2r(s[6:10]),
+                    convert.vec_p2r(s[10:13]),
+                    convert.vec_p2r(self.plant.specific_force_body()),
+                )
+            )
             return
         m = self.m_imu
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
@@ -168,7 +196,7 @@ class SimulatorNode(RuntimeNode):
         self.p_imu.publish(m)
 
     def _publish_tick(self) -> None:
-        """Publish what belongs to the current stamp t_k: imu (if on its grid), pose, clock, odom."""
+        """Publish what belongs to the current stamp t_k: imu (on its grid), pose, clock, odom."""
         ns = self.t_ns
         s = self.plant._s
         if ns >= convert.grid_ns(self.imu_j, self.imu_rate):
@@ -217,10 +245,13 @@ class SimulatorNode(RuntimeNode):
         self.k += 1
         self.t_ns = t1
 
-    # --- start ------------------------------------------------------------------------------------
+    # --- start -----------------------------------------------------------------------------------
     def _controller_ready(self) -> bool:
-        ok = (self.p_pose.get_subscription_count() >= 1 and self.p_imu.get_subscription_count() >= 1
-              and self.s_wrench.get_publisher_count() >= 1)
+        ok = (
+            self.p_pose.get_subscription_count() >= 1
+            and self.p_imu.get_subscription_count() >= 1
+            and self.s_wrench.get_publisher_count() >= 1
+        )
         if ok and self.wait_for_reference:
             ok = self.count_publishers('reference/snap') >= 1
         return ok and all(self.count_subscribers(t) >= n for t, n in self.wait_for)
@@ -234,7 +265,9 @@ class SimulatorNode(RuntimeNode):
             # realtime: arm first - the wall clock starts once the pose at t = 0 is answered, so
             # the controller's start-up (references arriving) costs no late periods
             self.state = 'arming'
-            self.get_logger().info('controller matched: waiting for the answer to the pose at t = 0')
+            self.get_logger().info(
+                'controller matched: waiting for the answer to the pose at t = 0'
+            )
         self._publish_tick()
 
     def _run_realtime(self) -> None:
@@ -269,16 +302,26 @@ class SimulatorNode(RuntimeNode):
                     missing.append('a cmd/wrench publisher')
                 if self.wait_for_reference and self.count_publishers('reference/snap') < 1:
                     missing.append('a reference/snap publisher')
-                missing += [f'{n} subscribers of {t}' for t, n in self.wait_for if self.count_subscribers(t) < n]
-                self._finish(EXIT_TIMEOUT, f'no controller after start_timeout = {self.start_timeout:g} s '
-                             f'(missing {", ".join(missing)})')
+                missing += [
+                    f'{n} subscribers of {t}'
+                    for t, n in self.wait_for
+                    if self.count_subscribers(t) < n
+                ]
+                self._finish(
+                    EXIT_TIMEOUT,
+                    f'no controller after start_timeout = {self.start_timeout:g} s '
+                    f'(missing {", ".join(missing)})',
+                )
             return
         if not (self.lockstep and self.state == 'running' or self.state == 'arming'):
             return
         idle = now - self.t_progress
         if idle > self.wrench_timeout:
-            self._finish(EXIT_TIMEOUT, f'lockstep: no cmd/wrench answered the pose at t = {self.t_ns * 1e-9:.6f} s '
-                         f'within wrench_timeout = {self.wrench_timeout:g} s; stopping')
+            self._finish(
+                EXIT_TIMEOUT,
+                f'lockstep: no cmd/wrench answered the pose at t = {self.t_ns * 1e-9:.6f} s '
+                f'within wrench_timeout = {self.wrench_timeout:g} s; stopping',
+            )
         elif idle > self.resend_period and now - self._last_send > self.resend_period:
             self._resend()
 
@@ -305,7 +348,9 @@ class SimulatorNode(RuntimeNode):
         now = time.monotonic()
         if u is None:
             self.counts['rejected_nonfinite'] += 1
-            self.last_error = f'rejected a non-finite wrench at stamp {ns * 1e-9:.6f} s (holding the last one)'
+            self.last_error = (
+                f'rejected a non-finite wrench at stamp {ns * 1e-9:.6f} s (holding the last one)'
+            )
             self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
             if not self.lockstep or ns != self.t_ns:
                 return
@@ -339,7 +384,7 @@ class SimulatorNode(RuntimeNode):
     # --- realtime -------------------------------------------------------------------------------
     def _realtime_loop(self) -> None:
         period = self.h
-        t_next = time.monotonic()   # the pose at t = 0 is out and answered: step 0 -> 1 now
+        t_next = time.monotonic()  # the pose at t = 0 is out and answered: step 0 -> 1 now
         try:
             while self.state == 'running':
                 delay = t_next - time.monotonic()
@@ -370,17 +415,22 @@ class SimulatorNode(RuntimeNode):
     def stats(self) -> dict:
         wall = (time.monotonic() - self.t_run0) if self.t_run0 else 0.0
         t = self.t_ns * 1e-9
-        out = {'mode': self.mode, 'state': self.state, 'executor': self.executor_kind,
-               'sim_time_s': f'{t:.6f}', 'steps': str(self.k),
-               'realtime_factor': f'{t / wall:.3f}' if wall > 0 else 'nan',
-               'steps_per_wall_s': f'{self.k / wall:.1f}' if wall > 0 else 'nan'}
+        out = {
+            'mode': self.mode,
+            'state': self.state,
+            'executor': self.executor_kind,
+            'sim_time_s': f'{t:.6f}',
+            'steps': str(self.k),
+            'realtime_factor': f'{t / wall:.3f}' if wall > 0 else 'nan',
+            'steps_per_wall_s': f'{self.k / wall:.1f}' if wall > 0 else 'nan',
+        }
         if not self.lockstep and self.k:
             lat = sorted(self.lat)
             n = len(lat)
             out['latency_p50_ms'] = f'{1e3 * lat[n // 2]:.3f}' if n else 'nan'
             out['latency_p99_ms'] = f'{1e3 * lat[min(n - 1, int(0.99 * n))]:.3f}' if n else 'nan'
             out['latency_max_ms'] = f'{1e3 * lat[-1]:.3f}' if n else 'nan'
-            out['late_fraction'] = f"{self.counts['late'] / max(1, self.k):.5f}"
+            out['late_fraction'] = f'{self.counts["late"] / max(1, self.k):.5f}'
         out.update({k: str(n) for k, n in self.counts.items()})
         return out
 
@@ -388,10 +438,14 @@ class SimulatorNode(RuntimeNode):
         s = self.stats()
         extra = ''
         if not self.lockstep:
-            extra = (f", latency p50 {s.get('latency_p50_ms')} ms p99 {s.get('latency_p99_ms')} ms, "
-                     f"late {s.get('late_fraction')}")
-        return (f"stop_time reached: t = {s['sim_time_s']} s after {s['steps']} steps, "
-                f"{s['realtime_factor']}x real time{extra}")
+            extra = (
+                f', latency p50 {s.get("latency_p50_ms")} ms p99 {s.get("latency_p99_ms")} ms, '
+                f'late {s.get("late_fraction")}'
+            )
+        return (
+            f'stop_time reached: t = {s["sim_time_s"]} s after {s["steps"]} steps, '
+            f'{s["realtime_factor"]}x real time{extra}'
+        )
 
     def _publish_status(self) -> None:
         st = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id='vtol_tracking')

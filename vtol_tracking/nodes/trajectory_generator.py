@@ -18,6 +18,7 @@ The family and its parameters come from trajectory.* (declared per type, read on
 Services: ~/hold (std_srvs/Trigger) freezes the reference at the next unpublished stamp (zero
 derivatives); ~/start starts (autostart: false) or resumes from where it was held.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,7 +35,7 @@ from ..core.trajectory import from_spec
 from ..ros import cdr, convert, params, qos
 from ..ros.runtime import RuntimeNode, run
 
-MAX_AUTO_PATH = 600.0   # s
+MAX_AUTO_PATH = 600.0  # s
 
 
 class TrajectoryGeneratorNode(RuntimeNode):
@@ -51,45 +52,75 @@ class TrajectoryGeneratorNode(RuntimeNode):
         self.lookahead_ns = int(round(float(v['lookahead']) * 1e9))
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
 
-        self.msgs = (PoseStamped(), TwistStamped(), AccelStamped(), Vector3Stamped(), Vector3Stamped())
+        self.msgs = (
+            PoseStamped(),
+            TwistStamped(),
+            AccelStamped(),
+            Vector3Stamped(),
+            Vector3Stamped(),
+        )
         for m in self.msgs:
             m.header.frame_id = self.world_frame
-        self.pubs = tuple(self.create_publisher(t, n, qos.REFERENCE) for t, n in (
-            (PoseStamped, 'reference/pose'), (TwistStamped, 'reference/twist'), (AccelStamped, 'reference/accel'),
-            (Vector3Stamped, 'reference/jerk'), (Vector3Stamped, 'reference/snap')))
+        self.pubs = tuple(
+            self.create_publisher(t, n, qos.REFERENCE)
+            for t, n in (
+                (PoseStamped, 'reference/pose'),
+                (TwistStamped, 'reference/twist'),
+                (AccelStamped, 'reference/accel'),
+                (Vector3Stamped, 'reference/jerk'),
+                (Vector3Stamped, 'reference/snap'),
+            )
+        )
         self.p_path = self.create_publisher(Path, 'reference/path', qos.LATCHED)
         self.raw = bool(v['raw_io'])
         f = self.world_frame
-        self.packers = (cdr.StampedPacker(f, 7), cdr.StampedPacker(f, 6), cdr.StampedPacker(f, 6),
-                        cdr.StampedPacker(f, 3), cdr.StampedPacker(f, 3))
+        self.packers = (
+            cdr.StampedPacker(f, 7),
+            cdr.StampedPacker(f, 6),
+            cdr.StampedPacker(f, 6),
+            cdr.StampedPacker(f, 3),
+            cdr.StampedPacker(f, 3),
+        )
         self.create_service(Trigger, '~/start', self._srv_start)
         self.create_service(Trigger, '~/hold', self._srv_hold)
 
-        self.next_k = None            # next grid index to publish
-        self.shift = 0.0              # trajectory time = stamp - shift (s)
-        self.held = None              # None or (trajectory time, Reference) being held
+        self.next_k = None  # next grid index to publish
+        self.shift = 0.0  # trajectory time = stamp - shift (s)
+        self.held = None  # None or (trajectory time, Reference) being held
         self.published = 0
         if self.sim_time:
-            self.create_subscription(ClockMsg, '/clock', self._on_clock_raw if self.raw else self._on_clock,
-                                     qos.CLOCK, raw=self.raw)
+            self.create_subscription(
+                ClockMsg,
+                '/clock',
+                self._on_clock_raw if self.raw else self._on_clock,
+                qos.CLOCK,
+                raw=self.raw,
+            )
             base_ns = 0
         else:
             base_ns = self.get_clock().now().nanoseconds
-            self.create_timer(1.0 / self.rate, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                1.0 / self.rate, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
         k0 = convert.grid_index_at_or_after(base_ns, self.rate)
         self.next_k = k0
-        self.shift = convert.grid_ns(k0, self.rate) * 1e-9   # trajectory time 0 at the first tick
+        self.shift = convert.grid_ns(k0, self.rate) * 1e-9  # trajectory time 0 at the first tick
         if not v['autostart']:
             self._hold_at(0.0)
-        self._publish_path(convert.grid_ns(k0, self.rate), float(v['path_duration']), int(v['path_samples']))
+        self._publish_path(
+            convert.grid_ns(k0, self.rate), float(v['path_duration']), int(v['path_samples'])
+        )
         # with sim time, only the first sample now (kept for late joiners by the transient-local
         # history); the preview follows from the first /clock, when the loop is up
         self._publish_until(base_ns if self.sim_time else base_ns + self.lookahead_ns)
         self.get_logger().info(
-            f"{self.spec['type']} at {self.rate:g} Hz ({'/clock' if self.sim_time else 'wall clock'}), "
-            f"lookahead {self.lookahead_ns * 1e-9:g} s{', held until ~/start' if self.held else ''}")
+            f'{self.spec["type"]} at {self.rate:g} Hz '
+            f'({"/clock" if self.sim_time else "wall clock"}), '
+            f'lookahead {self.lookahead_ns * 1e-9:g} s'
+            f'{", held until ~/start" if self.held else ""}'
+        )
 
-    # --- publishing -------------------------------------------------------------------------------
+    # --- publishing ------------------------------------------------------------------------------
     def _sample(self, stamp_s: float):
         if self.held is not None:
             return self.held[1]
@@ -106,7 +137,13 @@ class TrajectoryGeneratorNode(RuntimeNode):
             r = self._sample(ns * 1e-9)
             if self.raw:
                 kp, kt, ka, kj, ks = self.packers
-                p, v, a, j, s = r.p.tolist(), r.v.tolist(), r.a.tolist(), r.j.tolist(), r.s.tolist()
+                p, v, a, j, s = (
+                    r.p.tolist(),
+                    r.v.tolist(),
+                    r.a.tolist(),
+                    r.j.tolist(),
+                    r.s.tolist(),
+                )
                 hz, hw = math.sin(0.5 * r.yaw), math.cos(0.5 * r.yaw)
                 pt.publish(kt.pack(ns, *v, 0.0, 0.0, 0.0))
                 pa.publish(ka.pack(ns, *a, 0.0, 0.0, 0.0))
@@ -144,7 +181,7 @@ class TrajectoryGeneratorNode(RuntimeNode):
     def _on_clock_ns(self, now: int) -> None:
         k_now = int(now * self.rate / 1e9 + 1e-9)
         if k_now > self.next_k + 1 + int(self.lookahead_ns * self.rate / 1e9):
-            self.next_k = k_now   # (re)joined late: do not replay the past
+            self.next_k = k_now  # (re)joined late: do not replay the past
         self._publish_until(now + self.lookahead_ns)
 
     def _on_timer(self) -> None:
@@ -154,6 +191,7 @@ class TrajectoryGeneratorNode(RuntimeNode):
         if duration <= 0.0:
             duration = self._auto_path_duration()
         import numpy as np
+
         ts = np.linspace(0.0, duration, n) if duration > 0 else np.zeros(1)
         S = self.traj.sample_many(ts)
         path = Path()
@@ -177,28 +215,39 @@ class TrajectoryGeneratorNode(RuntimeNode):
         om = self.spec.get('omega')
         if om is None:
             return 0.0  # hover
-        om = [abs(float(x)) for x in (om if isinstance(om, (list, tuple)) else [om]) if abs(float(x)) > 0]
+        om = [
+            abs(float(x))
+            for x in (om if isinstance(om, (list, tuple)) else [om])
+            if abs(float(x)) > 0
+        ]
         return min(MAX_AUTO_PATH, 2 * math.pi / min(om)) if om else 0.0
 
-    # --- services ---------------------------------------------------------------------------------
+    # --- services --------------------------------------------------------------------------------
     def _hold_at(self, traj_t: float) -> None:
         r = self.traj.sample(traj_t)
         import numpy as np
+
         z = np.zeros(3)
         from ..core.trajectory import Reference
+
         self.held = (traj_t, Reference(r.t, r.p.copy(), z, z, z, z, r.yaw))
 
     def _srv_hold(self, _req, res):
         if self.held is not None:
-            res.success, res.message = False, f'already holding at trajectory time {self.held[0]:.3f} s'
+            res.success, res.message = (
+                False,
+                f'already holding at trajectory time {self.held[0]:.3f} s',
+            )
             return res
         ns = convert.grid_ns(self.next_k, self.rate)
         t = ns * 1e-9 - self.shift
         self._hold_at(t)
         p = self.held[1].p
         res.success = True
-        res.message = (f'holding from stamp {ns * 1e-9:.3f} s at trajectory time {t:.3f} s, '
-                       f'p_d = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m')
+        res.message = (
+            f'holding from stamp {ns * 1e-9:.3f} s at trajectory time {t:.3f} s, '
+            f'p_d = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m'
+        )
         self.get_logger().info(res.message)
         return res
 

@@ -13,12 +13,13 @@ encapsulation header, ``std_msgs/Header`` is int32 sec, uint32 nanosec, uint32 s
 (including the NUL), the characters and the NUL; the float64 fields that follow are aligned to
 8 bytes counted from the end of the encapsulation header.
 """
+
 from __future__ import annotations
 
 import struct
 
 _ENCAP_LE = b'\x00\x01\x00\x00'
-_HDR = struct.Struct('<iII')     # sec, nanosec, frame_id length
+_HDR = struct.Struct('<iII')  # sec, nanosec, frame_id length
 _D3 = struct.Struct('<3d')
 _D4 = struct.Struct('<4d')
 _D7 = struct.Struct('<7d')
@@ -31,7 +32,7 @@ class CdrError(ValueError):
 
 def _data_offset(buf, name_len: int) -> int:
     """Offset (in buf) of the first float64 after a header whose frame_id has name_len bytes."""
-    end = 12 + name_len               # relative to the data start (buf[4])
+    end = 12 + name_len  # relative to the data start (buf[4])
     return 4 + ((end + 7) & ~7)
 
 
@@ -57,7 +58,7 @@ def unpack_vector3_stamped(buf):
 
 
 def unpack_imu_angular_velocity(buf):
-    """sensor_msgs/Imu bytes -> (ns, (wx, wy, wz)); skips orientation (4) and its covariance (9)."""
+    """sensor_msgs/Imu bytes -> (ns, (wx, wy, wz)); skips orientation (4), its covariance (9)."""
     ns, off = header(buf)
     return ns, _D3.unpack_from(buf, off + 13 * 8)
 

@@ -8,6 +8,7 @@ messages per control step.
 Stamps are integer nanoseconds (``stamp_ns``) so that grids like k / rate are exact and
 comparisons between topics are exact.
 """
+
 from __future__ import annotations
 
 import fractions
@@ -40,7 +41,7 @@ def set_stamp(stamp, ns: int) -> None:
 
 @functools.lru_cache(maxsize=64)
 def _rate_fraction(rate: float) -> tuple:
-    f = fractions.Fraction(rate)   # a float is a dyadic rational: exact
+    f = fractions.Fraction(rate)  # a float is a dyadic rational: exact
     return f.numerator, f.denominator
 
 
@@ -55,7 +56,7 @@ def grid_ns(k: int, rate: float) -> int:
 def grid_index_at_or_after(ns: int, rate: float) -> int:
     """Smallest k with grid_ns(k, rate) >= ns (exact)."""
     num, den = _rate_fraction(rate)
-    k = -(-(ns * num) // (1_000_000_000 * den))     # ceil(ns * rate / 1e9)
+    k = -(-(ns * num) // (1_000_000_000 * den))  # ceil(ns * rate / 1e9)
     while k > 0 and grid_ns(k - 1, rate) >= ns:
         k -= 1
     while grid_ns(k, rate) < ns:
@@ -67,7 +68,7 @@ def period_ns(rate: float) -> int:
     return int(round(1e9 / rate))
 
 
-# --- controller inputs ----------------------------------------------------------------------------
+# --- controller inputs ---------------------------------------------------------------------------
 def pose_values(msg) -> tuple:
     """geometry_msgs/Pose -> (x, y, z, qx, qy, qz, qw) floats (the raw CDR order)."""
     pos, ori = msg.position, msg.orientation
@@ -75,7 +76,10 @@ def pose_values(msg) -> tuple:
 
 
 def pose_to_paper(msg):
-    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples, or None (see pose_values_to_paper)."""
+    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples, or None.
+
+    See pose_values_to_paper.
+    """
     return pose_values_to_paper(pose_values(msg))
 
 
@@ -129,7 +133,10 @@ def yaw_of_values(x, y, z, w) -> float:
 
 
 def wrench_values(thrust: float, tau_paper) -> tuple:
-    """(fx, fy, fz, tx, ty, tz) body FLU of a paper-frame command: force (0, 0, T), torque D tau."""
+    """(fx, fy, fz, tx, ty, tz) body FLU of a paper-frame command.
+
+    Force (0, 0, T), torque D tau.
+    """
     tx, ty, tz = _vec_p2r(*tau_paper)
     return (0.0, 0.0, float(thrust), tx, ty, tz)
 
@@ -153,14 +160,16 @@ def quat_p2r(Q) -> tuple:
     return _quat_p2r(Q[0], Q[1], Q[2], Q[3])
 
 
-def reference_to_paper(t: float, p_ros, v_ros, a_ros, j_ros, s_ros, yaw_ros: float = 0.0) -> Reference:
+def reference_to_paper(
+    t: float, p_ros, v_ros, a_ros, j_ros, s_ros, yaw_ros: float = 0.0
+) -> Reference:
     """A REP-103 reference sample (tuples) -> paper-frame Reference (through frames)."""
     b = np.array((p_ros, v_ros, a_ros, j_ros, s_ros), dtype=float)
     ref = Reference(float(t), b[0], b[1], b[2], b[3], b[4], float(yaw_ros))
     return frames.reference_ros_to_paper(ref)
 
 
-# --- controller outputs ---------------------------------------------------------------------------
+# --- controller outputs --------------------------------------------------------------------------
 def set_vector3(v, xyz) -> None:
     v.x, v.y, v.z = xyz
 
@@ -199,7 +208,7 @@ def wrench_to_paper(msg):
     return T, _vec_r2p(tx, ty, tz)
 
 
-# --- simulator outputs ----------------------------------------------------------------------------
+# --- simulator outputs ---------------------------------------------------------------------------
 def set_pose_paper(pose, p_paper, Q_paper) -> None:
     """geometry_msgs/Pose <- paper position (world) and attitude."""
     pos, ori = pose.position, pose.orientation
@@ -217,9 +226,11 @@ def body_velocity_paper(Q, v):
     cx = q2 * v3 - q3 * v2
     cy = q3 * v1 - q1 * v3
     cz = q1 * v2 - q2 * v1
-    return (s * v1 + 2 * qv * q1 - 2 * eta * cx,
-            s * v2 + 2 * qv * q2 - 2 * eta * cy,
-            s * v3 + 2 * qv * q3 - 2 * eta * cz)
+    return (
+        s * v1 + 2 * qv * q1 - 2 * eta * cx,
+        s * v2 + 2 * qv * q2 - 2 * eta * cy,
+        s * v3 + 2 * qv * q3 - 2 * eta * cz,
+    )
 
 
 def set_odometry_paper(msg, p, v, Q, omega) -> None:
@@ -237,9 +248,13 @@ def odometry_world_velocity(msg) -> np.ndarray:
     q = msg.pose.pose.orientation
     vb = msg.twist.twist.linear
     x, y, z, w = q.x, q.y, q.z, q.w
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     return R @ np.array([vb.x, vb.y, vb.z])
 
 

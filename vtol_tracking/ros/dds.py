@@ -3,6 +3,7 @@
 No rclpy import: the launcher sets this in the environment of the node processes it starts.
 See config/fastdds_profile.xml for why.
 """
+
 from __future__ import annotations
 
 import os
@@ -21,6 +22,7 @@ def profile_path() -> Path | None:
         return here
     try:
         from ament_index_python.packages import get_package_share_directory
+
         share = Path(get_package_share_directory('vtol_tracking')) / 'config' / PROFILE_NAME
     except Exception:  # noqa: BLE001 - no ament index (pip install without the share dir)
         return None
@@ -35,7 +37,10 @@ def profile_env(environ=None) -> dict:
     env = os.environ if environ is None else environ
     if any(env.get(v) for v in PROFILE_VARIABLES):
         return {}
-    if env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') not in ('rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp'):
+    if env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') not in (
+        'rmw_fastrtps_cpp',
+        'rmw_fastrtps_dynamic_cpp',
+    ):
         return {}
     path = profile_path()
     return {PROFILE_VARIABLES[0]: str(path)} if path else {}

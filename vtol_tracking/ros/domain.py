@@ -4,6 +4,7 @@ No rclpy import: the launcher and the tests use this before any ROS process star
 Reservation is an advisory ``flock`` on ``$TMPDIR/vtol_tracking_domains/<id>.lock``, so
 parallel runs on one machine (tests, two demos, CI) never share a domain.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -17,8 +18,9 @@ from pathlib import Path
 DOMAIN_MIN, DOMAIN_MAX = 1, 232
 
 
-def isolated_env(domain_id: int, base: dict | None = None, network: bool = False,
-                 dds_profile: bool = True) -> dict:
+def isolated_env(
+    domain_id: int, base: dict | None = None, network: bool = False, dds_profile: bool = True
+) -> dict:
     """A copy of ``base`` (default os.environ) for nodes of one run: its own domain, discovery on
     localhost (the subnet with ``network``), and the package's Fast DDS profile unless the user
     has one (:func:`vtol_tracking.ros.dds.profile_env`)."""
@@ -28,6 +30,7 @@ def isolated_env(domain_id: int, base: dict | None = None, network: bool = False
     env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; the range above replaces it
     if dds_profile:
         from .dds import profile_env
+
         env.update(profile_env(env))
     return env
 
@@ -71,4 +74,6 @@ def reserve_domain(preferred: int | None = None, seed: int | None = None) -> Dom
             os.close(fd)
             continue
         return DomainLease(domain_id, fd)
-    raise RuntimeError(f'no free ROS domain id in {DOMAIN_MIN}..{DOMAIN_MAX} (locks in {lock_dir})')
+    raise RuntimeError(
+        f'no free ROS domain id in {DOMAIN_MIN}..{DOMAIN_MAX} (locks in {lock_dir})'
+    )

@@ -12,6 +12,7 @@ choices, ``read_only`` for what is unsafe to change in flight). Values are valid
 they are declared, so a bad params file gives one :class:`ParameterError` whose message names
 the parameter; the nodes turn it into a non-zero exit code.
 """
+
 from __future__ import annotations
 
 import array
@@ -27,77 +28,202 @@ _ALL = NODES
 
 #: Node-specific parameters (the shared ones are vtol_tracking.config.PARAMETERS).
 NODE_PARAMETERS: tuple = (
-    ParamSpec('mode', 'lockstep',
-              "'lockstep': the simulator advances only after the wrench answering the latest pose "
-              "arrived and the controller waits (bounded by sync_timeout) for the imu and reference "
-              "sample of each pose stamp - deterministic, as fast as DDS allows; 'realtime': paced "
-              "by the wall clock, latest wrench held (ZOH), latest samples extrapolated",
-              read_only=True, nodes=(CONTROLLER, SIMULATOR)),
-    ParamSpec('executor', 'events',
-              "rclpy executor: 'events' (rclpy.experimental.EventsExecutor, faster) or 'single' "
-              "(SingleThreadedExecutor)", read_only=True, nodes=_ALL),
-    ParamSpec('raw_io', True,
-              'hot-path topics are read and written as CDR bytes (raw subscriptions, publish(bytes)) '
-              'instead of rclpy message objects; same bytes on the wire, several times less CPU',
-              read_only=True, nodes=_ALL),
+    ParamSpec(
+        'mode',
+        'lockstep',
+        "'lockstep': the simulator advances only after the wrench answering the latest pose "
+        'arrived and the controller waits (bounded by sync_timeout) for the imu and reference '
+        "sample of each pose stamp - deterministic, as fast as DDS allows; 'realtime': paced "
+        'by the wall clock, latest wrench held (ZOH), latest samples extrapolated',
+        read_only=True,
+        nodes=(CONTROLLER, SIMULATOR),
+    ),
+    ParamSpec(
+        'executor',
+        'events',
+        "rclpy executor: 'events' (rclpy.experimental.EventsExecutor, faster) or 'single' "
+        '(SingleThreadedExecutor)',
+        read_only=True,
+        nodes=_ALL,
+    ),
+    ParamSpec(
+        'raw_io',
+        True,
+        'hot-path topics are read and written as CDR bytes (raw subscriptions, publish(bytes)) '
+        'instead of rclpy message objects; same bytes on the wire, several times less CPU',
+        read_only=True,
+        nodes=_ALL,
+    ),
     # trajectory_generator
-    ParamSpec('lookahead', 0.01,
-              'publish reference samples stamped up to now + lookahead (a preview; keeps the '
-              'reference off the critical path of the lockstep loop)', 's', 0.0, 10.0, True,
-              (TRAJECTORY_GENERATOR,)),
-    ParamSpec('autostart', True,
-              'start the trajectory at once; false: hold the start point until ~/start is called',
-              read_only=True, nodes=(TRAJECTORY_GENERATOR,)),
-    ParamSpec('path_duration', 0.0,
-              'span of reference/path from trajectory time 0; 0 = auto (one period of periodic '
-              'families, the whole of waypoints, capped at 600 s)', 's', 0.0, 1e5, True,
-              (TRAJECTORY_GENERATOR,)),
-    ParamSpec('path_samples', 500, 'poses in reference/path', '', 2, 100000, True,
-              (TRAJECTORY_GENERATOR,)),
+    ParamSpec(
+        'lookahead',
+        0.01,
+        'publish reference samples stamped up to now + lookahead (a preview; keeps the '
+        'reference off the critical path of the lockstep loop)',
+        's',
+        0.0,
+        10.0,
+        True,
+        (TRAJECTORY_GENERATOR,),
+    ),
+    ParamSpec(
+        'autostart',
+        True,
+        'start the trajectory at once; false: hold the start point until ~/start is called',
+        read_only=True,
+        nodes=(TRAJECTORY_GENERATOR,),
+    ),
+    ParamSpec(
+        'path_duration',
+        0.0,
+        'span of reference/path from trajectory time 0; 0 = auto (one period of periodic '
+        'families, the whole of waypoints, capped at 600 s)',
+        's',
+        0.0,
+        1e5,
+        True,
+        (TRAJECTORY_GENERATOR,),
+    ),
+    ParamSpec(
+        'path_samples',
+        500,
+        'poses in reference/path',
+        '',
+        2,
+        100000,
+        True,
+        (TRAJECTORY_GENERATOR,),
+    ),
     # controller
-    ParamSpec('sync_timeout', 2.0,
-              'lockstep: longest wall-clock wait for the imu and reference samples of a pose stamp '
-              'before computing with the latest ones (extrapolated) and reporting it', 's',
-              1e-3, 3600.0, True, (CONTROLLER,)),
-    ParamSpec('diagnostics_decimation', 5,
-              'publish controller/* (all but status) on every N-th control step', '', 1, 1000000,
-              False, (CONTROLLER,)),
-    ParamSpec('status_period', 0.5, 'controller/status and simulator/status period (wall clock)', 's',
-              0.05, 3600.0, True, (CONTROLLER, SIMULATOR)),
-    ParamSpec('require_certificate', True,
-              'refuse to start, and reject gain changes, when the gain certificate (Assumption 1, '
-              'condition (36), sampling) is not valid; false: warn only', read_only=True,
-              nodes=(CONTROLLER,)),
-    ParamSpec('reference_durability', 'transient_local',
-              "durability of the reference/* subscriptions: 'transient_local' (gets the last samples "
-              "when joining late; needs a transient-local publisher such as trajectory_generator) or "
-              "'volatile' (matches any reliable publisher)", read_only=True, nodes=(CONTROLLER,)),
+    ParamSpec(
+        'sync_timeout',
+        2.0,
+        'lockstep: longest wall-clock wait for the imu and reference samples of a pose stamp '
+        'before computing with the latest ones (extrapolated) and reporting it',
+        's',
+        1e-3,
+        3600.0,
+        True,
+        (CONTROLLER,),
+    ),
+    ParamSpec(
+        'diagnostics_decimation',
+        5,
+        'publish controller/* (all but status) on every N-th control step',
+        '',
+        1,
+        1000000,
+        False,
+        (CONTROLLER,),
+    ),
+    ParamSpec(
+        'status_period',
+        0.5,
+        'controller/status and simulator/status period (wall clock)',
+        's',
+        0.05,
+        3600.0,
+        True,
+        (CONTROLLER, SIMULATOR),
+    ),
+    ParamSpec(
+        'require_certificate',
+        True,
+        'refuse to start, and reject gain changes, when the gain certificate (Assumption 1, '
+        'condition (36), sampling) is not valid; false: warn only',
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'reference_durability',
+        'transient_local',
+        "durability of the reference/* subscriptions: 'transient_local' (gets the last samples "
+        'when joining late; needs a transient-local publisher such as trajectory_generator) or '
+        "'volatile' (matches any reliable publisher)",
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
     # simulator
-    ParamSpec('stop_time', 0.0, 'stop and exit (code 0) when simulated time reaches this; 0 = run forever',
-              's', 0.0, 1e7, True, (SIMULATOR,)),
-    ParamSpec('wrench_timeout', 10.0,
-              'lockstep: stop with an error when no wrench answers the latest pose within this wall time',
-              's', 0.01, 3600.0, True, (SIMULATOR,)),
-    ParamSpec('start_timeout', 60.0,
-              'wall time to wait at start for the controller (pose/imu subscribers, cmd/wrench publisher) '
-              'and, with wait_for_reference, the trajectory generator; 0 = wait for ever', 's', 0.0, 3600.0, True,
-              (SIMULATOR,)),
-    ParamSpec('wait_for_reference', True,
-              'at start, also wait for a reference/snap publisher (the trajectory generator)',
-              read_only=True, nodes=(SIMULATOR,)),
-    ParamSpec('resend_period', 0.2,
-              'lockstep: re-publish the latest pose and imu (same stamps) when unanswered this long '
-              '(recovers a best-effort sample lost at start)', 's', 0.01, 3600.0, True, (SIMULATOR,)),
-    ParamSpec('wait_for', '',
-              "at start, also wait until these topics have subscribers: comma-separated 'topic' (>= 1) "
-              "or 'topic=N' (>= N) entries, e.g. 'cmd/wrench=2' when a recorder listens too",
-              read_only=True, nodes=(SIMULATOR,)),
-    ParamSpec('ground_truth_rate', 100.0, 'ground_truth/odom rate (sim time); 0 = off', 'Hz', 0.0, 1e5, True,
-              (SIMULATOR,)),
-    ParamSpec('clock_decimation', 1,
-              'publish /clock on every N-th control step (the nodes only need it for timers and '
-              'the trajectory generator; lookahead must cover N control periods)', '', 1, 10000, True,
-              (SIMULATOR,)),
+    ParamSpec(
+        'stop_time',
+        0.0,
+        'stop and exit (code 0) when simulated time reaches this; 0 = run forever',
+        's',
+        0.0,
+        1e7,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'wrench_timeout',
+        10.0,
+        'lockstep: stop with an error when no wrench answers the latest pose '
+        'within this wall time',
+        's',
+        0.01,
+        3600.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'start_timeout',
+        60.0,
+        'wall time to wait at start for the controller '
+        '(pose/imu subscribers, cmd/wrench publisher) '
+        'and, with wait_for_reference, the trajectory generator; 0 = wait for ever',
+        's',
+        0.0,
+        3600.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'wait_for_reference',
+        True,
+        'at start, also wait for a reference/snap publisher (the trajectory generator)',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
+        'resend_period',
+        0.2,
+        'lockstep: re-publish the latest pose and imu (same stamps) when unanswered this long '
+        '(recovers a best-effort sample lost at start)',
+        's',
+        0.01,
+        3600.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'wait_for',
+        '',
+        "at start, also wait until these topics have subscribers: comma-separated 'topic' (>= 1) "
+        "or 'topic=N' (>= N) entries, e.g. 'cmd/wrench=2' when a recorder listens too",
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
+        'ground_truth_rate',
+        100.0,
+        'ground_truth/odom rate (sim time); 0 = off',
+        'Hz',
+        0.0,
+        1e5,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'clock_decimation',
+        1,
+        'publish /clock on every N-th control step (the nodes only need it for timers and '
+        'the trajectory generator; lookahead must cover N control periods)',
+        '',
+        1,
+        10000,
+        True,
+        (SIMULATOR,),
+    ),
 )
 
 #: Allowed values of string parameters.
@@ -142,8 +268,9 @@ STRING_ARRAYS: set = set()
 
 
 def _kind(default, name: str = '') -> str:
-    if name in STRING_ARRAYS or (isinstance(default, (list, tuple)) and default
-                                 and all(isinstance(x, str) for x in default)):
+    if name in STRING_ARRAYS or (
+        isinstance(default, (list, tuple)) and default and all(isinstance(x, str) for x in default)
+    ):
         return 'strs'
     if isinstance(default, bool):
         return 'bool'
@@ -158,8 +285,14 @@ def _kind(default, name: str = '') -> str:
     raise TypeError(f'unsupported default {default!r}')
 
 
-_ROS_TYPE_NAME = {'bool': 'bool', 'int': 'integer', 'float': 'double', 'str': 'string', 'floats': 'double[]',
-                  'strs': 'string[]'}
+_ROS_TYPE_NAME = {
+    'bool': 'bool',
+    'int': 'integer',
+    'float': 'double',
+    'str': 'string',
+    'floats': 'double[]',
+    'strs': 'string[]',
+}
 
 
 def ros_type_name(default, name: str = '') -> str:
@@ -178,8 +311,16 @@ def _plain(value):
     return value
 
 
-def coerce(name: str, value, default, lo=None, hi=None, choices=None, fixed_length: bool = True,
-           unit: str = ''):
+def coerce(
+    name: str,
+    value,
+    default,
+    lo=None,
+    hi=None,
+    choices=None,
+    fixed_length: bool = True,
+    unit: str = '',
+):
     """Check ``value`` against the type of ``default`` and the range; return the typed value.
 
     Integers are accepted where doubles are expected (YAML ``3`` for ``3.0``). Raises
@@ -189,7 +330,9 @@ def coerce(name: str, value, default, lo=None, hi=None, choices=None, fixed_leng
     kind = _kind(default, name)
     unit_rng = ''
     if lo is not None or hi is not None:
-        unit_rng = f" [{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]" + (f' {unit}' if unit else '')
+        unit_rng = f' [{"-inf" if lo is None else lo}, {"inf" if hi is None else hi}]' + (
+            f' {unit}' if unit else ''
+        )
     if kind == 'bool':
         if not isinstance(value, bool):
             raise ParameterError(name, f'expected true or false, got {value!r}')
@@ -202,7 +345,9 @@ def coerce(name: str, value, default, lo=None, hi=None, choices=None, fixed_leng
         if not isinstance(value, str):
             raise ParameterError(name, f'expected a string, got {value!r}')
         if choices and value not in choices:
-            raise ParameterError(name, f"{value!r} is not one of {', '.join(repr(c) for c in choices)}")
+            raise ParameterError(
+                name, f'{value!r} is not one of {", ".join(repr(c) for c in choices)}'
+            )
         return value
     if kind == 'int':
         if not (isinstance(value, int) and not isinstance(value, bool)):
@@ -234,31 +379,53 @@ def coerce(name: str, value, default, lo=None, hi=None, choices=None, fixed_leng
 
 
 def coerce_spec(spec: ParamSpec, value):
-    return coerce(spec.name, value, spec.default, spec.min, spec.max, CHOICES.get(spec.name), unit=spec.unit)
+    return coerce(
+        spec.name, value, spec.default, spec.min, spec.max, CHOICES.get(spec.name), unit=spec.unit
+    )
 
 
 # --- descriptors -------------------------------------------------------------------------------
-def descriptor(name: str, default, description: str, unit: str = '', lo=None, hi=None,
-               read_only: bool = False, choices=None):
+def descriptor(
+    name: str,
+    default,
+    description: str,
+    unit: str = '',
+    lo=None,
+    hi=None,
+    read_only: bool = False,
+    choices=None,
+):
     """A ParameterDescriptor with ranges for scalars and constraints text for arrays/choices."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
     from rclpy.parameter import Parameter
+
     kind = _kind(default, name)
-    ptype = {'bool': Parameter.Type.BOOL, 'int': Parameter.Type.INTEGER, 'float': Parameter.Type.DOUBLE,
-             'str': Parameter.Type.STRING, 'floats': Parameter.Type.DOUBLE_ARRAY,
-             'strs': Parameter.Type.STRING_ARRAY}[kind]
+    ptype = {
+        'bool': Parameter.Type.BOOL,
+        'int': Parameter.Type.INTEGER,
+        'float': Parameter.Type.DOUBLE,
+        'str': Parameter.Type.STRING,
+        'floats': Parameter.Type.DOUBLE_ARRAY,
+        'strs': Parameter.Type.STRING_ARRAY,
+    }[kind]
     desc = description + (f' [{unit}]' if unit else '')
-    d = ParameterDescriptor(name=name, type=ptype.value, description=desc, read_only=bool(read_only))
+    d = ParameterDescriptor(
+        name=name, type=ptype.value, description=desc, read_only=bool(read_only)
+    )
     constraints = []
     if kind == 'float' and lo is not None and hi is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+        ]
     elif kind == 'int' and lo is not None and hi is not None:
         d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     elif kind == 'floats':
         if default and isinstance(default, (list, tuple)):
             constraints.append(f'{len(default)} numbers')
         if lo is not None or hi is not None:
-            constraints.append(f"each in [{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]")
+            constraints.append(
+                f'each in [{lo if lo is not None else "-inf"}, {hi if hi is not None else "inf"}]'
+            )
     if choices:
         constraints.append('one of: ' + ', '.join(choices))
     d.additional_constraints = '; '.join(constraints)
@@ -266,29 +433,54 @@ def descriptor(name: str, default, description: str, unit: str = '', lo=None, hi
 
 
 def spec_descriptor(spec: ParamSpec):
-    return descriptor(spec.name, spec.default, spec.description, spec.unit, spec.min, spec.max,
-                      spec.read_only, CHOICES.get(spec.name))
+    return descriptor(
+        spec.name,
+        spec.default,
+        spec.description,
+        spec.unit,
+        spec.min,
+        spec.max,
+        spec.read_only,
+        CHOICES.get(spec.name),
+    )
 
 
 # --- trajectory --------------------------------------------------------------------------------
 def trajectory_parameter_specs(type_name: str) -> list:
     """ParamSpecs (read only) for ``trajectory.type`` and the keys of one trajectory family."""
-    out = [ParamSpec('trajectory.type', type_name,
-                     'reference family: ' + ', '.join(traj_mod.TRAJECTORY_TYPES), read_only=True,
-                     nodes=(TRAJECTORY_GENERATOR, CONTROLLER))]
+    out = [
+        ParamSpec(
+            'trajectory.type',
+            type_name,
+            'reference family: ' + ', '.join(traj_mod.TRAJECTORY_TYPES),
+            read_only=True,
+            nodes=(TRAJECTORY_GENERATOR, CONTROLLER),
+        )
+    ]
     for key, (default, desc) in traj_mod.parameter_specs(type_name).items():
         if isinstance(default, (list, tuple)):
             default = [float(x) for x in default]
         elif isinstance(default, int) and not isinstance(default, bool):
             default = float(default)
-        out.append(ParamSpec('trajectory.' + key, default, desc, read_only=True,
-                             nodes=(TRAJECTORY_GENERATOR, CONTROLLER)))
+        out.append(
+            ParamSpec(
+                'trajectory.' + key,
+                default,
+                desc,
+                read_only=True,
+                nodes=(TRAJECTORY_GENERATOR, CONTROLLER),
+            )
+        )
     return out
 
 
 def trajectory_from_values(values: Mapping) -> dict:
     """The trajectory spec dict (``type`` + keys) from flat ``trajectory.*`` values."""
-    return {k[len('trajectory.'):]: _plain(v) for k, v in values.items() if k.startswith('trajectory.')}
+    return {
+        k[len('trajectory.') :]: _plain(v)
+        for k, v in values.items()
+        if k.startswith('trajectory.')
+    }
 
 
 # --- declaring on a node -----------------------------------------------------------------------
@@ -298,8 +490,12 @@ def _override_values(node) -> dict:
     return {name: _plain(p.value) for name, p in ov.items()}
 
 
-def check_values(node_kind: str, overrides: Mapping, trajectory: str = 'none',
-                 default_overrides: Mapping | None = None) -> tuple:
+def check_values(
+    node_kind: str,
+    overrides: Mapping,
+    trajectory: str = 'none',
+    default_overrides: Mapping | None = None,
+) -> tuple:
     """Validate a node's parameter values without ROS. Returns (specs, values, warnings).
 
     ``trajectory``: 'required' (the trajectory generator), 'optional' (the controller: used for
@@ -310,27 +506,45 @@ def check_values(node_kind: str, overrides: Mapping, trajectory: str = 'none',
     specs = []
     for s in specs_for(node_kind):
         if default_overrides and s.name in default_overrides:
-            s = ParamSpec(s.name, default_overrides[s.name], s.description, s.unit, s.min, s.max,
-                          s.read_only, s.nodes)
+            s = ParamSpec(
+                s.name,
+                default_overrides[s.name],
+                s.description,
+                s.unit,
+                s.min,
+                s.max,
+                s.read_only,
+                s.nodes,
+            )
         specs.append(s)
     values = {}
     for s in specs:
-        values[s.name] = coerce_spec(s, overrides[s.name]) if s.name in overrides else _plain(s.default)
+        values[s.name] = (
+            coerce_spec(s, overrides[s.name]) if s.name in overrides else _plain(s.default)
+        )
     warnings = []
     traj_keys = sorted(k for k in overrides if k.startswith('trajectory.'))
     if trajectory != 'none' and (traj_keys or trajectory == 'required'):
         if 'trajectory.type' not in overrides:
-            raise ParameterError('trajectory.type', 'missing; choose one of ' + ', '.join(traj_mod.TRAJECTORY_TYPES))
+            raise ParameterError(
+                'trajectory.type', 'missing; choose one of ' + ', '.join(traj_mod.TRAJECTORY_TYPES)
+            )
         ttype = overrides['trajectory.type']
         if not isinstance(ttype, str) or ttype not in traj_mod.TRAJECTORY_TYPES:
-            raise ParameterError('trajectory.type', f"unknown trajectory type {ttype!r}; expected one of "
-                                 + ', '.join(traj_mod.TRAJECTORY_TYPES))
+            raise ParameterError(
+                'trajectory.type',
+                f'unknown trajectory type {ttype!r}; expected one of '
+                + ', '.join(traj_mod.TRAJECTORY_TYPES),
+            )
         tspecs = trajectory_parameter_specs(ttype)
         known = {s.name for s in tspecs}
         for k in traj_keys:
             if k not in known:
-                raise ParameterError(k, f"unknown key for trajectory type {ttype!r}; accepted: "
-                                     + ', '.join(sorted(known)))
+                raise ParameterError(
+                    k,
+                    f'unknown key for trajectory type {ttype!r}; accepted: '
+                    + ', '.join(sorted(known)),
+                )
         for s in tspecs:
             if s.name in overrides:
                 # lists of variable length (waypoints) keep their length; from_spec checks it
@@ -342,7 +556,9 @@ def check_values(node_kind: str, overrides: Mapping, trajectory: str = 'none',
         except traj_mod.TrajectorySpecError as exc:
             name = exc.key or 'trajectory'
             msg = str(exc)
-            raise ParameterError(name, msg[len(name) + 2:] if msg.startswith(name + ': ') else msg) from None
+            raise ParameterError(
+                name, msg[len(name) + 2 :] if msg.startswith(name + ': ') else msg
+            ) from None
         specs = specs + tspecs
     mine = {s.name for s in specs}
     for k in sorted(overrides):
@@ -351,18 +567,24 @@ def check_values(node_kind: str, overrides: Mapping, trajectory: str = 'none',
         if k in SPEC_BY_NAME or k.startswith('trajectory.'):
             continue  # another node's parameter (the /** section is shared)
         if k.startswith(STRICT_PREFIXES):
-            raise ParameterError(k, 'unknown parameter (a typo?); known: '
-                                 + ', '.join(s.name for s in ALL_SPECS if s.name.startswith(k.split('.')[0] + '.')))
+            raise ParameterError(
+                k,
+                'unknown parameter (a typo?); known: '
+                + ', '.join(s.name for s in ALL_SPECS if s.name.startswith(k.split('.')[0] + '.')),
+            )
         warnings.append(f"parameter '{k}' is not used by the {node_kind} node")
     return specs, values, warnings
 
 
-def declare(node, node_kind: str, trajectory: str = 'none', default_overrides: Mapping | None = None) -> dict:
+def declare(
+    node, node_kind: str, trajectory: str = 'none', default_overrides: Mapping | None = None
+) -> dict:
     """Validate the overrides, coerce ints to doubles, declare every parameter with its descriptor.
 
     Returns the flat dict of values (plain Python types). Raises ParameterError.
     """
     from rclpy.parameter import Parameter
+
     overrides = _override_values(node)
     if default_overrides:
         default_overrides = {k: v for k, v in default_overrides.items() if k not in overrides}
@@ -374,9 +596,20 @@ def declare(node, node_kind: str, trajectory: str = 'none', default_overrides: M
         v = values[s.name]
         if s.name in ov:  # replace the override by the coerced value (e.g. int -> double)
             ov[s.name] = Parameter(s.name, value=v)
-        d = spec_descriptor(s) if s.name in SPEC_BY_NAME else descriptor(
-            s.name, s.default, s.description, s.unit, s.min, s.max, s.read_only,
-            traj_mod.TRAJECTORY_TYPES if s.name == 'trajectory.type' else None)
+        d = (
+            spec_descriptor(s)
+            if s.name in SPEC_BY_NAME
+            else descriptor(
+                s.name,
+                s.default,
+                s.description,
+                s.unit,
+                s.min,
+                s.max,
+                s.read_only,
+                traj_mod.TRAJECTORY_TYPES if s.name == 'trajectory.type' else None,
+            )
+        )
         try:
             node.declare_parameter(s.name, v, d)
         except Exception as exc:  # rclpy's own range/type checks: report with the name
@@ -400,7 +633,17 @@ def parameter_table(node_kinds: Iterable[str] = NODES) -> list:
         nodes = tuple(n for n in s.nodes if n in kinds)
         if not nodes:
             continue
-        rows.append((s.name, ros_type_name(s.default, s.name), s.default, s.unit, s.description, nodes, s.read_only))
+        rows.append(
+            (
+                s.name,
+                ros_type_name(s.default, s.name),
+                s.default,
+                s.unit,
+                s.description,
+                nodes,
+                s.read_only,
+            )
+        )
     return rows
 
 
@@ -408,5 +651,5 @@ def markdown_table(rows: list) -> str:
     out = ['| name | type | default | description | nodes |', '|---|---|---|---|---|']
     for name, typ, default, unit, desc, nodes, ro in rows:
         d = desc + (f' [{unit}]' if unit else '') + (' (read only)' if ro else '')
-        out.append(f"| `{name}` | {typ} | `{default}` | {d} | {', '.join(nodes)} |")
+        out.append(f'| `{name}` | {typ} | `{default}` | {d} | {", ".join(nodes)} |')
     return '\n'.join(out)

@@ -2,6 +2,7 @@
 
 No rclpy import at module level: the launcher imports this before it knows ROS is needed.
 """
+
 from __future__ import annotations
 
 
@@ -12,17 +13,24 @@ class PrivateNode:
     are installed (the owner handles SIGINT). ``close()`` shuts down executor, node and context.
     """
 
-    def __init__(self, name: str, namespace: str | None = None, domain_id: int | None = None,
-                 executor: str = 'events'):
+    def __init__(
+        self,
+        name: str,
+        namespace: str | None = None,
+        domain_id: int | None = None,
+        executor: str = 'events',
+    ):
         import rclpy
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
+
         self._rclpy = rclpy
         self.context = rclpy.Context()
         kw = {} if domain_id is None else {'domain_id': domain_id}
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO, **kw)
         self.node = Node(name, namespace=namespace, context=self.context)
         from .runtime import make_executor
+
         self.executor = make_executor(executor, context=self.context)
         self.executor.add_node(self.node)
 

@@ -11,6 +11,7 @@
   SingleThreadedExecutor. Both are driven by ``spin_once(timeout)`` so the loop can notice
   signals and the node's own ``done`` flag.
 """
+
 from __future__ import annotations
 
 import signal
@@ -33,7 +34,7 @@ class RuntimeNode(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.done = False              # run() stops spinning once True
+        self.done = False  # run() stops spinning once True
         self.exit_code = EXIT_OK
         self.executor_kind = 'events'  # setup() sets it from the ``executor`` parameter
 
@@ -42,9 +43,11 @@ def make_executor(kind: str, context=None):
     """'events' -> EventsExecutor, 'single' -> SingleThreadedExecutor."""
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
+
         return EventsExecutor(context=context)
     if kind == 'single':
         from rclpy.executors import SingleThreadedExecutor
+
         return SingleThreadedExecutor(context=context)
     raise ValueError(f"executor must be 'events' or 'single', got {kind!r}")
 
@@ -75,7 +78,9 @@ def run(node_cls, args=None, name: str | None = None) -> int:
     rc = EXIT_OK
     node = executor = None
     try:
-        rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(
+            args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO
+        )
         node = node_cls()
         try:
             node.setup()
@@ -95,6 +100,7 @@ def run(node_cls, args=None, name: str | None = None) -> int:
             # stay in the C++ event loop for up to 0.1 s per call (a future that never completes):
             # no return to Python per message; signals and node.done are seen within 0.1 s
             from rclpy.task import Future
+
             never = Future()
             spin = executor.spin_until_future_complete
             while stop.signal is None and not getattr(node, 'done', False) and ok():
@@ -152,6 +158,7 @@ def _exit_watchdog(rc: int, seconds: float):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(rc)
+
     timer = threading.Timer(seconds, force_exit)
     timer.daemon = True
     timer.start()

@@ -12,6 +12,7 @@ Both answer "the sample for stamp t" deterministically: the latest sample with s
 answer is final - some sample with stamp >= t has arrived, and each topic is delivered in
 order - which is what lockstep mode waits for instead of racing on arrival order.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -29,13 +30,13 @@ class ReferenceAssembler:
     """Assemble reference samples by stamp (int ns); keep the complete ones in stamp order."""
 
     def __init__(self, maxlen: int = 4096, max_partial: int = 256):
-        self._partial: dict = {}       # ns -> [p, yaw, a, j, s]
-        self._ready: deque = deque(maxlen=maxlen)   # (ns, paper Reference)
+        self._partial: dict = {}  # ns -> [p, yaw, a, j, s]
+        self._ready: deque = deque(maxlen=maxlen)  # (ns, paper Reference)
         self._prev_ros: Reference | None = None
         self._max_partial = max_partial
-        self.last_ns = -1              # stamp of the newest complete sample
+        self.last_ns = -1  # stamp of the newest complete sample
         self.completed = 0
-        self.dropped = 0               # incomplete samples given up (a component was lost)
+        self.dropped = 0  # incomplete samples given up (a component was lost)
 
     def __len__(self) -> int:
         return len(self._ready)
@@ -72,8 +73,15 @@ class ReferenceAssembler:
     def _complete(self, ns: int, entry) -> None:
         t = ns * 1e-9
         p, yaw, a, j, s = entry
-        cur = Reference(t, np.array(p, dtype=float), _ZERO3, np.array(a, dtype=float),
-                        np.array(j, dtype=float), np.array(s, dtype=float), float(yaw))
+        cur = Reference(
+            t,
+            np.array(p, dtype=float),
+            _ZERO3,
+            np.array(a, dtype=float),
+            np.array(j, dtype=float),
+            np.array(s, dtype=float),
+            float(yaw),
+        )
         prev = self._prev_ros
         v = velocity_from_samples(prev, cur) if prev is not None and cur.t > prev.t else _ZERO3
         cur = Reference(t, cur.p, np.asarray(v, dtype=float), cur.a, cur.j, cur.s, cur.yaw)
