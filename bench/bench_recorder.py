@@ -36,9 +36,10 @@ sys.path.insert(0, str(REPO))
 
 
 def bench_callback(n: int = 200_000) -> None:
+    from rclpy.serialization import serialize_message
+
     from vtol_tracking.bag.loadgen import make_message
     from vtol_tracking.bag.write import BagWriter, WriterOptions, header_stamp_ns, make_qos
-    from rclpy.serialization import serialize_message
 
     raw = bytes(serialize_message(make_message('pose', 0, 0)))
     print(f'== callback path, {n} PoseStamped ({len(raw)} B CDR), zstd chunks of 768 KiB')

@@ -13,11 +13,11 @@ Arguments
   use_sim_time    (default: false)
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from launch import LaunchDescription
 from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
 
 

@@ -19,7 +19,6 @@ FASTRTPS_DEFAULT_PROFILES_FILE is set, the nodes get the package's Fast DDS prof
 at once).
 """
 
-from launch import LaunchDescription
 from launch.actions import (
     DeclareLaunchArgument,
     EmitEvent,
@@ -33,6 +32,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from launch import LaunchDescription
 from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
 from vtol_tracking.ros.dds import profile_env
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-
 EXECUTABLES = ('vtol-tracking', 'trajectory_generator', 'controller', 'simulator', 'recorder')
 
 

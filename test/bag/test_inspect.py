@@ -26,6 +26,7 @@ def synthetic(tmp_path_factory):
 def paper_trace():
     from vtol_tracking.config import load_scenario
     from vtol_tracking.core.simulate import simulate
+
     from .helpers import REPO
 
     scen = load_scenario(REPO / 'config' / 'paper.yaml')

@@ -21,8 +21,9 @@ from vtol_tracking.bag.write import (
 
 def _messages(ts, n=40):
     """n messages of every contract type (rosbags objects), stamped 10 ms apart."""
-    from vtol_tracking.bag.trace import trace_messages
     import numpy as np
+
+    from vtol_tracking.bag.trace import trace_messages
 
     class T:  # a tiny trace in REP-103 frames
         frame = 'ros'

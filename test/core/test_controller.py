@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from vtol_tracking.core import frames, rotation as rot
+from vtol_tracking.core import frames
+from vtol_tracking.core import rotation as rot
 from vtol_tracking.core.controller import (
     ControllerState,
     ExtractionError,

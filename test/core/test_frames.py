@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from vtol_tracking.core import frames, rotation as rot
+from vtol_tracking.core import frames
+from vtol_tracking.core import rotation as rot
 
 
 @pytest.fixture

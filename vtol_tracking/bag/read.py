@@ -37,11 +37,8 @@ from typing import Iterable
 
 import numpy as np
 
+from ..errors import BagReadError
 from .write import header_stamp_ns, jazzy_typestore, starts_with_stamp
-
-
-class BagReadError(RuntimeError):
-    """The bag cannot be read or lacks a topic asked for (the message says which)."""
 
 
 @dataclass

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from rosbags.rosbag2.metadata import parse_qos
 
+from ..errors import RepairError
 from .write import BagWriter, WriterOptions, jazzy_typestore
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -33,10 +34,6 @@ _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 _CHUNK_HEAD = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
 _MSG_HEAD = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
-
-
-class RepairError(RuntimeError):
-    """The directory holds nothing that can be repaired (the message says why)."""
 
 
 @dataclass

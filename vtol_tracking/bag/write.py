@@ -47,6 +47,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.storage_mcap import (
+    Channel,
     McapWriter,
     PendingChunk,
     Schema,
@@ -57,9 +58,10 @@ from rosbags.rosbag2.storage_mcap import (
     write_uint16,
     write_uint32,
     write_uint64,
-    Channel,
 )
 from rosbags.typesys import Stores, get_typestore
+
+from ..errors import BagWriteError
 
 #: rosbag2's bag format version written (Jazzy writes 9).
 BAG_VERSION = 9
@@ -86,10 +88,6 @@ def jazzy_typestore():
     if _typestore is None:
         _typestore = get_typestore(Stores.ROS2_JAZZY)
     return _typestore
-
-
-class BagWriteError(RuntimeError):
-    """A bag cannot be written as asked (the message says what to change)."""
 
 
 @dataclass(frozen=True)

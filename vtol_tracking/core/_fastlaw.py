@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from .law_types import ControlOutput, Diagnostics, ExtractionError
+
 _tanh = math.tanh
 _sqrt = math.sqrt
 
@@ -39,8 +41,6 @@ def _rot(q1, q2, q3, eta):
 
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     """Evaluate the law; returns (ControlOutput, state derivative as a list of 15 floats)."""
-    from .controller import ControlOutput, Diagnostics, ExtractionError  # circular at import time
-
     G = gains
     kp, kd, lam, k1, k2 = G.k_p, G.k_d, G.lam, G.k_theta1, G.k_theta2
     kb, kq, kO, Lp, Lv = G.k_beta, G.k_q, G.k_Omega, G.L_p, G.L_v

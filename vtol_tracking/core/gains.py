@@ -19,39 +19,7 @@ from typing import Mapping
 
 import numpy as np
 
-
-def _require(cond: bool, where: str, msg: str) -> None:
-    if not cond:
-        raise ValueError(f'{where}: {msg}')
-
-
-def _finite_positive(name: str, value, where: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}.{name}: expected a number, got {value!r}') from None
-    _require(
-        math.isfinite(v) and v > 0.0,
-        f'{where}.{name}',
-        f'must be a finite number > 0, got {value!r}',
-    )
-    return v
-
-
-def _vec3(name: str, value, where: str, positive: bool = False, nonneg: bool = False) -> tuple:
-    try:
-        arr = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}.{name}: expected 3 numbers, got {value!r}') from None
-    _require(len(arr) == 3, f'{where}.{name}', f'expected 3 numbers, got {len(arr)}')
-    _require(all(math.isfinite(x) for x in arr), f'{where}.{name}', f'must be finite, got {arr}')
-    if positive:
-        _require(all(x > 0 for x in arr), f'{where}.{name}', f'every entry must be > 0, got {arr}')
-    if nonneg:
-        _require(
-            all(x >= 0 for x in arr), f'{where}.{name}', f'every entry must be >= 0, got {arr}'
-        )
-    return tuple(arr)
+from .validate import finite_nonneg, finite_positive, vec3
 
 
 @dataclass(frozen=True)
@@ -92,7 +60,7 @@ class Gains:
             object.__setattr__(
                 self,
                 f.name,
-                _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
+                finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
             )
 
     @classmethod
@@ -123,10 +91,10 @@ class Vehicle:
     gravity: float = 9.8
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'vehicle'))
-        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'vehicle'))
+        object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'vehicle'))
+        object.__setattr__(self, 'gravity', finite_positive('gravity', self.gravity, 'vehicle'))
         object.__setattr__(
-            self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True)
+            self, 'inertia', vec3('inertia', self.inertia, 'vehicle', positive=True)
         )
 
     @classmethod
@@ -143,6 +111,67 @@ class Vehicle:
     def J(self) -> np.ndarray:
         """Inertia matrix diag(inertia), kg m^2, body frame."""
         return np.diag(self.inertia)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the vehicle's actuators can give; the controller clips its command to it.
+
+    min_thrust, max_thrust : N along the body thrust axis (paper -e3b, FLU +z); max_thrust = 0
+        means no upper limit. Thrust is never below min_thrust (>= 0: rotors cannot pull).
+    max_torque : N m per body axis, |tau_i| <= max_torque_i (the same magnitudes in paper and
+        FLU axes); 0 means no limit on that axis.
+
+    Theorem 1 assumes no saturation. The a-priori bound Lambda of (24) (:func:`lambda_bound`) is
+    the thrust the law can ask for, so max_thrust >= Lambda keeps thrust saturation away.
+    """
+
+    min_thrust: float = 0.0
+    max_thrust: float = 0.0
+    max_torque: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        lo = finite_nonneg('min_thrust', self.min_thrust, 'limits')
+        hi = finite_nonneg('max_thrust', self.max_thrust, 'limits')
+        if hi > 0.0 and lo > hi:
+            raise ValueError(f'limits.min_thrust: {lo:g} N is above limits.max_thrust = {hi:g} N')
+        object.__setattr__(self, 'min_thrust', lo)
+        object.__setattr__(self, 'max_thrust', hi)
+        object.__setattr__(
+            self, 'max_torque', vec3('max_torque', self.max_torque, 'limits', nonneg=True)
+        )
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = 'limits') -> 'Limits':
+        allowed = {'min_thrust', 'max_thrust', 'max_torque'}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
+        return cls(**dict(d))
+
+    @property
+    def unlimited(self) -> bool:
+        return self.min_thrust == 0.0 and self.max_thrust == 0.0 and not any(self.max_torque)
+
+    def saturate(self, thrust: float, tau) -> tuple:
+        """(thrust N, tau (3,) N m, saturated?) clipped to the limits (any body frame)."""
+        T = float(thrust)
+        sat = False
+        if T < self.min_thrust:
+            T, sat = self.min_thrust, True
+        if self.max_thrust > 0.0 and T > self.max_thrust:
+            T, sat = self.max_thrust, True
+        t0, t1, t2 = (float(x) for x in tau)
+        l0, l1, l2 = self.max_torque
+        if l0 > 0.0 and abs(t0) > l0:
+            t0, sat = math.copysign(l0, t0), True
+        if l1 > 0.0 and abs(t1) > l1:
+            t1, sat = math.copysign(l1, t1), True
+        if l2 > 0.0 and abs(t2) > l2:
+            t2, sat = math.copysign(l2, t2), True
+        return T, (t0, t1, t2), sat
 
 
 # --- certificate checks --------------------------------------------------------------------------
@@ -294,7 +323,7 @@ def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> Check
     Rule: h * lambda_max <= SAMPLING_LIMIT, lambda_max from :func:`attitude_loop_rates`
     (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes and 200 Hz is flagged).
     """
-    rate = _finite_positive('control_rate', control_rate, 'sampling')
+    rate = finite_positive('control_rate', control_rate, 'sampling')
     h = 1.0 / rate
     lam_max = float(attitude_loop_rates(gains, vehicle).max())
     ratio = h * lam_max

@@ -15,7 +15,8 @@ from typing import Mapping
 import numpy as np
 
 from . import frames
-from .gains import _finite_positive, _vec3
+from .gains import Limits
+from .validate import finite_positive, vec3
 
 
 @dataclass(frozen=True)
@@ -31,9 +32,9 @@ class PlantParams:
     max_torque: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'plant'))
-        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'plant'))
-        object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'plant', positive=True))
+        object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'plant'))
+        object.__setattr__(self, 'gravity', finite_positive('gravity', self.gravity, 'plant'))
+        object.__setattr__(self, 'inertia', vec3('inertia', self.inertia, 'plant', positive=True))
         mt = float(self.max_thrust)
         if not (math.isfinite(mt) and mt >= 0.0):
             raise ValueError(
@@ -41,7 +42,7 @@ class PlantParams:
             )
         object.__setattr__(self, 'max_thrust', mt)
         object.__setattr__(
-            self, 'max_torque', _vec3('max_torque', self.max_torque, 'plant', nonneg=True)
+            self, 'max_torque', vec3('max_torque', self.max_torque, 'plant', nonneg=True)
         )
 
     @classmethod
@@ -54,17 +55,14 @@ class PlantParams:
             )
         return cls(**dict(d))
 
+    @property
+    def limits(self) -> Limits:
+        """The truth's actuator limits (thrust in [0, max_thrust], |tau_i| <= max_torque_i)."""
+        return Limits(0.0, self.max_thrust, self.max_torque)
+
     def saturate(self, thrust: float, tau) -> tuple:
         """(thrust, tau, saturated?) after the plant's actuator limits."""
-        T = max(0.0, float(thrust))
-        sat = T != thrust
-        if self.max_thrust > 0.0 and T > self.max_thrust:
-            T, sat = self.max_thrust, True
-        t = [float(x) for x in tau]
-        for i, lim in enumerate(self.max_torque):
-            if lim > 0.0 and abs(t[i]) > lim:
-                t[i], sat = math.copysign(lim, t[i]), True
-        return T, tuple(t), sat
+        return self.limits.saturate(thrust, tau)
 
 
 @dataclass

@@ -20,7 +20,6 @@ from . import frames
 from .controller import ControllerState, VelocityFreeController
 from .plant import PlantState, RigidBodyPlant
 
-
 #: A state whose components sum beyond this (or to nan) counts as diverged.
 DIVERGENCE_LIMIT = 1e9
 

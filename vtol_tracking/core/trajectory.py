@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import TrajectorySpecError
+
 __all__ = [
     'Reference',
     'TrajectorySpecError',
@@ -75,14 +77,6 @@ class Reference:
             f'Reference(t={self.t!r}, p={f(self.p)}, v={f(self.v)}, a={f(self.a)}, '
             f'j={f(self.j)}, s={f(self.s)}, yaw={self.yaw!r})'
         )
-
-
-class TrajectorySpecError(ValueError):
-    """Bad trajectory spec. ``str(err)`` starts with the key, e.g. ``trajectory.radius: ...``."""
-
-    def __init__(self, message: str, key: str | None = None):
-        super().__init__(message)
-        self.key = key  # full key, e.g. 'trajectory.radius' (None when not about one key)
 
 
 def _err(key: str, msg: str) -> TrajectorySpecError:

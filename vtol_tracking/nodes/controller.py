@@ -29,9 +29,6 @@ import sys
 import time
 from collections import deque
 
-from rclpy.clock import Clock, ClockType
-from rcl_interfaces.msg import SetParametersResult
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (
     AccelStamped,
@@ -41,6 +38,8 @@ from geometry_msgs.msg import (
     Vector3Stamped,
     WrenchStamped,
 )
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu
 
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController

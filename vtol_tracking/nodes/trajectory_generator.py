@@ -24,10 +24,9 @@ from __future__ import annotations
 import math
 import sys
 
-from rclpy.clock import Clock, ClockType
-
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Path
+from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 

@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import struct
 
+from ..errors import CdrError
+
 _ENCAP_LE = b'\x00\x01\x00\x00'
 _HDR = struct.Struct('<iII')  # sec, nanosec, frame_id length
 _D3 = struct.Struct('<3d')
 _D4 = struct.Struct('<4d')
 _D7 = struct.Struct('<7d')
 _II = struct.Struct('<iI')
-
-
-class CdrError(ValueError):
-    """Bytes that are not the expected little-endian CDR layout."""
 
 
 def _data_offset(buf, name_len: int) -> int:

@@ -21,6 +21,7 @@ from typing import Iterable, Mapping
 
 from ..config import PARAMETERS, ParamSpec
 from ..core import trajectory as traj_mod
+from ..errors import ParameterError
 
 CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR = 'controller', 'simulator', 'trajectory_generator'
 NODES = (CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR)
@@ -241,14 +242,6 @@ _BUILTIN = {'use_sim_time', 'start_type_description_service', 'start_parameter_e
 
 ALL_SPECS: tuple = tuple(PARAMETERS) + NODE_PARAMETERS
 SPEC_BY_NAME: dict = {s.name: s for s in ALL_SPECS}
-
-
-class ParameterError(ValueError):
-    """A parameter value the node refuses; ``str()`` starts with the parameter's name."""
-
-    def __init__(self, name: str, message: str):
-        super().__init__(f"parameter '{name}': {message}")
-        self.name = name
 
 
 def specs_for(node_kind: str) -> list:

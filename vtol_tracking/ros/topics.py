@@ -1,0 +1,355 @@
+"""THE topic table of a vtol_tracking run: name, type, QoS, frame, rate, who publishes.
+
+Every node creates its publishers and subscriptions from these entries; the recorder's default
+list (:mod:`vtol_tracking.bag.contract`), the launcher's monitor, the load generator, the tests
+and the README's topic table read it too (``test_readme_topic_table_is_the_topic_table`` keeps
+the README equal to :func:`markdown_table`).
+
+Names are relative (``pose``), so ``__ns:=/uav1`` and remaps apply, except the ROS-wide
+``/clock`` and ``/diagnostics``. Frames are REP-103: world ENU-like (z up), body FLU.
+
+No rclpy import at module level: the bag tools and the launcher read the table before (or
+without) ROS. :meth:`Qos.profile` builds the rclpy ``QoSProfile`` when a node needs it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Publisher history of the streams (2 s at 500 Hz). A reliable sample lost on the way (a
+#: starved reader's full shared-memory port) is resent when the writer's next heartbeat brings
+#: the reader's NACK: every 100 ms with config/fastdds_profile.xml, which the launcher and
+#: sim.launch.py use; with Fast DDS's default 3 s a 500 Hz stream can lose it from this history.
+#: Deeper costs speed: 2500 made lockstep 10 % slower.
+STREAM_DEPTH = 1000
+
+RECORD_KINDS = ('sensor', 'reliable', 'latched')
+
+
+@dataclass(frozen=True)
+class Qos:
+    """A QoS profile, written without rclpy: keep-last ``depth`` messages, reliable or best
+    effort, volatile or transient local."""
+
+    reliable: bool
+    depth: int
+    transient_local: bool = False
+
+    def __post_init__(self):
+        if not (isinstance(self.depth, int) and self.depth >= 1):
+            raise ValueError(f'Qos.depth: must be an integer >= 1, got {self.depth!r}')
+
+    def profile(self):
+        """The rclpy ``QoSProfile``."""
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.depth,
+            reliability=ReliabilityPolicy.RELIABLE
+            if self.reliable
+            else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL
+            if self.transient_local
+            else DurabilityPolicy.VOLATILE,
+        )
+
+    def describe(self) -> str:
+        """'reliable, depth 1000, transient local' (for tables and logs)."""
+        rel = 'reliable' if self.reliable else 'best effort'
+        dur = ', transient local' if self.transient_local else ''
+        return f'{rel}, depth {self.depth}{dur}'
+
+
+#: pose / imu subscriptions of the controller: best effort matches best-effort and reliable
+#: publishers (a mocap or MAVROS driver, the simulator).
+SENSOR_IN = Qos(reliable=False, depth=5)
+#: Streams (pose and imu of the simulator, cmd/wrench, controller/*, ground truth, /clock).
+STREAM = Qos(reliable=True, depth=STREAM_DEPTH)
+#: reference/*: a late joiner still gets the last samples.
+REFERENCE = Qos(reliable=True, depth=STREAM_DEPTH, transient_local=True)
+#: reference/* subscriptions for a plain volatile third-party reference source.
+REFERENCE_VOLATILE = Qos(reliable=True, depth=10)
+#: reference/path: the whole trajectory, latched.
+LATCHED = Qos(reliable=True, depth=1, transient_local=True)
+#: */status and /diagnostics: reliable, shallow.
+STATUS = Qos(reliable=True, depth=10)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the run.
+
+    name: ROS name (relative unless it starts with '/'); msgtype: 'pkg/msg/Type'; qos: what the
+    publisher offers; subscribe: what subscribers in this package ask for, when it differs;
+    frame, rate, publisher, what: prose for the README table; record: how the recorder
+    subscribes before discovery ('sensor': at the first publisher, with what it offers;
+    'reliable'; 'latched'), None = not recorded by default; stream: one message per (decimated)
+    step, so a whole run has its last sample at the run's end.
+    """
+
+    name: str
+    msgtype: str
+    qos: Qos
+    frame: str
+    rate: str
+    publisher: str
+    what: str
+    subscribe: Qos | None = None
+    record: str | None = 'reliable'
+    stream: bool = True
+
+    def __post_init__(self):
+        if not self.name or self.name.endswith('/') or ' ' in self.name:
+            raise ValueError(f'topic name {self.name!r} is not a valid ROS topic name')
+        if self.msgtype.count('/') != 2:
+            raise ValueError(
+                f"topic {self.name}: type {self.msgtype!r} must look like 'pkg/msg/Type'"
+            )
+        if self.record is not None and self.record not in RECORD_KINDS:
+            raise ValueError(f'topic {self.name}: record must be one of {RECORD_KINDS} or None')
+
+    @property
+    def sub_qos(self) -> Qos:
+        """What a subscriber in this package asks for."""
+        return self.subscribe or self.qos
+
+    def msg_class(self):
+        """The rclpy message class (ImportError names the missing package)."""
+        import importlib
+
+        pkg, sub, name = self.msgtype.split('/')
+        try:
+            return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+        except (ImportError, AttributeError) as exc:
+            raise ImportError(f'message type {self.msgtype} is not installed ({exc})') from None
+
+
+_W, _B = '`world_frame`', '`body_frame` (FLU)'
+_CR = 'control_rate (500 Hz)'
+_DEC = 'control_rate / diagnostics_decimation (100 Hz)'
+_REF_RATE = 'reference_rate (500 Hz), up to now + lookahead'
+
+POSE = Topic(
+    name='pose',
+    msgtype='geometry_msgs/msg/PoseStamped',
+    qos=STREAM,
+    frame=f'{_W} (pose of `body_frame`)',
+    rate=_CR,
+    publisher='simulator, or a mocap / MAVROS / px4_bridge pose',
+    what='measured pose',
+    subscribe=SENSOR_IN,
+    record='sensor',
+)
+IMU = Topic(
+    name='imu',
+    msgtype='sensor_msgs/msg/Imu',
+    qos=STREAM,
+    frame=_B,
+    rate='imu_rate (500 Hz)',
+    publisher='simulator, or a flight controller driver',
+    what='gyro (the controller reads angular_velocity; linear_acceleration is specific force)',
+    subscribe=SENSOR_IN,
+    record='sensor',
+)
+REFERENCE_POSE = Topic(
+    name='reference/pose',
+    msgtype='geometry_msgs/msg/PoseStamped',
+    qos=REFERENCE,
+    frame=_W,
+    rate=_REF_RATE,
+    publisher='trajectory_generator',
+    what='p_d (and the heading)',
+)
+REFERENCE_TWIST = Topic(
+    name='reference/twist',
+    msgtype='geometry_msgs/msg/TwistStamped',
+    qos=REFERENCE,
+    frame=_W,
+    rate=_REF_RATE,
+    publisher='trajectory_generator',
+    what='p_dot_d (bags and RViz; the controller does not read it)',
+)
+REFERENCE_ACCEL = Topic(
+    name='reference/accel',
+    msgtype='geometry_msgs/msg/AccelStamped',
+    qos=REFERENCE,
+    frame=_W,
+    rate=_REF_RATE,
+    publisher='trajectory_generator',
+    what='p_ddot_d',
+)
+REFERENCE_JERK = Topic(
+    name='reference/jerk',
+    msgtype='geometry_msgs/msg/Vector3Stamped',
+    qos=REFERENCE,
+    frame=_W,
+    rate=_REF_RATE,
+    publisher='trajectory_generator',
+    what='p_d^(3)',
+)
+REFERENCE_SNAP = Topic(
+    name='reference/snap',
+    msgtype='geometry_msgs/msg/Vector3Stamped',
+    qos=REFERENCE,
+    frame=_W,
+    rate=_REF_RATE,
+    publisher='trajectory_generator',
+    what='p_d^(4)',
+)
+REFERENCE_PATH = Topic(
+    name='reference/path',
+    msgtype='nav_msgs/msg/Path',
+    qos=LATCHED,
+    frame=_W,
+    rate='once',
+    publisher='trajectory_generator',
+    what='the whole reference path',
+    record='latched',
+    stream=False,
+)
+CMD_WRENCH = Topic(
+    name='cmd/wrench',
+    msgtype='geometry_msgs/msg/WrenchStamped',
+    qos=STREAM,
+    frame=_B,
+    rate='one per pose',
+    publisher='controller',
+    what='force.z = thrust (N), torque (N m); stamp = the pose it answers',
+)
+VELOCITY_ESTIMATE = Topic(
+    name='controller/velocity_estimate',
+    msgtype='geometry_msgs/msg/TwistStamped',
+    qos=STREAM,
+    frame=_W,
+    rate=_DEC,
+    publisher='controller',
+    what="the observer's v_hat",
+)
+ATTITUDE_SETPOINT = Topic(
+    name='controller/attitude_setpoint',
+    msgtype='geometry_msgs/msg/QuaternionStamped',
+    qos=STREAM,
+    frame=_W,
+    rate=_DEC,
+    publisher='controller',
+    what='Q_d',
+)
+ANGULAR_VELOCITY_SETPOINT = Topic(
+    name='controller/angular_velocity_setpoint',
+    msgtype='geometry_msgs/msg/Vector3Stamped',
+    qos=STREAM,
+    frame=_B,
+    rate=_DEC,
+    publisher='controller',
+    what='omega_d',
+)
+POSITION_ERROR = Topic(
+    name='controller/position_error',
+    msgtype='geometry_msgs/msg/Vector3Stamped',
+    qos=STREAM,
+    frame=_W,
+    rate=_DEC,
+    publisher='controller',
+    what='e = p - p_d',
+)
+CONTROLLER_STATUS = Topic(
+    name='controller/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STREAM,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='controller',
+    what='mode, input rates, step time, certificate margins, counters',
+    stream=False,
+)
+SIMULATOR_STATUS = Topic(
+    name='simulator/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STREAM,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='simulator',
+    what='state, real-time factor, latency, counters',
+    stream=False,
+)
+RECORDER_STATUS = Topic(
+    name='recorder/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STREAM,
+    frame='-',
+    rate='status_period (1 Hz)',
+    publisher='recorder',
+    what='per-topic counts, matched publishers, last stamps',
+    record=None,
+    stream=False,
+)
+GROUND_TRUTH_ODOM = Topic(
+    name='ground_truth/odom',
+    msgtype='nav_msgs/msg/Odometry',
+    qos=STREAM,
+    frame=f'{_W} -> `body_frame`',
+    rate='ground_truth_rate (100 Hz)',
+    publisher='simulator',
+    what='true state (twist in the child = body frame, as Odometry specifies); for evaluation',
+)
+CLOCK = Topic(
+    name='/clock',
+    msgtype='rosgraph_msgs/msg/Clock',
+    qos=STREAM,
+    frame='-',
+    rate='every clock_decimation control steps',
+    publisher='simulator',
+    what='simulated time',
+    record='sensor',
+)
+
+#: Every topic, in recording order.
+TOPICS: tuple[Topic, ...] = (
+    POSE,
+    IMU,
+    REFERENCE_POSE,
+    REFERENCE_TWIST,
+    REFERENCE_ACCEL,
+    REFERENCE_JERK,
+    REFERENCE_SNAP,
+    REFERENCE_PATH,
+    CMD_WRENCH,
+    VELOCITY_ESTIMATE,
+    ATTITUDE_SETPOINT,
+    ANGULAR_VELOCITY_SETPOINT,
+    POSITION_ERROR,
+    CONTROLLER_STATUS,
+    SIMULATOR_STATUS,
+    GROUND_TRUTH_ODOM,
+    CLOCK,
+    RECORDER_STATUS,
+)
+BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
+
+
+def lookup(name: str) -> Topic | None:
+    """The entry for ``name``: relative as in the table, or resolved (ending in /<name>)."""
+    if name in BY_NAME:
+        return BY_NAME[name]
+    for t in TOPICS:
+        if not t.name.startswith('/') and name.endswith('/' + t.name):
+            return t
+    return None
+
+
+def markdown_table(topics=TOPICS) -> str:
+    """The README's topic table (name, type, QoS, frame, rate, publisher: what)."""
+    out = [
+        '| topic | type | QoS | frame | rate | published by: what |',
+        '|---|---|---|---|---|---|',
+    ]
+    for t in topics:
+        q = t.qos.describe()
+        if t.subscribe is not None:
+            q += f'; subscribed {t.subscribe.describe()}'
+        out.append(
+            f'| `{t.name}` | {t.msgtype.replace("/msg/", "/")} | {q} | {t.frame} | {t.rate} '
+            f'| {t.publisher}: {t.what} |'
+        )
+    return '\n'.join(out)
