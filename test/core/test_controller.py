@@ -16,6 +16,7 @@ from vtol_tracking.core.controller import (
     Xi_dot,
     extract_thrust_attitude,
     law_reference,
+    q_bar,
 )
 from vtol_tracking.core.gains import Gains, Vehicle
 from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
@@ -55,6 +56,21 @@ def test_extracted_thrust_and_attitude_reproduce_F_through_eq5(rng):
 def test_F_violating_condition8_raises_a_clear_error(x):
     with pytest.raises(ExtractionError, match=r'condition \(8\)'):
         extract_thrust_attitude([0.0, 0.0, x], V.mass, V.gravity)
+
+
+# --- (14): q_bar ---------------------------------------------------------------------------------
+def test_q_bar_turns_f_of_eq4_into_eq14(rng):
+    """(I - R(Q~)) e3 = 2 S(q_bar) q~ with q_bar = (q~2, -q~1, -eta~), so (4) equals (14);
+    and |R(Q)^T S(q_bar)| <= 1, the bound used in (39) (derivation §3.1)."""
+    for _ in range(200):
+        Q, Qd = rot.normalize(rng.normal(size=4)), rot.normalize(rng.normal(size=4))
+        Qt = rot.multiply(rot.inverse(Qd), Q)
+        S = rot.skew(q_bar(Qt))
+        lhs = (np.eye(3) - rot.rotation(Qt)) @ rot.E3
+        np.testing.assert_allclose(lhs, 2 * S @ Qt[:3], atol=1e-14)
+        f4 = (rot.rotation(Q).T - rot.rotation(Qd).T) @ rot.E3  # (4)
+        np.testing.assert_allclose(2 * rot.rotation(Q).T @ S @ Qt[:3], f4, atol=1e-14)  # (14)
+        assert np.linalg.norm(rot.rotation(Q).T @ S, 2) <= 1 + 1e-12
 
 
 # --- derivatives along the closed-loop flow (exact FD: no discretization error) ----------------
@@ -174,6 +190,45 @@ def test_observer_z_hat_error_obeys_eq29(rng):
         Gamma = V.J @ R_Qt @ d.Psi2
         rhs = -G.L_p * z_tilde(d, t, ps, cs) - G.L_v**2 * xi_t + Gamma.T @ d.Omega
         np.testing.assert_allclose(rhs, fd, rtol=1e-5, atol=1e-7)
+
+
+def lyapunov(t, ps, cs):
+    """V = V_t + V_a of (17), (30), (37), with the true z (for the check only)."""
+    d = evaluate(t, ps, cs)[0].diag
+    ref = paper_ref(t)
+    xi = np.array(ps.p) - ref.p - cs.theta
+    z = np.array(ps.v) - ref.v - cs.theta_dot
+    xi_t = cs.xi_hat - xi
+    z_t = d.z_hat - z
+    a = z_t + G.L_v * xi_t
+    Vt = 0.5 * (z @ z + G.k_p * xi @ xi + G.k_d * (xi - cs.psi) @ (xi - cs.psi))
+    Va = (
+        0.5 * a @ a
+        + 0.5 * G.L_v * G.L_p * xi_t @ xi_t
+        + 2 * G.k_q * (1 - d.Q_tilde[3])
+        + 0.5 * d.Omega @ V.J @ d.Omega
+    )
+    return Vt + Va, d, xi, z_t, xi_t
+
+
+def test_lyapunov_derivative_along_the_closed_loop_is_eq38(rng):
+    """The whole design at once (derivation §4.1): along the closed-loop flow, dV/dt is (38)."""
+    for _ in range(20):
+        t, ps, cs = random_point(rng)
+        _, d, xi, z_t, xi_t = lyapunov(t, ps, cs)
+        eps = 1e-6
+        fd = (lyapunov(*flow(t, ps, cs, eps))[0] - lyapunov(*flow(t, ps, cs, -eps))[0]) / (2 * eps)
+        q_t = d.Q_tilde[:3]
+        S = rot.skew(q_bar(d.Q_tilde))
+        rhs = (
+            -G.k_d * G.lam * (xi - cs.psi) @ (xi - cs.psi)
+            - (G.L_p - G.L_v) * z_t @ z_t
+            - G.L_v**3 * xi_t @ xi_t
+            - G.k_Omega * d.Omega @ d.Omega
+            - G.k_q * G.k_beta * q_t @ q_t
+            + (2 * d.thrust / V.mass) * q_t @ S.T @ rot.rotation(ps.Q) @ (z_t + G.L_p * xi_t)
+        )  # (38)
+        np.testing.assert_allclose(fd, rhs, rtol=1e-5, atol=1e-6)
 
 
 # --- the two forms -------------------------------------------------------------------------------

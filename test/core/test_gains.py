@@ -39,17 +39,17 @@ def test_configs_are_frozen_and_validated_with_the_field_named():
     assert Gains.from_dict(Gains().to_dict()) == Gains()
 
 
-def test_table1_bound_lambda_matches_paper_notes():
-    # PAPER_NOTES 5: Lambda/m = g + delta_d + sqrt3 (k_theta1 + k_theta2) = 15.096
+def test_table1_bound_lambda_per_mass_is_15_096():
+    # derivation §5.4: Lambda/m = g + delta_d + sqrt3 (k_theta1 + k_theta2) = 15.096
     # with delta_d = 0.1
     assert lambda_bound(Gains(), Vehicle(), 0.1) / 3.0 == pytest.approx(15.096, abs=1e-3)
 
 
-def test_condition36_holds_for_table1_with_the_notes_sigmas_or_better():
+def test_condition36_holds_for_table1_at_sigma_069_05_or_better():
     r = check_condition36(Gains(), Vehicle(), delta_d=0.1)
     assert r.ok
-    # the notes' pair sigma1 = 0.69, sigma2 = 0.5 needs 1355.7; our search must do at least as well
-    assert 1600 - r.margin <= 1355.7
+    # derivation §5.4: sigma1 = 0.69, sigma2 = 0.5 need 1355.8; our search must do at least as well
+    assert 1600 - r.margin <= 1355.8
 
 
 def test_condition36_fails_when_observer_gains_break_it():

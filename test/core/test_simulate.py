@@ -25,7 +25,7 @@ def paper_trace():
 
 
 def test_paper_initial_error_is_the_papers(paper_trace):
-    # PAPER_NOTES 7: e(0) = (2.161, -1.755, -1) in the paper frame
+    # derivation §7: e(0) = (2.161, -1.755, -1) in the paper frame
     np.testing.assert_allclose(paper_trace.e[0] * [1, -1, -1], (2.161, -1.755, -1.0), atol=1e-3)
 
 
@@ -81,7 +81,7 @@ def test_500hz_stays_within_one_percent_of_1khz_and_200hz_diverges(paper_trace):
         a, b = norms(t500.e)[t500.at(t)], norms(paper_trace.e)[paper_trace.at(t)]
         assert abs(a - b) <= 0.01 * b
     t200 = simulate(scen, duration=1.0, control_rate=200.0, plant_rate=1000.0)
-    assert t200.diverged_at is not None and t200.diverged_at < 0.5  # notes: within 0.1 s
+    assert t200.diverged_at is not None and t200.diverged_at < 0.5  # derivation §6: at t ~ 0.085 s
 
 
 def test_summary_reports_settle_time_final_errors_and_peaks(paper_trace):

@@ -205,7 +205,7 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     ud1 = mu1 - tdd1 - ad1 - g1 * f1 + (G11 * O1 + G21 * O2 + G31 * O3) - Lv2 * xt1
     ud2 = mu2 - tdd2 - ad2 - g1 * f2 + (G12 * O1 + G22 * O2 + G32 * O3) - Lv2 * xt2
     ud3 = mu3 - tdd3 - ad3 - g1 * f3 + (G13 * O1 + G23 * O2 + G33 * O3) - Lv2 * xt3
-    # beta_dot (PAPER_NOTES 3.7)
+    # beta_dot (derivation §3.7)
     qtd1 = 0.5 * (et * wt1 + qt2 * wt3 - qt3 * wt2)
     qtd2 = 0.5 * (et * wt2 + qt3 * wt1 - qt1 * wt3)
     qtd3 = 0.5 * (et * wt3 + qt1 * wt2 - qt2 * wt1)

@@ -8,8 +8,13 @@ Two forms of one law:
 * :func:`law_reference` - numpy, written as the paper writes it, equation by equation. It is
   the source of truth and what the derivative tests check.
 * :mod:`vtol_tracking.core._fastlaw` - the same arithmetic on Python floats (the hot path,
-  ~10x faster than numpy on 3-vectors). ``test_controller_fast_form_equals_reference`` pins
-  the two together to 1e-12 along closed-loop runs.
+  ~10x faster than numpy on 3-vectors). In test/core/test_controller.py,
+  ``test_fast_form_equals_reference_form`` pins the two together to 1e-10 (absolute) on thrust,
+  torque and v_hat along 3 s of the paper's closed loop at 1 kHz, and
+  ``test_fast_form_diagnostics_equal_reference_form`` compares every diagnostic and the state
+  derivative at random states to 1e-10.
+
+The equations, their derivations and the tests that check them: docs/derivation.md.
 
 The controller never takes a linear velocity: its inputs are time, position, attitude, body
 rate and the reference (p_d, p_ddot_d, p_d^(3), p_d^(4); p_dot_d only for the v_hat estimate).
@@ -72,7 +77,7 @@ def Xi(F, g: float) -> np.ndarray:
 def Xi_dot(F, F_dot, g: float) -> np.ndarray:
     """d/dt Xi(F) along F_dot.
 
-    PAPER_NOTES 3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1.
+    docs/derivation.md §3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1.
     """
     mu1, mu2, mu3 = (float(x) for x in F)
     d1, d2, d3 = (float(x) for x in F_dot)
@@ -110,7 +115,7 @@ def h_bar(u, u_dot) -> np.ndarray:
 
 
 def q_bar(Q_tilde) -> np.ndarray:
-    """q_bar = (q~2, -q~1, -eta~) of (14); (I - R(Q~)) e3 = 2 S(q_bar) q~ (PAPER_NOTES 3.1)."""
+    """q_bar = (q~2, -q~1, -eta~) of (14); (I - R(Q~)) e3 = 2 S(q_bar) q~ (derivation §3.1)."""
     return np.array([Q_tilde[1], -Q_tilde[0], -Q_tilde[3]])
 
 
@@ -228,7 +233,7 @@ def law_reference(
     """One evaluation of Theorem 1's law (numpy). Returns (ControlOutput, state derivative (15,)).
 
     Inputs in paper frames: p (m), Q (q, eta), omega (rad/s body), reference p_d and its
-    derivatives. p_dot_d is used only for the v_hat diagnostic. Order: PAPER_NOTES section 4.
+    derivatives. p_dot_d is used only for the v_hat diagnostic. Order: docs/derivation.md §4.
     """
     G = gains
     m, g, J = vehicle.mass, vehicle.gravity, vehicle.J
@@ -284,7 +289,7 @@ def law_reference(
     Phi = F - theta_ddot - p_ddot_d - (T / m) * f  # (28): Phi = z_dot
     upsilon_dot = Phi + Gamma.T @ Omega - G.L_v**2 * xi_tilde  # (28)
 
-    # beta_dot: (35) differentiated; every factor is known without velocity (PAPER_NOTES 3.7).
+    # beta_dot: (35) differentiated; every factor is known without velocity (derivation §3.7).
     q_t_dot = 0.5 * (eta_t * omega_tilde + np.cross(q_t, omega_tilde))  # (12)
     eta_t_dot = -0.5 * q_t @ omega_tilde  # (12)
     qb_dot = np.array([q_t_dot[1], -q_t_dot[0], -eta_t_dot])

@@ -9,7 +9,7 @@ Frames
 * **ned/frd**: PX4's world north-east-down and body forward-right-down.
 
 paper <-> ros is the proper rotation D = diag(1, -1, -1) (pi about x) applied to both world
-and body frames (PAPER_NOTES section 2). It is an exact symmetry of the dynamics, so norms of
+and body frames (docs/derivation.md §2). It is an exact symmetry of the dynamics, so norms of
 errors are unchanged. ENU/FLU <-> NED/FRD is a different map (swap x/y, flip z; FLU->FRD flips
 y and z); do not confuse the two.
 """

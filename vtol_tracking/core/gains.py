@@ -6,7 +6,7 @@ Checks (all numpy, no ROS):
   case makes condition (8) hold, so the extraction (6)-(7) never divides by zero.
 * :func:`check_condition36` - (36) with the bound Lambda of (24), searching sigma1, sigma2.
 * :func:`check_sampling` - the theorem is continuous-time; a zero-order-hold loop needs a
-  control period short against the loop's fastest time constant (PAPER_NOTES section 6).
+  control period short against the loop's fastest time constant (docs/derivation.md §6).
 
 :func:`certificate` runs all three and renders a readable report.
 """

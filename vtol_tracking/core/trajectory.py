@@ -1,6 +1,6 @@
 """Reference trajectories with closed-form derivatives up to snap (p, p', p'', p''', p'''').
 
-The paper's law needs p_d and its derivatives up to the fourth (PAPER_NOTES section 4).
+The paper's law needs p_d and its derivatives up to the fourth (docs/derivation.md §4).
 Every family here is closed form; nothing is differentiated numerically.
 
 Frames and units
