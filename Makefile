@@ -5,10 +5,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vtol_tracking-installed
-# mcap-ros2-support (Foxglove's MCAP ROS 2 decoder) is for the tests only: a second, independent
-# reader of the bags' embedded message definitions.
+# For the tests only: mcap-ros2-support (Foxglove's MCAP ROS 2 decoder, an independent reader of
+# the bags' embedded message definitions) and scipy (an independent rotation implementation).
 DEPS   := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy pyyaml mcap rosbags matplotlib \
-          pytest colcon-core colcon-ros mcap-ros2-support ruff
+          pytest colcon-core colcon-ros mcap-ros2-support scipy ruff
 
 .PHONY: demo test lint simulate bench venv clean
 

@@ -11,6 +11,34 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+#: In CI (CI=true) every dependency must be there: a skip is a failure (see the hooks below).
+IN_CI = bool(os.environ.get('CI'))
+
+
+def _skip_reason(report) -> str:
+    lr = report.longrepr
+    return lr[2] if isinstance(lr, tuple) and len(lr) == 3 else str(lr)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """In CI, a skipped test fails: a missing colcon, rclpy, scipy or mcap-ros2-support must
+    not pass silently."""
+    outcome = yield
+    rep = outcome.get_result()
+    if IN_CI and rep.skipped and not hasattr(rep, 'wasxfail'):
+        rep.outcome = 'failed'
+        rep.longrepr = f'skipped in CI, where every dependency must be present: {_skip_reason(rep)}'
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """The same for a whole module skipped at import (``pytest.importorskip``)."""
+    outcome = yield
+    rep = outcome.get_result()
+    if IN_CI and rep.skipped:
+        rep.outcome = 'failed'
+        rep.longrepr = f'skipped in CI, where every dependency must be present: {_skip_reason(rep)}'
 
 
 @pytest.fixture

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vtol_tracking.bag import metrics as bm
 from vtol_tracking.bag.write import BagWriter, jazzy_typestore, make_qos
+from vtol_tracking.core import rotation
 
 T0_NS = 1_700_000_000 * 10**9  # a wall-clock bag: times count from the first pose
 RATE = 100.0
@@ -29,7 +29,7 @@ def signals():
     q = np.c_[0 * t, 0 * t, np.sin(yaw / 2), np.cos(yaw / 2)]
     alpha = 0.2 * np.exp(-t)
     delta = np.c_[np.sin(alpha / 2), 0 * t, 0 * t, np.cos(alpha / 2)]
-    q_d = bm.quat_mul(q, delta)  # so Q~ = Q_d^-1 Q = delta^-1
+    q_d = rotation.multiply(q, delta)  # so Q~ = Q_d^-1 Q = delta^-1
     thrust = 30.0 + np.sin(t)
     tau = np.c_[0.1 * np.sin(t), 0.2 * np.cos(t), 0.05 * np.ones_like(t)]
     return dict(
@@ -69,7 +69,7 @@ def write_synthetic(path, with_controller=True):
 
     Twist, TwistStamped = T['geometry_msgs/msg/Twist'], T['geometry_msgs/msg/TwistStamped']
     cov = np.zeros(36)
-    v_body = bm.quat_rotate(bm.quat_conj(s['q']), s['v'])
+    v_body = rotation.to_body(s['q'], s['v'])
     with BagWriter(path) as w:
 
         def conn(topic, typ):

@@ -67,3 +67,66 @@ def test_skew_is_cross_product(rng):
 def test_normalize_rejects_zero_quaternion():
     with pytest.raises(ValueError, match='cannot be normalized'):
         rot.normalize([0, 0, 0, 0])
+
+
+# --- both forms against scipy (an independent implementation) ----------------------------------
+# scipy.spatial.transform.Rotation reads (x, y, z, w) (scalar last) as the active body-to-world
+# rotation; the paper's R(Q) (inertial -> body) is its transpose and the product is Hamilton's.
+Rotation = pytest.importorskip('scipy.spatial.transform').Rotation
+
+
+def _quats(rng, n):
+    return rot.normalize(rng.normal(size=(n, 4)))
+
+
+def test_vectorized_rotation_matrix_is_scipys_transpose(rng):
+    Q = _quats(rng, 64)
+    np.testing.assert_allclose(
+        rot.rotation(Q), np.transpose(Rotation.from_quat(Q).as_matrix(), (0, 2, 1)), atol=1e-12
+    )
+
+
+def test_vectorized_product_and_rotations_equal_scipy(rng):
+    A, B = _quats(rng, 64), _quats(rng, 64)
+    v = rng.normal(size=(64, 3))
+    ref = (Rotation.from_quat(A) * Rotation.from_quat(B)).as_quat()
+    got = rot.multiply(A, B)
+    # q and -q are one rotation: compare up to the sign scipy picks
+    sign = np.sign(np.einsum('ij,ij->i', got, ref))[:, None]
+    np.testing.assert_allclose(got, sign * ref, atol=1e-12)
+    np.testing.assert_allclose(rot.to_world(A, v), Rotation.from_quat(A).apply(v), atol=1e-12)
+    np.testing.assert_allclose(
+        rot.to_body(A, v), Rotation.from_quat(A).apply(v, inverse=True), atol=1e-12
+    )
+    phi = rng.normal(size=(64, 3))
+    e = rot.exp(phi)
+    ref = Rotation.from_rotvec(phi).as_quat()
+    np.testing.assert_allclose(
+        e, np.sign(np.einsum('ij,ij->i', e, ref))[:, None] * ref, atol=1e-12
+    )
+
+
+def test_scalar_forms_equal_scipy(rng):
+    for A, B, v, phi in zip(
+        _quats(rng, 32), _quats(rng, 32), rng.normal(size=(32, 3)), rng.normal(size=(32, 3))
+    ):
+        a, b = tuple(A.tolist()), tuple(B.tolist())
+        RA = Rotation.from_quat(A)
+        np.testing.assert_allclose(
+            np.reshape(rot.rotation_scalar(*a), (3, 3)), RA.as_matrix().T, atol=1e-12
+        )
+        prod = np.array(rot.multiply_scalar(a, b))
+        ref = (RA * Rotation.from_quat(B)).as_quat()
+        np.testing.assert_allclose(prod, np.sign(prod @ ref) * ref, atol=1e-12)
+        np.testing.assert_allclose(rot.to_world_scalar(a, tuple(v)), RA.apply(v), atol=1e-12)
+        np.testing.assert_allclose(
+            rot.to_body_scalar(a, tuple(v)), RA.apply(v, inverse=True), atol=1e-12
+        )
+        e = np.array(rot.exp_scalar(*phi))
+        ref = Rotation.from_rotvec(phi).as_quat()
+        np.testing.assert_allclose(e, np.sign(e @ ref) * ref, atol=1e-12)
+
+
+def test_exp_of_a_tiny_rotation_vector_is_first_order_exact():
+    np.testing.assert_allclose(rot.exp([1e-12, 0.0, 0.0]), [5e-13, 0.0, 0.0, 1.0], atol=1e-20)
+    assert rot.exp_scalar(0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 1.0)

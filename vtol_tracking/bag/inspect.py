@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import metrics as core_metrics
+from ..core import rotation
 from . import metrics as bm
 from .read import BagData, BagReadError, TopicNames, read_bag
 
@@ -179,7 +180,9 @@ def tracking_series(
     if od is not None:
         v = od['linear']
         if odom_twist_frame == 'body':
-            v = bm.quat_rotate(od['orientation'], v)  # nav_msgs/Odometry: twist in the child frame
+            v = rotation.to_world(
+                od['orientation'], v
+            )  # nav_msgs/Odometry: twist in the child frame
         out['v'] = bm.interp(rel(od), v, t_abs)
         if 'v_d' in out:
             out['ev'] = out['v'] - out['v_d']

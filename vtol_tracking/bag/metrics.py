@@ -13,46 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import rotation
+
 
 # --- quaternions ---------------------------------------------------------------------------------
-def quat_mul(a, b) -> np.ndarray:
-    """Hamilton product a (x) b of (..., 4) xyzw arrays."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + bw * ax + ay * bz - az * by,
-            aw * by + bw * ay + az * bx - ax * bz,
-            aw * bz + bw * az + ax * by - ay * bx,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q) -> np.ndarray:
-    """Conjugate (inverse of a unit quaternion) of (..., 4) xyzw arrays."""
-    q = np.asarray(q, dtype=float)
-    return q * np.array([-1.0, -1.0, -1.0, 1.0])
-
-
-def quat_rotate(q, v) -> np.ndarray:
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4): R(q) v.
-
-    For a geometry_msgs attitude (body -> world) this maps body-frame vectors to the world.
-    """
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
-    u, w = q[..., :3], q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def attitude_error(q, q_d) -> np.ndarray:
     """Q~ = Q_d^-1 (x) Q per sample (xyzw), the paper's (11); its vector part is q~."""
-    return quat_mul(quat_conj(q_d), q)
+    return rotation.multiply(rotation.inverse(q_d), q)
 
 
 # --- resampling ----------------------------------------------------------------------------------
@@ -185,9 +152,6 @@ def finite_rows(x) -> np.ndarray:
 
 
 __all__ = [
-    'quat_mul',
-    'quat_conj',
-    'quat_rotate',
     'attitude_error',
     'interp',
     'hold',

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import rotation
 from . import contract
-from . import metrics as bm
 from .write import BagWriter, WriterOptions, jazzy_typestore, make_qos
 
 GRAVITY = 9.8
@@ -92,8 +92,8 @@ def trace_messages(
     q = np.asarray(trace.q, dtype=float)
     v = np.asarray(trace.v, dtype=float)
     acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, GRAVITY])
-    f_body = bm.quat_rotate(bm.quat_conj(q), acc)  # specific force in the body frame
-    v_body = bm.quat_rotate(bm.quat_conj(q), v)  # nav_msgs/Odometry twist: child frame
+    f_body = rotation.to_body(q, acc)  # specific force in the body frame
+    v_body = rotation.to_body(q, v)  # nav_msgs/Odometry twist: child frame
     zero9 = np.zeros(9)
     zero36 = np.zeros(36)
     sat = np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int))

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .law_types import ControlOutput, Diagnostics, ExtractionError
+from .rotation import rotation_scalar
 
 _tanh = math.tanh
 _sqrt = math.sqrt
@@ -21,22 +22,6 @@ _sqrt = math.sqrt
 def _fl(v):
     """A 3- or 4-vector as a list of Python floats (numpy scalars are slow in float arithmetic)."""
     return v.tolist() if isinstance(v, np.ndarray) else [float(c) for c in v]
-
-
-def _rot(q1, q2, q3, eta):
-    """R(Q) row-major, inertial -> body (paper Sec. 2)."""
-    s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
-    return (
-        s + 2 * q1 * q1,
-        2 * q1 * q2 + 2 * eta * q3,
-        2 * q1 * q3 - 2 * eta * q2,
-        2 * q2 * q1 - 2 * eta * q3,
-        s + 2 * q2 * q2,
-        2 * q2 * q3 + 2 * eta * q1,
-        2 * q3 * q1 + 2 * eta * q2,
-        2 * q3 * q2 - 2 * eta * q1,
-        s + 2 * q3 * q3,
-    )
 
 
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
@@ -108,8 +93,8 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     qt2 = etad * q2 - eta * qb_ + qa * q3
     qt3 = etad * q3 - (qa * q2 - qb_ * q1)
     et = etad * eta + qa * q1 + qb_ * q2
-    Rt11, Rt12, Rt13, Rt21, Rt22, Rt23, Rt31, Rt32, Rt33 = _rot(qt1, qt2, qt3, et)
-    R11, R12, R13, R21, R22, R23, R31, R32, R33 = _rot(q1, q2, q3, eta)
+    Rt11, Rt12, Rt13, Rt21, Rt22, Rt23, Rt31, Rt32, Rt33 = rotation_scalar(qt1, qt2, qt3, et)
+    R11, R12, R13, R21, R22, R23, R31, R32, R33 = rotation_scalar(q1, q2, q3, eta)
     # (13)
     Rwd1 = Rt11 * wd1 + Rt12 * wd2 + Rt13 * wd3
     Rwd2 = Rt21 * wd1 + Rt22 * wd2 + Rt23 * wd3

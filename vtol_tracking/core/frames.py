@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from .rotation import multiply
+
 #: pi about x: world and body map between the paper's z-down frames and REP-103 z-up frames.
 D = np.diag([1.0, -1.0, -1.0])
 #: ENU -> NED for world vectors (swap x/y, flip z).
@@ -86,20 +88,6 @@ def flu_to_frd(v) -> np.ndarray:
 frd_to_flu = flu_to_frd
 
 
-def _hamilton(a, b) -> np.ndarray:
-    """Hamilton product of (x, y, z, w) quaternions (same algebra as the paper's product)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + bw * ax + ay * bz - az * by,
-            aw * by + bw * ay + az * bx - ax * bz,
-            aw * bz + bw * az + ax * by - ay * bx,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
-
-
 # Quaternion (x, y, z, w) of the world map ENU->NED, and of the body map FLU->FRD (pi about x).
 _Q_NED_FROM_ENU = np.array([math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0])
 _Q_FLU_FROM_FRD = np.array([1.0, 0.0, 0.0, 0.0])
@@ -110,14 +98,14 @@ def quat_enu_flu_to_ned_frd(q_xyzw) -> np.ndarray:
 
     R_ned_frd = R_ned_enu R_enu_flu R_flu_frd.
     """
-    return _hamilton(_hamilton(_Q_NED_FROM_ENU, np.asarray(q_xyzw, dtype=float)), _Q_FLU_FROM_FRD)
+    return multiply(multiply(_Q_NED_FROM_ENU, np.asarray(q_xyzw, dtype=float)), _Q_FLU_FROM_FRD)
 
 
 def quat_ned_frd_to_enu_flu(q_xyzw) -> np.ndarray:
     """Inverse of :func:`quat_enu_flu_to_ned_frd`."""
     inv = np.array([-1.0, -1.0, -1.0, 1.0])
-    return _hamilton(
-        _hamilton(_Q_NED_FROM_ENU * inv, np.asarray(q_xyzw, dtype=float)), _Q_FLU_FROM_FRD * inv
+    return multiply(
+        multiply(_Q_NED_FROM_ENU * inv, np.asarray(q_xyzw, dtype=float)), _Q_FLU_FROM_FRD * inv
     )
 
 

@@ -1,12 +1,22 @@
-"""Unit-quaternion algebra in the paper's convention (Section 2 of the paper).
+"""Unit-quaternion algebra in the paper's convention (Section 2; docs/derivation.md §1).
 
-A quaternion is a length-4 array ``Q = (q1, q2, q3, eta)``: vector part first, scalar last.
-``R(Q)`` maps inertial (world) coordinates to body coordinates. Read as a Hamilton
-quaternion (x, y, z, w), the same four numbers give the body-to-world rotation ``R(Q)^T``.
-Frame conversions live in :mod:`vtol_tracking.core.frames`, not here.
+The only module that multiplies quaternions or rotates vectors by them. Two forms:
+
+* **vectorized** (numpy): every function takes ``(..., 4)`` quaternions and ``(..., 3)`` vectors
+  and broadcasts over the leading axes; ``(4,)`` and ``(3,)`` work as one sample.
+* **scalar** (``*_scalar``, Python floats, no allocation of arrays): the control hot path.
+
+A quaternion is ``Q = (q1, q2, q3, eta)``: vector part first, scalar last. ``R(Q)`` maps
+inertial (world) coordinates to body coordinates. Read as a Hamilton quaternion (x, y, z, w),
+the same four numbers are the body-to-world rotation ``R(Q)^T`` (geometry_msgs' meaning), and
+the paper's product is the Hamilton product; so these functions serve the paper's frames and
+REP-103 messages alike, each within its own frames. Frame *conversions* live in
+:mod:`vtol_tracking.core.frames`, not here.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -14,62 +24,180 @@ IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 E3 = np.array([0.0, 0.0, 1.0])
 
 
+# --- vectorized form -----------------------------------------------------------------------------
 def skew(x) -> np.ndarray:
-    """S(x): the cross-product matrix, ``S(x) @ u == np.cross(x, u)``."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+    """S(x): the cross-product matrix, ``S(x) @ u == np.cross(x, u)``; (..., 3) -> (..., 3, 3)."""
+    x = np.asarray(x, dtype=float)
+    z = np.zeros_like(x[..., 0])
+    x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
+    return np.stack(
+        (np.stack((z, -x3, x2), -1), np.stack((x3, z, -x1), -1), np.stack((-x2, x1, z), -1)), -2
+    )
 
 
 def rotation(Q) -> np.ndarray:
-    """R(Q) = (eta^2 - q^T q) I + 2 q q^T - 2 eta S(q): inertial -> body (paper, Sec. 2)."""
-    q = np.asarray(Q[:3], dtype=float)
-    eta = float(Q[3])
-    return (eta * eta - q @ q) * np.eye(3) + 2.0 * np.outer(q, q) - 2.0 * eta * skew(q)
+    """R(Q) = (eta^2 - q^T q) I + 2 q q^T - 2 eta S(q): inertial -> body (paper, Sec. 2).
+
+    (..., 4) -> (..., 3, 3).
+    """
+    Q = np.asarray(Q, dtype=float)
+    q, eta = Q[..., :3], Q[..., 3]
+    s = eta * eta - np.einsum('...i,...i->...', q, q)
+    return (
+        s[..., None, None] * np.eye(3)
+        + 2.0 * q[..., :, None] * q[..., None, :]
+        - 2.0 * eta[..., None, None] * skew(q)
+    )
 
 
 def multiply(Q1, Q2) -> np.ndarray:
-    """Q1 (.) Q2 = (eta1 q2 + eta2 q1 + S(q1) q2, eta1 eta2 - q1^T q2); R(Q1.Q2) = R(Q2) R(Q1)."""
-    q1, e1 = np.asarray(Q1[:3], dtype=float), float(Q1[3])
-    q2, e2 = np.asarray(Q2[:3], dtype=float), float(Q2[3])
-    return np.concatenate((e1 * q2 + e2 * q1 + np.cross(q1, q2), [e1 * e2 - q1 @ q2]))
+    """Q1 (.) Q2 = (eta1 q2 + eta2 q1 + S(q1) q2, eta1 eta2 - q1^T q2); R(Q1.Q2) = R(Q2) R(Q1).
+
+    The Hamilton product of (x, y, z, w) quaternions; (..., 4) x (..., 4) -> (..., 4).
+    """
+    Q1 = np.asarray(Q1, dtype=float)
+    Q2 = np.asarray(Q2, dtype=float)
+    q1, e1 = Q1[..., :3], Q1[..., 3:4]
+    q2, e2 = Q2[..., :3], Q2[..., 3:4]
+    vec = e1 * q2 + e2 * q1 + np.cross(q1, q2)
+    sca = e1 * e2 - np.einsum('...i,...i->...', q1, q2)[..., None]
+    return np.concatenate((vec, sca), axis=-1)
 
 
 def inverse(Q) -> np.ndarray:
-    """Q^{-1} = (-q, eta), the conjugate of a unit quaternion."""
+    """Q^{-1} = (-q, eta), the conjugate of a unit quaternion; (..., 4)."""
+    return np.asarray(Q, dtype=float) * np.array([-1.0, -1.0, -1.0, 1.0])
+
+
+def to_body(Q, v) -> np.ndarray:
+    """R(Q) v: a world vector in body coordinates; (..., 4), (..., 3) -> (..., 3)."""
+    return _rotate(inverse(Q), v)
+
+
+def to_world(Q, v) -> np.ndarray:
+    """R(Q)^T v: a body vector in world coordinates (geometry_msgs attitude: body -> world)."""
+    return _rotate(Q, v)
+
+
+def _rotate(Q, v) -> np.ndarray:
+    # Hamilton rotation Q (x) (v, 0) (x) Q^-1 = v + 2 eta (q x v) + 2 q x (q x v)
     Q = np.asarray(Q, dtype=float)
-    return np.array([-Q[0], -Q[1], -Q[2], Q[3]])
+    v = np.asarray(v, dtype=float)
+    q, eta = Q[..., :3], Q[..., 3:4]
+    t = 2.0 * np.cross(q, v)
+    return v + eta * t + np.cross(q, t)
 
 
 def normalize(Q) -> np.ndarray:
-    """Scale Q to unit norm; raises ValueError for a zero or non-finite quaternion."""
+    """Q scaled to unit norm; ValueError for a zero or non-finite quaternion. (..., 4)."""
     Q = np.asarray(Q, dtype=float)
-    n = float(np.linalg.norm(Q))
-    if not np.isfinite(n) or n < 1e-12:
-        raise ValueError(f'quaternion {Q.tolist()} cannot be normalized (norm {n})')
+    n = np.linalg.norm(Q, axis=-1, keepdims=True)
+    if not (np.all(np.isfinite(n)) and np.all(n >= 1e-12)):
+        raise ValueError(
+            f'quaternion {Q.tolist()} cannot be normalized (norm {n.ravel().tolist()})'
+        )
     return Q / n
 
 
 def kinematics(Q, omega) -> np.ndarray:
-    """dQ/dt for body rate omega (rad/s, body frame).
+    """dQ/dt for body rate omega (rad/s, body): q' = 1/2 (eta I + S(q)) w, eta' = -1/2 q^T w (1).
 
-    q' = 1/2 (eta I + S(q)) w, eta' = -1/2 q^T w (1)
+    Equal to 1/2 Q (.) (omega, 0). (..., 4), (..., 3) -> (..., 4).
     """
-    q, eta = np.asarray(Q[:3], dtype=float), float(Q[3])
+    Q = np.asarray(Q, dtype=float)
     w = np.asarray(omega, dtype=float)
-    return np.concatenate((0.5 * (eta * w + np.cross(q, w)), [-0.5 * q @ w]))
+    q, eta = Q[..., :3], Q[..., 3:4]
+    return np.concatenate(
+        (0.5 * (eta * w + np.cross(q, w)), -0.5 * np.einsum('...i,...i->...', q, w)[..., None]), -1
+    )
 
 
 def rate_from_derivative(Q, Q_dot) -> np.ndarray:
-    """Body rate omega from Q and dQ/dt (inverse of kinematics).
-
-    omega = 2 [(eta I - S(q)) q' - eta' q]
-    """
-    q, eta = np.asarray(Q[:3], dtype=float), float(Q[3])
-    qd, etad = np.asarray(Q_dot[:3], dtype=float), float(Q_dot[3])
+    """Body rate omega from Q and dQ/dt: 2 [(eta I - S(q)) q' - eta' q] (inverse of (1))."""
+    Q = np.asarray(Q, dtype=float)
+    Qd = np.asarray(Q_dot, dtype=float)
+    q, eta = Q[..., :3], Q[..., 3:4]
+    qd, etad = Qd[..., :3], Qd[..., 3:4]
     return 2.0 * (eta * qd - np.cross(q, qd) - etad * q)
 
 
+def exp(phi) -> np.ndarray:
+    """The unit quaternion (sin(|phi|/2) phi/|phi|, cos(|phi|/2)) of a rotation vector phi (rad).
+
+    For a constant body rate omega over dt, Q(t + dt) = Q(t) (.) exp(omega dt) exactly.
+    (..., 3) -> (..., 4).
+    """
+    phi = np.asarray(phi, dtype=float)
+    a = np.linalg.norm(phi, axis=-1, keepdims=True)
+    half = 0.5 * a
+    # sin(a/2)/a -> 1/2 - a^2/48 as a -> 0 (no division by zero)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        k = np.where(a > 1e-8, np.sin(half) / np.where(a > 0, a, 1.0), 0.5 - a * a / 48.0)
+    return np.concatenate((k * phi, np.cos(half)), axis=-1)
+
+
 def from_axis_angle(axis, angle: float) -> np.ndarray:
-    """Q = (k sin(angle/2), cos(angle/2)) for the body rotated by angle (rad) about axis k."""
+    """Q = (k sin(angle/2), cos(angle/2)): the body rotated by angle (rad) about axis k."""
     k = np.asarray(axis, dtype=float)
-    k = k / np.linalg.norm(k)
-    return np.concatenate((k * np.sin(0.5 * angle), [np.cos(0.5 * angle)]))
+    k = k / np.linalg.norm(k, axis=-1, keepdims=True)
+    return exp(k * np.asarray(angle, dtype=float)[..., None])
+
+
+# --- scalar form (hot path) ----------------------------------------------------------------------
+def rotation_scalar(q1: float, q2: float, q3: float, eta: float) -> tuple:
+    """R(Q) row-major as 9 floats, inertial -> body (the hot path's :func:`rotation`)."""
+    s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
+    return (
+        s + 2 * q1 * q1,
+        2 * q1 * q2 + 2 * eta * q3,
+        2 * q1 * q3 - 2 * eta * q2,
+        2 * q2 * q1 - 2 * eta * q3,
+        s + 2 * q2 * q2,
+        2 * q2 * q3 + 2 * eta * q1,
+        2 * q3 * q1 + 2 * eta * q2,
+        2 * q3 * q2 - 2 * eta * q1,
+        s + 2 * q3 * q3,
+    )
+
+
+def multiply_scalar(a, b) -> tuple:
+    """Q1 (.) Q2 on 4-tuples of floats (the hot path's :func:`multiply`)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + bw * ax + ay * bz - az * by,
+        aw * by + bw * ay + az * bx - ax * bz,
+        aw * bz + bw * az + ax * by - ay * bx,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def to_body_scalar(Q, v) -> tuple:
+    """R(Q) v on floats: a world vector in body coordinates."""
+    q1, q2, q3, eta = Q
+    return _rotate_scalar(-q1, -q2, -q3, eta, v)
+
+
+def to_world_scalar(Q, v) -> tuple:
+    """R(Q)^T v on floats: a body vector in world coordinates."""
+    q1, q2, q3, eta = Q
+    return _rotate_scalar(q1, q2, q3, eta, v)
+
+
+def _rotate_scalar(q1, q2, q3, eta, v) -> tuple:
+    v1, v2, v3 = v
+    t1 = 2.0 * (q2 * v3 - q3 * v2)
+    t2 = 2.0 * (q3 * v1 - q1 * v3)
+    t3 = 2.0 * (q1 * v2 - q2 * v1)
+    return (
+        v1 + eta * t1 + q2 * t3 - q3 * t2,
+        v2 + eta * t2 + q3 * t1 - q1 * t3,
+        v3 + eta * t3 + q1 * t2 - q2 * t1,
+    )
+
+
+def exp_scalar(p1: float, p2: float, p3: float) -> tuple:
+    """:func:`exp` on floats: the unit quaternion of the rotation vector (p1, p2, p3) rad."""
+    a = math.sqrt(p1 * p1 + p2 * p2 + p3 * p3)
+    k = math.sin(0.5 * a) / a if a > 1e-8 else 0.5 - a * a / 48.0
+    return (k * p1, k * p2, k * p3, math.cos(0.5 * a))

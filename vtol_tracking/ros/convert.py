@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ..core import frames
+from ..core import frames, rotation
 from ..core.trajectory import Reference
 
 _vec_r2p = frames.vec_ros_to_paper_fast
@@ -216,46 +216,21 @@ def set_pose_paper(pose, p_paper, Q_paper) -> None:
     ori.x, ori.y, ori.z, ori.w = _quat_p2r(*Q_paper)
 
 
-def body_velocity_paper(Q, v):
-    """R(Q) v: world velocity expressed in the body frame (paper frames; R(Q) inertial->body)."""
-    q1, q2, q3, eta = Q
-    s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
-    v1, v2, v3 = v
-    qv = q1 * v1 + q2 * v2 + q3 * v3
-    # R(Q) v = s v + 2 (q.v) q - 2 eta q x v
-    cx = q2 * v3 - q3 * v2
-    cy = q3 * v1 - q1 * v3
-    cz = q1 * v2 - q2 * v1
-    return (
-        s * v1 + 2 * qv * q1 - 2 * eta * cx,
-        s * v2 + 2 * qv * q2 - 2 * eta * cy,
-        s * v3 + 2 * qv * q3 - 2 * eta * cz,
-    )
-
-
 def set_odometry_paper(msg, p, v, Q, omega) -> None:
     """nav_msgs/Odometry <- plant state (paper). Pose in the world frame; twist in the child
     (body FLU) frame, as nav_msgs/Odometry specifies: linear = body-frame velocity."""
     set_pose_paper(msg.pose.pose, p, Q)
     tw = msg.twist.twist
-    tw.linear.x, tw.linear.y, tw.linear.z = _vec_p2r(*body_velocity_paper(Q, v))
+    tw.linear.x, tw.linear.y, tw.linear.z = _vec_p2r(*rotation.to_body_scalar(Q, v))
     tw.angular.x, tw.angular.y, tw.angular.z = _vec_p2r(*omega)
 
 
 def odometry_world_velocity(msg) -> np.ndarray:
-    """World-frame (REP-103) linear velocity from a nav_msgs/Odometry whose twist is in the
-    child (body) frame: v_world = R_wb v_body, with R_wb from the pose's quaternion."""
+    """World-frame (REP-103) linear velocity of a nav_msgs/Odometry whose twist is in the child
+    (body) frame: v_world = R_wb v_body, R_wb from the pose's quaternion."""
     q = msg.pose.pose.orientation
     vb = msg.twist.twist.linear
-    x, y, z, w = q.x, q.y, q.z, q.w
-    R = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return R @ np.array([vb.x, vb.y, vb.z])
+    return np.array(rotation.to_world_scalar((q.x, q.y, q.z, q.w), (vb.x, vb.y, vb.z)))
 
 
 # --- reference outputs (trajectory generator; the trajectory is written in REP-103) --------------
