@@ -5,6 +5,8 @@ rosbag2_bagfile_information:
     vtol_tracking.max_rates: 
       pose=100,imu=100,cmd/wrench=100,ground_truth/odom=100,controller/*=100,reference/*=50,/clock=10
     vtol_tracking.recorder_node: /recorder
+    vtol_tracking.repair_lost_bytes: '0'
+    vtol_tracking.repaired_from: sample.mcap
     vtol_tracking.scenario: paper
     vtol_tracking.timestamp_source: header
     vtol_tracking.use_sim_time: 'true'

@@ -174,3 +174,119 @@ def test_writer_refuses_existing_directories_and_unknown_types(tmp_path):
         w.add_topic('/a', 'my_msgs/msg/Thing')
     with pytest.raises(ValueError, match='compression'):
         WriterOptions(compression='lz4')
+
+
+def _pose_bytes(ts, k):
+    T = ts.types
+    return bytes(
+        ts.serialize_cdr(
+            T['geometry_msgs/msg/PoseStamped'](
+                T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](0, k), 'world'),
+                T['geometry_msgs/msg/Pose'](
+                    T['geometry_msgs/msg/Point'](float(k), 0.0, 0.0),
+                    T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0),
+                ),
+            ),
+            'geometry_msgs/msg/PoseStamped',
+        )
+    )
+
+
+def _file_log_times(mcap_file) -> list:
+    """Log times of the messages in file order, read with the mcap library (CRCs checked)."""
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+
+    with open(mcap_file, 'rb') as fh:
+        return [
+            r.log_time
+            for r in StreamReader(fh, validate_crcs=True).records
+            if isinstance(r, Message)
+        ]
+
+
+def _header_stamped_arrivals(n=3000):
+    """(topic, log time ns) in arrival order, as header stamps arrive at a recorder: the
+    reference 10 ms ahead, the commands 0.3 ms behind the pose, and every 500th pose resent
+    150 ms late (a reliable sample recovered after a heartbeat)."""
+    out, late = [], []
+    for k in range(n):
+        t = 10**9 + k * 2_000_000
+        if late and late[0][1] <= t - 150_000_000:
+            out.append(late.pop(0))
+        out.append(('/reference/pose', t + 10_000_000))
+        if k % 500 == 250:
+            late.append(('/pose', t))
+        else:
+            out.append(('/pose', t))
+        out.append(('/cmd/wrench', t + 300_000))
+    return out + late
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'none'])
+def test_header_stamps_arriving_out_of_order_are_written_in_log_time_order(tmp_path, compression):
+    """Across chunks too (rosbag2's file layout): `mcap info` finds nothing out of order."""
+    from rosbags.rosbag2 import Reader
+
+    ts = jazzy_typestore()
+    arrivals = _header_stamped_arrivals()
+    assert any(b[1] < a[1] for a, b in zip(arrivals, arrivals[1:]))  # the input is unordered
+    with BagWriter(tmp_path / 'b', WriterOptions(compression=compression, chunk_size=8192)) as w:
+        conns = {}
+        for topic, t in arrivals:
+            if topic not in conns:
+                conns[topic] = w.add_topic(topic, 'geometry_msgs/msg/PoseStamped', [make_qos()])
+            w.write(conns[topic], t, _pose_bytes(ts, t % 10**9))
+            if len(conns) == 3 and t % 97 == 0:
+                w.flush_if_older(0.0)  # the recorder's age flush, at random points
+    logs = _file_log_times(tmp_path / 'b' / 'b.mcap')
+    assert w.late_messages == 0 and len(logs) == len(arrivals)
+    assert logs == sorted(logs)
+    with Reader(tmp_path / 'b') as r:
+        got = sorted((c.topic, t) for c, t, _ in r.messages())
+    assert got == sorted(arrivals)
+
+
+def test_a_message_later_than_the_reorder_window_is_counted(tmp_path):
+    ts = jazzy_typestore()
+    opts = WriterOptions(compression='none', chunk_size=1024, reorder_window=0.05)
+    with BagWriter(tmp_path / 'b', opts) as w:
+        c = w.add_topic('/pose', 'geometry_msgs/msg/PoseStamped', [make_qos()])
+        for k in range(100):
+            w.write(c, 10**9 + k * 10_000_000, _pose_bytes(ts, k))
+        w.write(c, 10**9, _pose_bytes(ts, 0))  # a second late: its chunk is long gone
+    logs = _file_log_times(tmp_path / 'b' / 'b.mcap')
+    assert len(logs) == 101 and w.late_messages == 1
+    assert sum(1 for a, b in zip(logs, logs[1:]) if b < a) == 1
+
+
+def test_held_back_messages_are_written_once_nothing_newer_comes(tmp_path):
+    """The age flush keeps the newest messages (within the reorder window) while late ones may
+    still come, and writes them at the next flush if nothing arrived meanwhile."""
+    ts = jazzy_typestore()
+    w = BagWriter(tmp_path / 'b', WriterOptions(compression='none', reorder_window=0.05))
+    c = w.add_topic('/pose', 'geometry_msgs/msg/PoseStamped', [make_qos()])
+    for k in range(0, 100, 2):
+        w.write(c, 10**9 + k * 1_000_000, _pose_bytes(ts, k))
+        w.write(c, 10**9 + (k + 1) * 1_000_000 - 3_000_000, _pose_bytes(ts, k + 1))  # 3 ms late
+    size = w.storage.pending_bytes()
+    assert w.flush_if_older(0.0)
+    assert 0.4 * size < w.storage.pending_bytes() < 0.6 * size  # the newest 50 ms of 100 ms
+    assert w.flush_if_older(0.0) and w.storage.pending_bytes() == 0
+    w.abort()  # what a SIGKILL now leaves has every message
+    from vtol_tracking.bag.repair import scan
+
+    logs = [m[1] for m in scan(tmp_path / 'b' / 'b.mcap').messages]
+    assert len(logs) == 100 and logs == sorted(logs)
+
+
+def test_messages_in_order_are_never_held_back(tmp_path):
+    """Receive times (the recorder's default) arrive in order: the age flush writes them all,
+    so SIGKILL still loses at most flush_interval."""
+    ts = jazzy_typestore()
+    w = BagWriter(tmp_path / 'b', WriterOptions(compression='none'))
+    c = w.add_topic('/pose', 'geometry_msgs/msg/PoseStamped', [make_qos()])
+    for k in range(50):
+        w.write(c, k * 1_000_000, _pose_bytes(ts, k))
+    assert w.flush_if_older(0.0) and w.storage.pending_bytes() == 0
+    w.close()

@@ -5,8 +5,14 @@ Footer and no metadata.yaml: rosbag2 readers refuse it. :func:`scan` reads such 
 sequentially (like ``mcap recover``), keeping every complete record, checking chunk CRCs,
 and salvaging the messages of a chunk that was being written when the process died.
 :func:`repair` writes the recovered messages into a fresh bag through
-:class:`~vtol_tracking.bag.write.BagWriter` and swaps it in, so the result is an ordinary
-finalized rosbag2 bag.
+:class:`~vtol_tracking.bag.write.BagWriter`, in log-time order, and swaps it in, so the
+result is an ordinary finalized rosbag2 bag. A finalized bag whose messages are out of
+log-time order (written by an older recorder with header stamps) is rewritten in order too.
+
+Records are read with the mcap library (``StreamReader``, ``breakup_chunk`` with CRC
+validation, ``Chunk.read``). Hand code is left only for what the library cannot do: find
+where a torn or unreadable record starts (to report it and read on after it), and decode the
+complete blocks of a chunk cut short by the end of the file.
 
 What cannot come back: the chunk the recorder still held in memory (at most ``chunk_size``
 bytes or ``flush_interval`` seconds of data) and the trailing bytes of a torn record. The
@@ -15,14 +21,17 @@ bytes or ``flush_interval`` seconds of data) and the trailing bytes of a torn re
 
 from __future__ import annotations
 
-import mmap
 import os
 import shutil
 import struct
-import zlib
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 
+import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.rosbag2.metadata import parse_qos
 
 from ..errors import RepairError
@@ -30,10 +39,7 @@ from .write import BagWriter, WriterOptions, jazzy_typestore
 
 MAGIC = b'\x89MCAP0\r\n'
 _KNOWN_OPS = set(range(0x01, 0x10))
-_U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
-_CHUNK_HEAD = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
-_MSG_HEAD = struct.Struct('<HIQQ')  # channel, sequence, log time, publish time
 
 
 @dataclass
@@ -80,33 +86,17 @@ class ScanResult:
     def lost_bytes(self) -> int:
         return self.size - self.good_bytes
 
-
-def _string(buf, off: int) -> tuple[str, int]:
-    (n,) = _U32.unpack_from(buf, off)
-    off += 4
-    if off + n > len(buf):
-        raise ValueError('string runs past the record')
-    return bytes(buf[off : off + n]).decode(), off + n
-
-
-def _bytes(buf, off: int) -> tuple[bytes, int]:
-    (n,) = _U32.unpack_from(buf, off)
-    off += 4
-    if off + n > len(buf):
-        raise ValueError('bytes run past the record')
-    return bytes(buf[off : off + n]), off + n
-
-
-def _string_map(buf, off: int) -> tuple[dict, int]:
-    (n,) = _U32.unpack_from(buf, off)
-    off += 4
-    end = off + n
-    out = {}
-    while off < end:
-        k, off = _string(buf, off)
-        v, off = _string(buf, off)
-        out[k] = v
-    return out, end
+    @property
+    def out_of_order(self) -> int:
+        """Messages whose log time is earlier than that of a message before them in the file
+        (what mcap tools warn about; rosbag2 writes none)."""
+        n, newest = 0, -1
+        for m in self.messages:
+            if m[1] < newest:
+                n += 1
+            else:
+                newest = m[1]
+        return n
 
 
 def _zstd():
@@ -117,7 +107,8 @@ def _zstd():
 
 
 def _decompress_partial(data: bytes, compression: str) -> bytes:
-    """As much of a truncated compressed stream as decodes (zstd: whole blocks of <= 128 KiB)."""
+    """As much of a truncated compressed stream as decodes (zstd: whole blocks of <= 128 KiB;
+    lz4 frames: whole blocks). The mcap library decompresses whole chunks only."""
     if compression == '':
         return data
     try:
@@ -132,88 +123,57 @@ def _decompress_partial(data: bytes, compression: str) -> bytes:
     return b''
 
 
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == '':
-        return data
-    if compression == 'zstd':
-        return _zstd().decompress(data)
-    if compression == 'lz4':
-        import lz4.frame
-
-        return lz4.frame.decompress(data)
-    raise ValueError(f'unsupported chunk compression {compression!r}')
-
-
 class _Scanner:
     def __init__(self, path: Path):
         self.res = ScanResult(path=path, size=path.stat().st_size)
 
-    def record(self, op: int, body, top: bool) -> None:
+    def record(self, rec, offset: int) -> None:
         r = self.res
-        if op == 0x03:
-            (sid,) = struct.unpack_from('<H', body, 0)
-            name, o = _string(body, 2)
-            enc, o = _string(body, o)
-            data, o = _bytes(body, o)
-            r.schemas[sid] = ScannedSchema(sid, name, enc, data)
-        elif op == 0x04:
-            cid, sid = struct.unpack_from('<HH', body, 0)
-            topic, o = _string(body, 4)
-            enc, o = _string(body, o)
-            meta, o = _string_map(body, o)
-            r.channels[cid] = ScannedChannel(cid, sid, topic, enc, meta)
-        elif op == 0x05:
-            cid, _, log, pub = _MSG_HEAD.unpack_from(body, 0)
-            r.messages.append((cid, log, pub, bytes(body[_MSG_HEAD.size :])))
-        elif op == 0x0C and top:
-            name, o = _string(body, 0)
-            meta, _ = _string_map(body, o)
-            if name == 'rosbag2':
-                r.rosbag2_metadata = meta.get('serialized_metadata')
+        if isinstance(rec, Message):
+            r.messages.append((rec.channel_id, rec.log_time, rec.publish_time, bytes(rec.data)))
+        elif isinstance(rec, Chunk):
+            self.chunk(rec, offset)
+        elif isinstance(rec, Schema):
+            r.schemas[rec.id] = ScannedSchema(rec.id, rec.name, rec.encoding, bytes(rec.data))
+        elif isinstance(rec, Channel):
+            r.channels[rec.id] = ScannedChannel(
+                rec.id, rec.schema_id, rec.topic, rec.message_encoding, dict(rec.metadata)
+            )
+        elif isinstance(rec, Metadata):
+            if rec.name == 'rosbag2':
+                r.rosbag2_metadata = rec.metadata.get('serialized_metadata')
+        elif isinstance(rec, Footer):
+            r.finalized = True
 
-    def records_in(self, buf, top: bool, tolerant: bool) -> int:
-        """Parse records of an in-memory buffer (chunk contents); returns how many complete."""
-        off, n = 0, 0
-        while off + 9 <= len(buf):
-            op = buf[off]
-            (length,) = _U64.unpack_from(buf, off + 1)
-            if op not in _KNOWN_OPS or off + 9 + length > len(buf):
-                if not tolerant:
-                    raise ValueError(f'bad record in chunk at {off}')
-                break
-            self.record(op, memoryview(buf)[off + 9 : off + 9 + length], top)
-            off += 9 + length
-            n += 1
-        return n
-
-    def chunk(self, body, complete: bool) -> None:
+    def chunk(self, chunk: Chunk, offset: int) -> None:
         r = self.res
-        start, end, usize, crc = _CHUNK_HEAD.unpack_from(body, 0)
-        comp, o = _string(body, _CHUNK_HEAD.size)
-        (csize,) = _U64.unpack_from(body, o)
-        o += 8
-        payload = bytes(body[o : o + csize])
-        r.compressions.add(comp)
-        before = len(r.messages)
-        if complete:
-            try:
-                raw = _decompress(payload, comp, usize)
-                if len(raw) != usize:
-                    raise ValueError(
-                        f'chunk decompressed to {len(raw)} bytes, header says {usize}'
-                    )
-                if crc and zlib.crc32(raw) != crc:
-                    raise ValueError('chunk CRC mismatch')
-                self.records_in(raw, False, tolerant=False)
-                r.chunks += 1
-            except Exception as exc:  # noqa: BLE001 - any damage: report, keep going
-                del r.messages[before:]
-                r.bad_chunks += 1
-                r.problems.append(f'chunk at byte {self.offset}: {exc}; its messages are skipped')
-        else:
-            raw = _decompress_partial(payload, comp)
-            self.records_in(raw, False, tolerant=True)
-            r.salvaged = len(r.messages) - before
+        r.compressions.add(chunk.compression)
+        try:
+            inner = breakup_chunk(chunk, validate_crc=True)
+        except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression: skip it
+            r.bad_chunks += 1
+            r.problems.append(f'chunk at byte {offset}: {exc}; its messages are skipped')
+            return
+        for rec in inner:
+            self.record(rec, offset)
+        r.chunks += 1
+
+    def salvage(self, body: bytes) -> int:
+        """Messages of a chunk record cut by the end of the file (hand code: the library reads
+        only whole chunks). ``body`` is what the file holds after the record's opcode+length."""
+        try:
+            chunk = Chunk.read(ReadDataStream(BytesIO(body)))  # its data is cut short
+        except Exception:  # noqa: BLE001 - not even the chunk header: nothing to salvage
+            return 0
+        self.res.compressions.add(chunk.compression)
+        raw = _decompress_partial(chunk.data, chunk.compression)
+        before = len(self.res.messages)
+        try:  # the records that are whole, up to the cut
+            for rec in StreamReader(BytesIO(raw), skip_magic=True).records:
+                self.record(rec, 0)
+        except Exception:  # noqa: BLE001 - the cut: stop there
+            pass
+        return len(self.res.messages) - before
 
     def run(self) -> ScanResult:
         r = self.res
@@ -221,64 +181,60 @@ class _Scanner:
             raise RepairError(
                 f'{r.path} is {r.size} bytes long: not even an MCAP magic; nothing to recover'
             )
-        with open(r.path, 'rb') as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
-            return self._run(data)
-
-    def _run(self, data) -> ScanResult:
-        r = self.res
-        if data[:8] != MAGIC:
-            raise RepairError(f'{r.path} is not an MCAP file (bad magic {data[:8]!r})')
-        off = 8
-        r.good_bytes = off
-        size = len(data)
-        while off < size:
-            self.offset = off
-            if off + 9 > size:
-                r.torn_record = f'record header cut at byte {off}'
-                break
-            op = data[off]
-            (length,) = _U64.unpack_from(data, off + 1)
-            if op not in _KNOWN_OPS:
-                if data[off : off + 8] == MAGIC and off + 8 == size:
-                    break  # trailing magic after the footer
-                r.torn_record = f'unknown opcode 0x{op:02x} at byte {off} (garbage from here on)'
-                break
-            end = off + 9 + length
-            body = memoryview(data)[off + 9 : min(end, size)]
-            if end > size:
-                if op == 0x06 and len(body) >= _CHUNK_HEAD.size + 4:
-                    try:
-                        self.chunk(body, complete=False)
-                    except Exception:  # noqa: BLE001
-                        pass
-                    r.torn_record = (
-                        f'chunk at byte {off} cut after {size - off} of {9 + length} bytes; '
-                        f'{r.salvaged} messages salvaged from it'
-                    )
-                else:
-                    r.torn_record = (
-                        f'record 0x{op:02x} at byte {off} cut after {size - off} '
-                        f'of {9 + length} bytes'
-                    )
-                break
-            try:
-                if op == 0x06:
-                    self.chunk(body, complete=True)
-                elif op == 0x0F:
-                    pass
-                elif op == 0x02:
-                    r.finalized = True
-                else:
-                    self.record(op, body, True)
-            except (ValueError, struct.error) as exc:
-                r.problems.append(f'record 0x{op:02x} at byte {off}: {exc}')
-            off = end
-            r.good_bytes = off
-            if op == 0x02:
-                if data[off : off + 8] == MAGIC:
-                    r.good_bytes = off + 8
-                break
+        with open(r.path, 'rb') as f:
+            magic = f.read(8)
+            if magic != MAGIC:
+                raise RepairError(f'{r.path} is not an MCAP file (bad magic {magic!r})')
+            self._run(f)
         return r
+
+    def _run(self, f) -> None:
+        r = self.res
+        pos = r.good_bytes = 8
+        while pos < r.size:
+            f.seek(pos)
+            reader = StreamReader(f, skip_magic=True, emit_chunks=True, record_size_limit=r.size)
+            try:
+                for rec in reader.records:
+                    start, pos = pos, f.tell()
+                    self.record(rec, start)
+                    r.good_bytes = pos
+            except Exception as exc:  # noqa: BLE001 - a torn or unreadable record at pos
+                if r.finalized:
+                    break  # the footer is read: only its closing magic is damaged
+                f.seek(pos)
+                head = f.read(9)
+                if not head:
+                    break  # the file ends on a record boundary (a killed recorder)
+                if len(head) < 9:
+                    r.torn_record = f'record header cut at byte {pos}'
+                    break
+                op, (length,) = head[0], _U64.unpack_from(head, 1)
+                if op not in _KNOWN_OPS:
+                    r.torn_record = (
+                        f'unknown opcode 0x{op:02x} at byte {pos} (garbage from here on)'
+                    )
+                    break
+                end = pos + 9 + length
+                if end > r.size:
+                    if op == 0x06:
+                        r.salvaged = self.salvage(f.read(r.size - pos - 9))
+                        r.torn_record = (
+                            f'chunk at byte {pos} cut after {r.size - pos} of {9 + length} '
+                            f'bytes; {r.salvaged} messages salvaged from it'
+                        )
+                    else:
+                        r.torn_record = (
+                            f'record 0x{op:02x} at byte {pos} cut after {r.size - pos} '
+                            f'of {9 + length} bytes'
+                        )
+                    break
+                # complete but unreadable: say so, read on after it
+                r.problems.append(f'record 0x{op:02x} at byte {pos}: {exc}')
+                pos = r.good_bytes = end
+            else:  # the footer and its closing magic
+                r.good_bytes = f.tell()
+                break
 
 
 def scan(path) -> ScanResult:
@@ -305,21 +261,26 @@ class RepairReport:
     problems: tuple
     backup: Path | None
     changed: bool
+    out_of_order: int = 0  # messages the file held out of log-time order (rewritten in order)
 
     def text(self) -> str:
         lines = [f'bag      : {self.bag}', f'file     : {self.mcap.name}']
         if not self.changed:
             lines.append('state    : finalized and metadata.yaml present - nothing to repair')
         else:
-            lines.append(
-                'state    : '
-                + (
-                    'finalized, metadata.yaml rebuilt'
-                    if self.was_finalized
-                    else 'unfinalized (no summary/footer): index and metadata rebuilt'
-                )
-            )
+            if not self.was_finalized:
+                state = 'unfinalized (no summary/footer): index and metadata rebuilt'
+            elif self.had_metadata:
+                state = 'finalized, rewritten'
+            else:
+                state = 'finalized, metadata.yaml rebuilt'
+            lines.append(f'state    : {state}')
         lines.append(f'messages : {self.messages} recovered')
+        if self.out_of_order:
+            lines.append(
+                f'order    : {self.out_of_order} messages were out of log-time order'
+                + ('; written in order' if self.changed else '')
+            )
         for topic, n in sorted(self.per_topic.items()):
             lines.append(f'  {n:8d}  {topic}')
         if self.start_ns is not None:
@@ -361,6 +322,7 @@ class RepairReport:
             'bad_chunks': self.bad_chunks,
             'problems': list(self.problems),
             'backup': str(self.backup) if self.backup else None,
+            'out_of_order': self.out_of_order,
         }
 
 
@@ -387,8 +349,11 @@ def repair(
 ) -> RepairReport:
     """Make ``bag`` (a rosbag2 directory) readable again; see the module docstring.
 
-    A finalized file with a metadata.yaml is left alone unless ``force``. ``keep_original``
-    keeps the damaged file as ``<name>.mcap.orig``.
+    A finalized file with a metadata.yaml whose messages are in log-time order is left alone
+    unless ``force``. The rewritten file holds the messages sorted by log time (stable), the
+    original metadata's ``custom_data`` (from metadata.yaml, else from the file's embedded
+    rosbag2 record) plus ``vtol_tracking.repaired_from``. ``keep_original`` keeps the damaged
+    file as ``<name>.mcap.orig``.
     """
     bag = Path(bag)
     src = _find_mcap(bag)
@@ -415,8 +380,9 @@ def repair(
         salvaged=res.salvaged,
         bad_chunks=res.bad_chunks,
         problems=tuple(res.problems),
+        out_of_order=res.out_of_order,
     )
-    if res.finalized and had_meta and not force and not res.problems:
+    if res.finalized and had_meta and not force and not res.problems and not res.out_of_order:
         return RepairReport(**common, backup=None, changed=False)
 
     orphans = {cid for cid, *_ in res.messages if cid not in res.channels}
@@ -431,14 +397,14 @@ def repair(
         shutil.rmtree(tmp)
     opts = options or _options_like(res)
     ts = jazzy_typestore()
-    with BagWriter(
-        tmp,
-        opts,
+    custom = _custom_data(meta_path if had_meta else None, res.rosbag2_metadata)
+    custom.update(
         {
             'vtol_tracking.repaired_from': src.name,
             'vtol_tracking.repair_lost_bytes': str(res.lost_bytes),
-        },
-    ) as w:
+        }
+    )
+    with BagWriter(tmp, opts, custom) as w:
         conns = {}
         for cid, ch in sorted(res.channels.items()):
             sc = res.schemas.get(ch.schema_id)
@@ -469,7 +435,7 @@ def repair(
             except Exception:  # noqa: BLE001 - unreadable QoS: keep the data
                 qos = []
             conns[cid] = w.add_topic(ch.topic, msgtype, qos, msgdef=msgdef, rihs01=digest)
-        for cid, log, _pub, data in res.messages:
+        for cid, log, _pub, data in sorted(res.messages, key=lambda m: m[1]):
             c = conns.get(cid)
             if c is not None:
                 w.write(c, log, data)
@@ -487,6 +453,22 @@ def repair(
     common['problems'] = tuple(problems)
     common['mcap'] = final
     return RepairReport(**common, backup=backup, changed=True)
+
+
+def _custom_data(meta_path: Path | None, embedded: str | None) -> dict:
+    """custom_data of the original bag: its metadata.yaml, else the MCAP's rosbag2 record."""
+    for text in (meta_path.read_text() if meta_path else None, embedded):
+        if not text:
+            continue
+        try:
+            doc = yaml.safe_load(text) or {}
+        except yaml.YAMLError:
+            continue
+        info = doc.get('rosbag2_bagfile_information', doc)
+        custom = info.get('custom_data') if isinstance(info, dict) else None
+        if isinstance(custom, dict):
+            return {str(k): str(v) for k, v in custom.items()}
+    return {}
 
 
 def _options_like(res: ScanResult) -> WriterOptions:

@@ -14,6 +14,14 @@ rosbag2 (Jazzy) write:
 * Chunk CRCs, the data-section CRC and the summary CRC are computed (rosbags writes 0, which
   the MCAP spec reads as "not computed"), so readers with CRC validation check the bytes and
   ``bag repair`` can tell a torn chunk from a good one.
+* Messages are written in non-decreasing log time, as rosbag2 writes them. Receive times
+  arrive in order; header stamps (``timestamp_source: header``) do not: topics interleave
+  (the reference is published ahead, a resent sample comes late). A chunk is sorted by log time
+  when it closes, and once a late message has been seen, the newest messages (those within
+  ``WriterOptions.reorder_window`` of log time of the newest) stay in the pending chunk so that
+  stragglers still fit in before them. The default window, 2 s, is the history the publishers
+  keep at 500 Hz: a sample later than that is lost anyway. A message later than the window is
+  written in its own chunk, sorted there, and counted (:attr:`BagWriter.late_messages`).
 * ``ros_distro`` is ``jazzy`` in metadata.yaml and in the MCAP metadata record (rosbags
   writes ``rosbags``).
 * Channels carry ``topic_type_hash`` beside ``offered_qos_profiles`` in their metadata, as
@@ -25,6 +33,7 @@ the recorder); message bytes are CDR exactly as received.
 
 from __future__ import annotations
 
+import bisect
 import os
 import re
 import struct
@@ -72,6 +81,8 @@ _DISTRO_LINE = re.compile(r'^(\s*ros_distro:) rosbags$', re.M)
 COMPRESSIONS = ('none', 'zstd')
 #: Chunk size of rosbag2's MCAP writer (mcap::McapWriterOptions default, 768 KiB).
 DEFAULT_CHUNK_SIZE = 768 * 1024
+#: Longest span of log time (s) held back in memory to write late messages in order.
+DEFAULT_REORDER_WINDOW = 2.0
 
 
 def _with_distro(metadata_yaml: str) -> str:
@@ -97,11 +108,14 @@ class WriterOptions:
     compression: 'zstd' (chunk compression; ros2 bag, Foxglove and PlotJuggler read it) or
     'none' (rosbag2's default). chunk_size: bytes of uncompressed messages per chunk.
     fsync: also fsync each chunk (power-loss safety; SIGKILL safety needs only the flush).
+    reorder_window: longest span of log time (s) the writer holds back to put late messages
+    in log-time order (see the module docstring); 0 = sort within each chunk only.
     """
 
     compression: str = 'zstd'
     chunk_size: int = DEFAULT_CHUNK_SIZE
     fsync: bool = False
+    reorder_window: float = DEFAULT_REORDER_WINDOW
 
     def __post_init__(self):
         if self.compression not in COMPRESSIONS:
@@ -110,6 +124,8 @@ class WriterOptions:
             )
         if not 1024 <= int(self.chunk_size) <= 1 << 30:
             raise ValueError(f'chunk_size must be 1 KiB .. 1 GiB, got {self.chunk_size}')
+        if not 0.0 <= self.reorder_window <= 3600.0:
+            raise ValueError(f'reorder_window must be 0 .. 3600 s, got {self.reorder_window}')
 
 
 # --- stamps in CDR bytes ------------------------------------------------------------------------
@@ -228,6 +244,14 @@ class DurableMcapStorage(McapWriter):
         head = self.path.read_bytes()  # magic + Header record written by rosbags
         self.bio = _CrcFile(self.bio, len(head), zlib.crc32(head))
         self.type_hashes: dict[int, str] = {}
+        # log-time order (see the module docstring)
+        self.reorder_ns = int(DEFAULT_REORDER_WINDOW * 1e9)
+        self.max_lag_ns = 0  # worst lateness seen (ns): the newest log time minus a late one
+        self.unordered = False  # the pending chunk holds a message older than an earlier one
+        self.fresh = 0  # messages added since the pending chunk was last cut
+        self.close_at = DEFAULT_CHUNK_SIZE  # pending bytes that close the chunk
+        self.written_end = -1  # newest log time in the chunks written so far
+        self.late_messages = 0  # written behind a newer message of an earlier chunk
 
     # Schema/Channel: straight into the data section, flushed, so a cut bag still declares them.
     def add_msgtype(self, connection) -> None:
@@ -263,6 +287,11 @@ class DurableMcapStorage(McapWriter):
             self.message_start_time = timestamp
         if timestamp > self.message_end_time:
             self.message_end_time = timestamp
+        elif timestamp < self.message_end_time:
+            # late (header stamps of interleaved topics): sorted in when the chunk closes
+            self.unordered = True
+            if self.message_end_time - timestamp > self.max_lag_ns:
+                self.max_lag_ns = self.message_end_time - timestamp
         self.channel_stats[connection.id] += 1
         if timestamp < chunk.message_start_time:
             chunk.message_start_time = timestamp
@@ -276,19 +305,78 @@ class DurableMcapStorage(McapWriter):
         # Message record: opcode, length, channel id, sequence, log time, publish time, data.
         bio.write(_MSG_HEAD.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
         bio.write(data)
-        if bio.tell() >= self.chunk_size:
-            self.close_chunk()
+        self.fresh += 1
+        if bio.tell() >= self.close_at:
+            self.close_chunk(final=False)
 
-    def close_chunk(self) -> None:
-        """Write the pending chunk (with CRC) and its message indexes, then flush to the OS."""
-        raw = self.chunk.bio.getbuffer()
-        if not len(raw):
+    def hold_ns(self) -> int:
+        """Log time (ns) held back at the newest end of a chunk cut before the end: none while
+        every message has come in order, the whole reorder window once one came late."""
+        return self.reorder_ns if self.max_lag_ns else 0
+
+    def close_chunk(self, final: bool = True) -> None:
+        """Write the pending chunk (with CRC) and its message indexes, then flush to the OS.
+
+        In log-time order: an unordered chunk is sorted first. Unless ``final`` (or nothing
+        arrived since the last cut), the messages within :meth:`hold_ns` of the newest one stay
+        pending, so that late ones still go in before them.
+        """
+        if not self.chunk.bio.tell():
             return
+        hold = 0 if final or not self.fresh else self.hold_ns()
+        if self.unordered or hold:
+            chunk, rest = self._split(hold)
+        else:
+            chunk, rest = self.chunk, None
+        if chunk is not None:
+            self._write_chunk(chunk)
+        self.chunk = rest or PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+        self.unordered = False  # what stays pending is sorted
+        self.fresh = 0
+        self.close_at = self.chunk.bio.tell() + self.chunk_size
+        if rest is not None:
+            self.chunk_opened = time.monotonic()
+
+    def _split(self, hold: int):
+        """The pending chunk sorted by log time (stable) and cut ``hold`` ns before its newest
+        message: (chunk to write or None, chunk that stays pending or None)."""
+        src = self.chunk.bio.getbuffer()
+        entries = sorted(
+            (ts, off, cid) for cid, msgs in self.chunk.msgs.items() for ts, off in msgs
+        )
+        cut = len(entries)
+        if hold:
+            limit = entries[-1][0] - hold
+            cut = bisect.bisect_right(entries, (limit, 1 << 64))
+            if cut == 0 and len(src) >= max(_MAX_HELD, 32 * self.chunk_size):
+                cut = len(entries)  # log time hardly advances: write rather than grow
+        parts = []
+        for lo, hi in ((0, cut), (cut, len(entries))):
+            if lo == hi:
+                parts.append(None)
+                continue
+            bio = BytesIO()
+            msgs: dict = defaultdict(list)
+            for ts, off, cid in entries[lo:hi]:
+                (n,) = _U64.unpack_from(src, off + 1)
+                msgs[cid].append((ts, bio.tell()))
+                bio.write(src[off : off + 9 + n])
+            parts.append(PendingChunk(entries[lo][0], entries[hi - 1][0], bio, msgs))
+        del src
+        return parts[0], parts[1]
+
+    def _write_chunk(self, chunk: PendingChunk) -> None:
+        if chunk.message_start_time < self.written_end:
+            self.late_messages += sum(
+                1 for msgs in chunk.msgs.values() for ts, _ in msgs if ts < self.written_end
+            )
+        self.written_end = max(self.written_end, chunk.message_end_time)
+        raw = chunk.bio.getbuffer()
         crc = zlib.crc32(raw)
         compressed = self.compressor(raw)
         rec = BytesIO()
-        write_uint64(rec, self.chunk.message_start_time)
-        write_uint64(rec, self.chunk.message_end_time)
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
         write_uint64(rec, len(raw))
         write_uint32(rec, crc)
         write_string(rec, self.compression)
@@ -300,7 +388,7 @@ class DurableMcapStorage(McapWriter):
         chunk_end = self.bio.tell()
 
         offsets: list[tuple[int, int]] = []
-        for cid, msgs in self.chunk.msgs.items():
+        for cid, msgs in chunk.msgs.items():
             offsets.append((cid, self.bio.tell()))
             rec = BytesIO()
             write_uint16(rec, cid)
@@ -310,8 +398,8 @@ class DurableMcapStorage(McapWriter):
             write_record(self.bio, 0x07, rec)
 
         rec = BytesIO()
-        write_uint64(rec, self.chunk.message_start_time)
-        write_uint64(rec, self.chunk.message_end_time)
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
         write_uint64(rec, chunk_start)
         write_uint64(rec, chunk_end - chunk_start)
         write_uint32(rec, len(offsets) * 10)
@@ -321,9 +409,8 @@ class DurableMcapStorage(McapWriter):
         write_uint64(rec, self.bio.tell() - chunk_end)
         write_string(rec, self.compression)
         write_uint64(rec, len(compressed))
-        write_uint64(rec, self.chunk.bio.tell())
+        write_uint64(rec, chunk.bio.tell())
         self.chunks.append(rec)
-        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
         self.chunks_written += 1
         self._flush()
 
@@ -345,6 +432,9 @@ class DurableMcapStorage(McapWriter):
 
 _MSG_HEAD = struct.Struct('<BQHIQQ')
 _U64X2 = struct.Struct('<QQ')
+_U64 = struct.Struct('<Q')
+#: Pending bytes beyond which a chunk is written even if all of it is within the hold window.
+_MAX_HELD = 32 << 20
 _FOOTER = struct.Struct('<BQQQI')  # opcode, length, summary_start, summary_offset_start, crc
 _DATA_END_LEN = 1 + 8 + 4
 
@@ -413,7 +503,10 @@ class BagWriter:
         self._w.open()
         self.storage: DurableMcapStorage = self._w.storage  # type: ignore[assignment]
         self.storage.chunk_size = int(self.options.chunk_size)
+        self.storage.close_at = self.storage.chunk_size
         self.storage.fsync = bool(self.options.fsync)
+        self.storage.reorder_ns = int(round(self.options.reorder_window * 1e9))
+        self._late = 0
         self.closed = False
 
     @property
@@ -456,12 +549,22 @@ class BagWriter:
         self._w.write(connection, timestamp_ns, data)
 
     def flush_if_older(self, seconds: float) -> bool:
-        """Close the pending chunk if its first message is older than ``seconds`` (wall clock)."""
+        """Close the pending chunk if its first message is older than ``seconds`` (wall clock).
+
+        The newest messages may stay pending to keep log-time order (see the module docstring);
+        they are written at the next call if nothing newer has come meanwhile.
+        """
         st = self.storage
         if st is not None and st.pending_bytes() and time.monotonic() - st.chunk_opened >= seconds:
-            st.close_chunk()
+            st.close_chunk(final=False)
             return True
         return False
+
+    @property
+    def late_messages(self) -> int:
+        """Messages written behind a newer one of an earlier chunk: they arrived later than the
+        reorder window allowed (0 when every message is in log-time order)."""
+        return self.storage.late_messages if self.storage is not None else self._late
 
     def counts(self) -> list[TopicCount]:
         return [TopicCount(c.topic, c.msgtype, self._w.counts[c.id]) for c in self._w.connections]
@@ -481,7 +584,9 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
+        st = self.storage
         self._w.close()
+        self._late = st.late_messages
         self.storage = None  # type: ignore[assignment]
         meta = self._w.metapath
         tmp = meta.with_suffix('.yaml.tmp')
