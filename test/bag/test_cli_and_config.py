@@ -1,4 +1,4 @@
-"""The CLI wiring (register) and the recorder's configuration.
+"""The CLI wiring (register), the recorder's configuration and its process line.
 
 The configuration is validated, and its errors say what to fix.
 """
@@ -14,7 +14,13 @@ from datetime import datetime, timezone
 import pytest
 
 from vtol_tracking.bag.cli import register
-from vtol_tracking.nodes.recorder import RecorderConfig, TopicRequest, command, parse_rates
+from vtol_tracking.bag.record import (
+    RecorderConfig,
+    TopicRequest,
+    command,
+    default_bag_dir,
+    parse_rates,
+)
 
 
 def test_register_adds_inspect_plot_and_bag_verbs():
@@ -23,6 +29,7 @@ def test_register_adds_inspect_plot_and_bag_verbs():
     register(sub)
     for argv in (
         ['inspect', 'B'],
+        ['inspect', 'A', 'B', '--json'],
         ['plot', 'B', '-o', 'D'],
         ['bag', 'repair', 'B'],
         ['bag', 'info', 'B'],
@@ -40,9 +47,8 @@ def test_main_cli_exposes_the_bag_commands():
         capture_output=True,
         text=True,
     )
-    if p.returncode != 0 and 'No module named' in p.stderr:
-        pytest.skip('vtol_tracking.cli is not runnable as a module')
-    assert p.returncode == 0 and 'repair' in p.stdout
+    assert p.returncode == 0, p.stderr
+    assert 'repair' in p.stdout and 'record' in p.stdout
 
 
 def test_recorder_config_rejects_bad_values_with_the_fix_in_the_message():
@@ -88,15 +94,51 @@ def test_default_output_is_bags_scenario_utc_time(tmp_path, monkeypatch):
     (tmp_path / 'bags' / 'paper-20260304T050607Z').mkdir(parents=True)
     assert str(cfg.output_dir(now)) == 'bags/paper-20260304T050607Z-1'
     assert re.fullmatch(r'bags/run-\d{8}T\d{6}Z', str(RecorderConfig().output_dir()))
+    assert str(RecorderConfig(output='x/y').output_dir(now)) == 'x/y'
+
+
+def test_the_default_bag_name_carries_the_namespace():
+    """One name for the recorder's default and `vtol-tracking sim --record`'s."""
+    now = datetime(2026, 3, 4, 5, 6, 7, tzinfo=timezone.utc)
+    assert str(default_bag_dir('paper', '/uav1', now)) == 'bags/paper_uav1-20260304T050607Z'
+    assert str(default_bag_dir('paper', '/fleet/a/', now)) == 'bags/paper_fleet_a-20260304T050607Z'
+    assert (
+        str(default_bag_dir('hover', '/', now, root='/tmp/b')) == '/tmp/b/hover-20260304T050607Z'
+    )
+    cfg = RecorderConfig(scenario='paper')
+    assert cfg.output_dir(now, namespace='/uav2') == default_bag_dir('paper', 'uav2', now)
 
 
 def test_command_builds_a_recorder_process_line():
     argv = command(
-        output='bags/x', scenario='paper', profile='compact', use_sim_time=True, namespace='/uav1'
+        output='bags/x',
+        scenario='paper',
+        profile='compact',
+        use_sim_time=True,
+        namespace='/uav1',
+        topics=['pose', 'imu'],
+        extra=['fsync:=true'],
     )
-    assert argv[:3] == [sys.executable, '-m', 'vtol_tracking.nodes.recorder']
-    assert argv[3:6] == ['--ros-args', '-r', '__ns:=/uav1']
-    assert 'output:=bags/x' in argv and 'profile:=compact' in argv and 'use_sim_time:=true' in argv
+    assert argv == [
+        sys.executable,
+        '-m',
+        'vtol_tracking.nodes.recorder',
+        '--ros-args',
+        '-r',
+        '__ns:=/uav1',
+        '-p',
+        'output:=bags/x',
+        '-p',
+        'scenario:=paper',
+        '-p',
+        'profile:=compact',
+        '-p',
+        'use_sim_time:=true',
+        '-p',
+        "topics:=['pose','imu']",
+        '-p',
+        'fsync:=true',
+    ]
 
 
 def test_recorder_process_exits_2_on_a_bad_parameter(ros_env, tmp_path):

@@ -336,7 +336,7 @@ def test_both_executors_record_everything(ros_env, in_process_ros, tmp_path, kin
 
 
 def test_contract_list_is_the_default_topic_list():
-    from vtol_tracking.nodes.recorder import RecorderConfig
+    from vtol_tracking.bag.record import RecorderConfig
 
     cfg = RecorderConfig()
     assert [t.name for t in cfg.topics] == [s.name for s in contract.CONTRACT]
@@ -461,3 +461,43 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
     with Reader(out) as r:
         stamps = [int.from_bytes(raw[8:12], 'little') for _c, _t, raw in r.messages()]
     assert stamps == [k * 1_000_000 for k in range(60)]
+
+
+def test_the_load_generator_alone_waits_until_the_recorder_has_matched_it(
+    ros_env, in_process_ros, tmp_path
+):
+    """Without --go-file the load generator itself reads recorder/status and publishes only
+    once every one of its publishers is matched there: nothing is lost to discovery."""
+    from .helpers import start_loadgen
+
+    watcher = StatusWatcher()
+    rec = gen = None
+    try:
+        rec = start_recorder(ros_env, tmp_path, tmp_path / 'bag')
+        gen = start_loadgen(
+            ros_env,
+            tmp_path,
+            *['--rate', '100', '--count', '30', '--content', 'template', '--topics', 'pose,imu'],
+        )
+        assert gen.wait(TIMEOUT) == 0, gen.text()[-3000:]
+        res = loadgen_result(gen)
+        assert res['published'] == {'pose': 30, 'imu': 30}
+        assert watcher.spin_until(
+            lambda: (
+                watcher.counts().get('/pose', 0) >= 30 and watcher.counts().get('/imu', 0) >= 30
+            ),
+            TIMEOUT,
+            [rec],
+        ), f'{watcher.counts()}\n{rec.text()[-3000:]}'
+        assert stop(rec) == 0
+    finally:
+        watcher.close()
+        for p in (gen, rec):
+            if p is not None:
+                p.kill()
+    meta = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    counts = {
+        t['topic_metadata']['name']: t['message_count']
+        for t in meta['rosbag2_bagfile_information']['topics_with_message_count']
+    }
+    assert counts == {'/pose': 30, '/imu': 30}

@@ -1,81 +1,51 @@
-"""The topics a vtol_tracking run publishes (the recorder's default list) and how to subscribe.
+"""What a run records: the recorded topics of :data:`vtol_tracking.ros.topics.TOPICS` and the
+rate-limit profiles.
 
 Names are relative, so a recorder started in a namespace (``__ns:=/uav1``) records that
 vehicle. Frames on every topic are REP-103: world ENU-like (z up), body FLU.
 
-``qos`` is how the recorder subscribes before any publisher has been discovered (afterwards it
-adapts to what the publishers offer, see :func:`vtol_tracking.nodes.recorder`):
+``Topic.record`` says how the recorder subscribes before any publisher has been discovered
+(afterwards it adapts to what the publishers offer, see :mod:`vtol_tracking.nodes.recorder`):
 
 * ``sensor``: not at all - pose, imu and /clock may come best effort or reliable, so they are
   subscribed at their first publisher, with what it offers.
 * ``reliable``: reliable, volatile - matches reliable publishers of any durability.
 * ``latched``: reliable, transient local - gets the last sample a transient-local publisher
   holds (reference/path is published once).
+
+No rclpy, no rosbags: the launcher and the tests read this before (or without) ROS.
 """
 
 from __future__ import annotations
 
 import fnmatch
 import math
-from dataclasses import dataclass
 
-QOS_KINDS = ('sensor', 'reliable', 'latched')
+from ..ros import topics
+from ..ros.topics import RECORD_KINDS, Topic
 
+#: How the recorder subscribes to a topic before discovery (``Topic.record``).
+QOS_KINDS = RECORD_KINDS
 
-@dataclass(frozen=True)
-class TopicSpec:
-    """One recorded topic: ROS name (relative or absolute), message type, fallback QoS kind."""
-
-    name: str
-    msgtype: str
-    qos: str = 'reliable'
-
-    def __post_init__(self):
-        if not self.name or self.name.endswith('/') or ' ' in self.name:
-            raise ValueError(f'topic name {self.name!r} is not a valid ROS topic name')
-        if self.msgtype.count('/') != 2:
-            raise ValueError(
-                f'message type {self.msgtype!r} of topic {self.name!r} must look like '
-                "'pkg/msg/Type'"
-            )
-        if self.qos not in QOS_KINDS:
-            raise ValueError(
-                f'qos of topic {self.name!r} must be one of {QOS_KINDS}, got {self.qos!r}'
-            )
+#: The contract of a run: the topics recorded by default, in recording order.
+CONTRACT: tuple[Topic, ...] = tuple(t for t in topics.TOPICS if t.record is not None)
 
 
-#: The contract of a run (nodes of vtol_tracking and the simulator), in recording order.
-CONTRACT: tuple[TopicSpec, ...] = (
-    TopicSpec('pose', 'geometry_msgs/msg/PoseStamped', 'sensor'),
-    TopicSpec('imu', 'sensor_msgs/msg/Imu', 'sensor'),
-    TopicSpec('reference/pose', 'geometry_msgs/msg/PoseStamped'),
-    TopicSpec('reference/twist', 'geometry_msgs/msg/TwistStamped'),
-    TopicSpec('reference/accel', 'geometry_msgs/msg/AccelStamped'),
-    TopicSpec('reference/jerk', 'geometry_msgs/msg/Vector3Stamped'),
-    TopicSpec('reference/snap', 'geometry_msgs/msg/Vector3Stamped'),
-    TopicSpec('reference/path', 'nav_msgs/msg/Path', 'latched'),
-    TopicSpec('cmd/wrench', 'geometry_msgs/msg/WrenchStamped'),
-    TopicSpec('controller/velocity_estimate', 'geometry_msgs/msg/TwistStamped'),
-    TopicSpec('controller/attitude_setpoint', 'geometry_msgs/msg/QuaternionStamped'),
-    TopicSpec('controller/angular_velocity_setpoint', 'geometry_msgs/msg/Vector3Stamped'),
-    TopicSpec('controller/position_error', 'geometry_msgs/msg/Vector3Stamped'),
-    TopicSpec('controller/status', 'diagnostic_msgs/msg/DiagnosticArray'),
-    TopicSpec('simulator/status', 'diagnostic_msgs/msg/DiagnosticArray'),
-    TopicSpec('ground_truth/odom', 'nav_msgs/msg/Odometry'),
-    TopicSpec('/clock', 'rosgraph_msgs/msg/Clock', 'sensor'),
-)
-
-CONTRACT_BY_NAME = {s.name: s for s in CONTRACT}
+def lookup(name: str) -> Topic | None:
+    """The table's entry for ``name`` (relative as in the table, or ending in /<name>)."""
+    return topics.lookup(name)
 
 
 def is_stream(name: str) -> bool:
-    """A topic with one message per step or decimated step of a run (not a status, not the
-    latched reference/path): a whole run has its last sample at the run's end."""
-    return not any(name == n or name.endswith('/' + n) for n in ('status', 'reference/path'))
+    """A topic with one message per step or decimated step of a run (``Topic.stream``: not a
+    status, not the latched reference/path): a whole run has its last sample at its end.
+    Topics the table does not know are not streams (nothing is known of their rate)."""
+    t = topics.lookup(name)
+    return bool(t is not None and t.stream)
 
 
 #: Rate limits (Hz, by topic glob) of the ``compact`` profile: a 40 s paper run at 500 Hz fits
-#: in a few MB (measured in test/bag/test_size.py) and still shows the fast attitude transient.
+#: in a few MB (test/bag/test_report.py checks it) and still shows the fast attitude transient.
 RATE_PROFILES: dict[str, dict[str, float]] = {
     'full': {},
     'compact': {
@@ -88,16 +58,6 @@ RATE_PROFILES: dict[str, dict[str, float]] = {
         '/clock': 10.0,
     },
 }
-
-
-def lookup(name: str) -> TopicSpec | None:
-    """The contract entry for ``name`` (relative as in the contract, or ending in /<name>)."""
-    if name in CONTRACT_BY_NAME:
-        return CONTRACT_BY_NAME[name]
-    for spec in CONTRACT:
-        if not spec.name.startswith('/') and name.endswith('/' + spec.name):
-            return spec
-    return None
 
 
 def parse_rates(entries, profile: str = 'full') -> tuple[tuple[str, float], ...]:

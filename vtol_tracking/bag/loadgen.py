@@ -1,4 +1,4 @@
-"""Publish every contract topic with known content: the load of recorder tests and benchmarks.
+"""Publish every recorded topic with known content: the load of recorder tests and benchmarks.
 
     python -m vtol_tracking.bag.loadgen --rate 500 --duration 10 [--content template] [--json]
 
@@ -9,10 +9,13 @@ know what was published); ``--content template`` publishes pre-serialized bytes 
 patched in (cheap enough for 8.5 k msg/s from one Python process). ``--rate 0`` publishes as
 fast as possible (round robin over the topics) for the saturation benchmark.
 
-QoS is the one the real nodes publish with (vtol_tracking.ros.qos): pose/imu reliable (or best
-effort with ``--best-effort-sensors``), reference/* transient local, path latched. Publishing
-starts once every publisher sees a subscriber (the recorder) and, with ``--go-file``, once the
-caller has confirmed that the subscriber sees the publishers too (``recorder/status``).
+Topics, types and QoS are the topic table's (:mod:`vtol_tracking.ros.topics`): what the real
+nodes publish with, pose/imu reliable (or best effort with ``--best-effort-sensors``),
+reference/* transient local, path latched. Publishing starts once every publisher sees a
+subscriber (the recorder) and the subscriber sees the publishers too: DDS discovery is not
+symmetric. With ``--go-file`` the caller confirms the second half (it watches
+``recorder/status`` itself) by creating the file; without it the load generator reads
+``recorder/status`` and waits until it reports every topic's publisher matched.
 At the end one JSON line gives the count published per topic.
 """
 
@@ -25,10 +28,12 @@ import struct
 import sys
 import time
 
+from ..ros import topics as table
 from .contract import CONTRACT
 
-#: Topics with a header stamp (or /clock's time) right after the CDR encapsulation header.
-TOPICS = tuple(s.name for s in CONTRACT)
+#: The recorded topics (each has a header stamp, or /clock's time, right after the CDR
+#: encapsulation header).
+TOPICS = tuple(t.name for t in CONTRACT)
 _STAMP = struct.Struct('<iI')
 
 
@@ -49,7 +54,7 @@ def _v3(v, a: float) -> None:
 
 def make_message(topic: str, k: int, stamp_ns: int):
     """Message k of ``topic`` (an rclpy message; fields are deterministic in (topic, k))."""
-    spec = next(s for s in CONTRACT if s.name == topic)
+    spec = table.BY_NAME[topic]
     msg = _cls(spec.msgtype)()
     a = float(k) + 0.001 * (TOPICS.index(topic) + 1)
     if spec.msgtype == 'rosgraph_msgs/msg/Clock':
@@ -114,21 +119,36 @@ def make_message(topic: str, k: int, stamp_ns: int):
 
 
 def _qos_for(topic: str, best_effort_sensors: bool):
-    from ..ros import qos as q
+    """The publisher QoS of the topic table; pose/imu best effort (depth 5) when asked."""
+    spec = table.BY_NAME[topic]
+    if best_effort_sensors and spec.record == 'sensor' and spec is not table.CLOCK:
+        return table.SENSOR_IN.profile()
+    return spec.qos.profile()
 
-    if topic in ('pose', 'imu'):
-        if best_effort_sensors:
-            from rclpy.qos import qos_profile_sensor_data
 
-            return qos_profile_sensor_data
-        return q.SENSOR_OUT
-    if topic == 'reference/path':
-        return q.LATCHED
-    if topic.startswith('reference/'):
-        return q.REFERENCE
-    if topic == '/clock':
-        return q.CLOCK
-    return q.RELIABLE
+def _recorder_matched(node, names, deadline: float) -> bool:
+    """Wait until ``recorder/status`` reports a matched publisher for every full name."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    last: dict = {}
+
+    def on_status(msg) -> None:
+        if msg.status:
+            last.update({kv.key: kv.value for kv in msg.status[0].values})
+
+    import rclpy
+
+    sub = node.create_subscription(
+        DiagnosticArray, table.RECORDER_STATUS.name, on_status, table.STATUS.profile()
+    )
+    try:
+        while time.monotonic() < deadline:
+            if all(int(last.get(f'publishers:{n}', '0') or 0) >= 1 for n in names):
+                return True
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return False
+    finally:
+        node.destroy_subscription(sub)
 
 
 def main(argv=None) -> int:
@@ -181,9 +201,10 @@ def main(argv=None) -> int:
         ap.error(f'unknown topics {unknown}; known: {", ".join(TOPICS)}')
     rclpy.init(args=['loadgen'], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('loadgen', namespace=a.namespace or None)
-    specs = {s.name: s for s in CONTRACT}
     pubs = {
-        t: node.create_publisher(_cls(specs[t].msgtype), t, _qos_for(t, a.best_effort_sensors))
+        t: node.create_publisher(
+            _cls(table.BY_NAME[t].msgtype), t, _qos_for(t, a.best_effort_sensors)
+        )
         for t in topics
     }
     deadline = time.monotonic() + a.wait
@@ -207,7 +228,15 @@ def main(argv=None) -> int:
                 return 2
             time.sleep(0.01)
     else:
-        time.sleep(0.5)  # discovery is not symmetric: give the subscriber time to match us too
+        full = [node.resolve_topic_name(t) for t in topics]
+        if not _recorder_matched(node, full, deadline):
+            print(
+                json.dumps(
+                    {'error': f'recorder/status never showed {full} matched in {a.wait} s'}
+                ),
+                flush=True,
+            )
+            return 2
 
     period = 0 if a.rate <= 0 else int(round(1e9 / a.rate))
     tmpl = {t: bytearray(serialize_message(make_message(t, 0, a.start_ns))) for t in topics}

@@ -38,6 +38,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import BagReadError
+from ..ros import topics
 from .write import header_stamp_ns, jazzy_typestore, starts_with_stamp
 
 
@@ -120,24 +121,24 @@ class TopicNames:
     """Where each signal lives in a bag. Relative names match ``/<name>`` or ``<ns>/<name>``.
 
     ``namespace`` picks one vehicle of a multi-vehicle bag; absolute names are used as given.
-    Defaults are the vtol_tracking contract (vtol_tracking.bag.contract).
+    Defaults are the names of the topic table (:mod:`vtol_tracking.ros.topics`).
     """
 
-    pose: str = 'pose'
-    imu: str = 'imu'
-    reference_pose: str = 'reference/pose'
-    reference_twist: str = 'reference/twist'
-    reference_accel: str = 'reference/accel'
-    reference_path: str = 'reference/path'
-    wrench: str = 'cmd/wrench'
-    velocity_estimate: str = 'controller/velocity_estimate'
-    attitude_setpoint: str = 'controller/attitude_setpoint'
-    angular_velocity_setpoint: str = 'controller/angular_velocity_setpoint'
-    position_error: str = 'controller/position_error'
-    status: str = 'controller/status'
-    simulator_status: str = 'simulator/status'
-    odom: str = 'ground_truth/odom'
-    clock: str = '/clock'
+    pose: str = topics.POSE.name
+    imu: str = topics.IMU.name
+    reference_pose: str = topics.REFERENCE_POSE.name
+    reference_twist: str = topics.REFERENCE_TWIST.name
+    reference_accel: str = topics.REFERENCE_ACCEL.name
+    reference_path: str = topics.REFERENCE_PATH.name
+    wrench: str = topics.CMD_WRENCH.name
+    velocity_estimate: str = topics.VELOCITY_ESTIMATE.name
+    attitude_setpoint: str = topics.ATTITUDE_SETPOINT.name
+    angular_velocity_setpoint: str = topics.ANGULAR_VELOCITY_SETPOINT.name
+    position_error: str = topics.POSITION_ERROR.name
+    status: str = topics.CONTROLLER_STATUS.name
+    simulator_status: str = topics.SIMULATOR_STATUS.name
+    odom: str = topics.GROUND_TRUTH_ODOM.name
+    clock: str = topics.CLOCK.name
     namespace: str = ''
 
     def __post_init__(self):

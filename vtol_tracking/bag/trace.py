@@ -3,13 +3,15 @@
     from vtol_tracking.bag.trace import write_trace_bag
     write_trace_bag(trace, 'bags/offline-paper', profile='compact')
 
-Every contract topic (vtol_tracking.bag.contract) gets one message per control step, stamped
+Every recorded topic (vtol_tracking.bag.contract) gets one message per control step, stamped
 with the sim time of the step (``/clock`` too); log times are the stamps, plus
 ``command_latency_s`` for the controller's outputs (they answer the pose). The trace must be
 in REP-103 frames (``trace.frame == 'ros'``, what ``core.simulate`` returns). Signals the trace
 does not hold are derived: reference accel/jerk/snap by finite differences of v_d, imu
-linear acceleration as the specific force R(q)^T (dv/dt + g e_z) in the body frame,
-ground_truth/odom's twist in the body (child) frame as nav_msgs specifies.
+linear acceleration as the specific force R(q)^T (dv/dt + g e_z) in the body frame (g: the
+``gravity`` argument, the simulated plant's; :data:`DEFAULT_GRAVITY` by default),
+ground_truth/odom's twist in the body (child) frame as nav_msgs specifies. QoS in the bag is
+what the topic table (vtol_tracking.ros.topics) says the publishers offer.
 
 Used by the tests (a bag whose metrics are known from the trace) and to compare recorded
 runs with offline ones by the same tools (``vtol-tracking inspect``, ``plot``).
@@ -22,10 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from ..core import rotation
+from ..core.plant import PlantParams
 from . import contract
 from .write import BagWriter, WriterOptions, jazzy_typestore, make_qos
 
-GRAVITY = 9.8
+#: g (m/s^2) of the specific force when the caller does not give the trace's: the simulated
+#: plant's default (``plant.gravity``).
+DEFAULT_GRAVITY = PlantParams().gravity
 
 
 def _ns(t) -> np.ndarray:
@@ -49,8 +54,12 @@ def trace_messages(
     body_frame: str = 'base_link',
     command_latency_s: float = 2e-4,
     status_period_s: float = 0.5,
+    gravity: float = DEFAULT_GRAVITY,
 ):
-    """Yield (topic, log time ns, stamp ns, rosbags message) for each contract topic of a trace."""
+    """Yield (topic, log time ns, stamp ns, rosbags message) for each recorded topic of a trace.
+
+    gravity: g of the plant that made the trace (m/s^2), for the imu's specific force.
+    """
     if getattr(trace, 'frame', 'ros') != 'ros':
         raise ValueError(
             f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')"
@@ -91,7 +100,7 @@ def trace_messages(
     s_d = np.gradient(j_d, t, axis=0)
     q = np.asarray(trace.q, dtype=float)
     v = np.asarray(trace.v, dtype=float)
-    acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, GRAVITY])
+    acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, float(gravity)])
     f_body = rotation.to_body(q, acc)  # specific force in the body frame
     v_body = rotation.to_body(q, v)  # nav_msgs/Odometry twist: child frame
     zero9 = np.zeros(9)
@@ -200,9 +209,11 @@ def write_trace_bag(
     rates: dict | None = None,
     options: WriterOptions | None = None,
     namespace: str = '',
+    gravity: float = DEFAULT_GRAVITY,
 ) -> Path:
     """Write ``trace`` as a bag (see the module docstring); ``profile``/``rates`` rate-limit
-    topics exactly as the recorder does (on header stamps). Returns the bag path."""
+    topics exactly as the recorder does (on header stamps); ``gravity``: the plant's g (m/s^2).
+    Returns the bag path."""
     ts = jazzy_typestore()
     table = contract.parse_rates(rates or {}, profile)
     specs = {s.name: s for s in contract.CONTRACT}
@@ -222,7 +233,7 @@ def write_trace_bag(
     }
     with BagWriter(path, options, custom) as w:
         conns = {}
-        for topic, log_ns, stamp_ns, msg in trace_messages(trace):
+        for topic, log_ns, stamp_ns, msg in trace_messages(trace, gravity=gravity):
             per = periods[topic]
             if per:
                 b = stamp_ns // per
@@ -237,9 +248,9 @@ def write_trace_bag(
                     spec.msgtype,
                     [
                         make_qos(
-                            reliable=True,
-                            transient_local=spec.qos == 'latched'
-                            or topic.startswith('reference/'),
+                            reliable=spec.qos.reliable,
+                            transient_local=spec.qos.transient_local,
+                            depth=spec.qos.depth,
                         )
                     ],
                 )

@@ -22,6 +22,7 @@ from typing import Iterable, Mapping
 from ..config import PARAMETERS, ParamSpec
 from ..core import trajectory as traj_mod
 from ..errors import ParameterError
+from . import topics as _topics
 
 CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR = 'controller', 'simulator', 'trajectory_generator'
 NODES = (CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR)
@@ -243,9 +244,165 @@ _BUILTIN = {'use_sim_time', 'start_type_description_service', 'start_parameter_e
 ALL_SPECS: tuple = tuple(PARAMETERS) + NODE_PARAMETERS
 SPEC_BY_NAME: dict = {s.name: s for s in ALL_SPECS}
 
+# --- the recorder ------------------------------------------------------------------------------
+RECORDER = 'recorder'
+_REC = (RECORDER,)
+#: The recorder's parameters (vtol_tracking.bag.record.config_from_parameters reads them). It
+#: declares no shared parameter: its 'scenario', 'executor' and 'status_period' are its own
+#: (other defaults), so they stay out of SPEC_BY_NAME, which the control nodes look up.
+RECORDER_PARAMETERS: tuple = (
+    ParamSpec(
+        'topics',
+        [t.name for t in _topics.TOPICS if t.record is not None],
+        "topics to record: 'name' (relative names follow the namespace) or 'name:pkg/msg/Type'",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'extra_topics',
+        [],
+        'more topics, added to topics (same syntax)',
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'all_topics',
+        False,
+        'also record every topic that appears on the graph',
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec('exclude', [], 'topic globs never recorded', read_only=True, nodes=_REC),
+    ParamSpec(
+        'output',
+        '',
+        "bag directory; '' = bags/<scenario>[_<namespace>]-<UTC YYYYmmddTHHMMSSZ>",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'scenario',
+        'run',
+        'scenario (config) name used in the default output directory',
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'timestamp_source',
+        'receive',
+        "log time of a message: 'receive' (ROS time at reception; sim time with use_sim_time) "
+        "or 'header' (its header stamp)",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'profile',
+        'full',
+        "rate-limit profile: 'full' (everything) or 'compact' (a 40 s paper run in a few MB)",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'max_rates',
+        [],
+        "per-topic rate limits 'glob=Hz' (0 = unlimited); override the profile",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'compression',
+        'zstd',
+        "MCAP chunk compression: 'zstd' or 'none'",
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'chunk_size',
+        768 * 1024,
+        'MCAP chunk size, uncompressed messages',
+        'bytes',
+        1024,
+        1 << 30,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'flush_interval',
+        1.0,
+        'longest a message stays in memory before its chunk is written',
+        's',
+        0.01,
+        3600.0,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'reorder_window',
+        2.0,
+        'longest span of log time held back to write late messages (header stamps of '
+        'interleaved topics) in log-time order; 0 = sort within each chunk only',
+        's',
+        0.0,
+        3600.0,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'fsync',
+        False,
+        'fsync every chunk (power-loss safety; costs I/O)',
+        read_only=True,
+        nodes=_REC,
+    ),
+    ParamSpec(
+        'queue_depth',
+        1000,
+        'history depth of each subscription, messages',
+        '',
+        1,
+        1000000,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'discovery_period',
+        0.5,
+        'time between graph scans for new publishers and topics',
+        's',
+        0.01,
+        60.0,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'status_period', 1.0, 'recorder/status period (wall clock)', 's', 0.05, 3600.0, True, _REC
+    ),
+    # not 'duration': the scenario files set that for the whole run (/** ros__parameters)
+    ParamSpec(
+        'max_duration',
+        0.0,
+        'recording time (ROS time) after which the recorder stops; 0 = until a signal',
+        's',
+        0.0,
+        1e9,
+        True,
+        _REC,
+    ),
+    ParamSpec(
+        'executor',
+        'events',
+        "rclpy executor: 'events' (rclpy.experimental.EventsExecutor) or 'single' "
+        '(SingleThreadedExecutor)',
+        read_only=True,
+        nodes=_REC,
+    ),
+)
+
 
 def specs_for(node_kind: str) -> list:
     """The ParamSpecs a node declares (shared + node-specific), in table order."""
+    if node_kind == RECORDER:
+        return list(RECORDER_PARAMETERS)
     if node_kind not in NODES:
         raise ValueError(f'unknown node kind {node_kind!r}')
     return [s for s in ALL_SPECS if node_kind in s.nodes]
@@ -258,6 +415,7 @@ def _is_num(x) -> bool:
 
 #: Parameters whose value is a list of strings (an empty default does not tell).
 STRING_ARRAYS: set = set()
+STRING_ARRAYS.update(('extra_topics', 'exclude', 'max_rates'))  # the recorder's
 
 
 def _kind(default, name: str = '') -> str:
@@ -585,10 +743,16 @@ def declare(
     for w in warnings:
         node.get_logger().warning(w)
     ov = node._parameter_overrides
+    unset = set()
     for s in specs:
         v = values[s.name]
         if s.name in ov:  # replace the override by the coerced value (e.g. int -> double)
             ov[s.name] = Parameter(s.name, value=v)
+        if v == [] and _kind(s.default, s.name) == 'strs':
+            # rclpy types an empty list as a byte array: declare the type only (unset)
+            ov.pop(s.name, None)
+            v = Parameter.Type.STRING_ARRAY
+            unset.add(s.name)
         d = (
             spec_descriptor(s)
             if s.name in SPEC_BY_NAME
@@ -607,7 +771,9 @@ def declare(
             node.declare_parameter(s.name, v, d)
         except Exception as exc:  # rclpy's own range/type checks: report with the name
             raise ParameterError(s.name, str(exc)) from None
-    return {s.name: _plain(node.get_parameter(s.name).value) for s in specs}
+    return {
+        s.name: [] if s.name in unset else _plain(node.get_parameter(s.name).value) for s in specs
+    }
 
 
 def section(values: Mapping, prefix: str) -> dict:
@@ -617,12 +783,12 @@ def section(values: Mapping, prefix: str) -> dict:
 
 
 # --- tables for the README ----------------------------------------------------------------------
-def parameter_table(node_kinds: Iterable[str] = NODES) -> list:
+def parameter_table(node_kinds: Iterable[str] = NODES + (RECORDER,)) -> list:
     """Rows (name, type, default, unit, description, nodes, read_only) of every declared parameter
     (shared + node-specific; trajectory.* not included - see trajectory_parameter_specs)."""
     rows = []
     kinds = tuple(node_kinds)
-    for s in ALL_SPECS:
+    for s in ALL_SPECS + RECORDER_PARAMETERS:
         nodes = tuple(n for n in s.nodes if n in kinds)
         if not nodes:
             continue
