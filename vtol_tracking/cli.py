@@ -64,7 +64,7 @@ def cmd_simulate(args) -> int:
     if args.out:
         trace.to_csv(args.out)
     if args.plot:
-        from .figures import paper_figure
+        from .bag.plot import paper_figure
 
         paper_figure(
             trace.series(),

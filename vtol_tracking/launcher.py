@@ -670,8 +670,8 @@ def _report_bag(path: Path, settle_tol: float) -> None:
     """The demo's tail: `vtol-tracking inspect` metrics of the bag and the paper's figures
     beside it."""
     try:
-        from .bag.inspect import summarize
         from .bag.plot import plot_bag
+        from .bag.report import bag_report as summarize
     except ImportError as exc:  # bag tools need mcap and rosbags
         print(f'report    : skipped ({exc})')
         return

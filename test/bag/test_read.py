@@ -177,27 +177,65 @@ def jazzy_like_bag(path, n=50, t0_ns=1_700_000_000 * 10**9):
     return path
 
 
+T0_NS = 1_700_000_000 * 10**9
+
+
+def _written(n=50):
+    """What jazzy_like_bag wrote: stamps (ns) and the pose / setpoint positions (m)."""
+    k = np.arange(n)
+    tt = k * 0.02
+    ref = np.c_[np.cos(tt), np.sin(tt), np.ones(n)]
+    pose = ref + np.c_[0.5 * np.exp(-tt), 0 * tt, 0 * tt]
+    return T0_NS + k * 20_000_000, pose, ref
+
+
 def test_reads_a_bag_laid_out_like_ros2_bag_record_mcap(tmp_path):
     d = read_bag(jazzy_like_bag(tmp_path / 'jazzy'))
     assert d.ros_distro == 'jazzy' and d.message_count == 150
-    pose = d.series['/mocap/uav/pose']
-    assert pose['position'].shape == (50, 3) and pose['orientation'].shape == (50, 4)
-    assert set(np.diff(pose.t_ns)) == {20_000_000}
-    assert set(pose.t_log_ns - pose.t_ns) == {300_000}  # log time is the receive time
-    assert np.allclose(pose['orientation'][:, 3], 1.0)
+    stamps, pose_xyz, ref_xyz = _written()
+    pose, ref = d.series['/mocap/uav/pose'], d.series['/planner/setpoint']
+    assert list(pose.t_ns) == list(stamps) and list(ref.t_ns) == list(stamps)
+    assert list(pose.t_log_ns) == list(stamps + 300_000)  # log time is the receive time
+    np.testing.assert_array_equal(pose['position'], pose_xyz)  # float64 survives exactly
+    np.testing.assert_array_equal(ref['position'], ref_xyz)
+    np.testing.assert_array_equal(pose['orientation'], np.tile([0.0, 0.0, 0.0, 1.0], (50, 1)))
+    assert d.start_ns == T0_NS + 300_000 and d.duration_s == pytest.approx(0.98)
+    assert d.topics['/mocap/uav/pose'].offered_qos[0].depth == 10
 
 
 def test_types_known_only_from_the_bag_are_read_through_its_definitions(tmp_path):
-    d = read_bag(jazzy_like_bag(tmp_path / 'jazzy'))
+    """my_msgs/Battery is in no typestore: the reader decodes it from the bag's definition."""
+    from vtol_tracking.bag.read import open_reader
+
+    bag = jazzy_like_bag(tmp_path / 'jazzy')
+    d = read_bag(bag)
     bat = d.series['/battery']
     assert len(bat) == 50 and not bat.has_stamp
+    assert list(bat.t_ns) == list(_written()[0] + 300_000)  # no stamp: the log time
     assert d.topics['/battery'].msgtype == 'my_msgs/msg/Battery'
+    r = open_reader(bag)
+    try:
+        got = [
+            r.deserialize(raw, c.msgtype) for c, _t, raw in r.messages() if c.topic == '/battery'
+        ]
+    finally:
+        r.close()
+    assert [m.voltage for m in got] == [
+        float(np.float32(12.0 - 0.01 * k)) for k in range(50)
+    ]  # float32, as written
+    assert {m.current for m in got} == {3.5} and {m.cell_id for m in got} == {'c1'}
 
 
 def test_a_bare_mcap_file_opens_too(tmp_path):
     bag = jazzy_like_bag(tmp_path / 'jazzy')
     d = read_bag(bag / 'jazzy_0.mcap', topics=['/mocap/uav/pose'])
-    assert len(d.series['/mocap/uav/pose']) == 50 and '/battery' in d.topics
+    stamps, pose_xyz, _ = _written()
+    pose = d.series['/mocap/uav/pose']
+    assert list(pose.t_ns) == list(stamps) and '/battery' in d.topics
+    np.testing.assert_array_equal(pose['position'], pose_xyz)
+    # not deserialized: times only, from the CDR header stamp
+    ref = d.series['/planner/setpoint']
+    assert list(ref.t_ns) == list(stamps) and 'position' not in ref
 
 
 def test_topic_names_resolve_relative_absolute_and_namespaced():

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vtol_tracking.bag.inspect import summarize
+from vtol_tracking.bag.report import bag_report
 from vtol_tracking.config import load_scenario
 from vtol_tracking.core.metrics import settle_time
 from vtol_tracking.core.simulate import simulate
@@ -34,10 +34,10 @@ def recorded(tmp_path_factory):
 def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
     """Every signal inspect computes, at every stamp the bag holds, equals the offline run of the
     same config; and so do the summary metrics that do not depend on which samples were kept."""
-    from vtol_tracking.bag.inspect import load, tracking_series
+    from vtol_tracking.bag.series import load, tracking_series
 
     bag, _ = recorded
-    m = summarize(bag, tol_m=0.5)['metrics']
+    m = bag_report(bag, tol_m=0.5)['metrics']
     off = simulate(load_scenario(PAPER), duration=10.0, control_rate=500.0)
     assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 0.5), abs=0.05)
     assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
@@ -86,3 +86,22 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
     ends = {k: float(s.t[-1]) for k, s in streams.items()}
     assert all(t == pytest.approx(10.0, abs=1e-9) for t in ends.values()), ends
     assert 'never got the end' not in out
+
+
+def test_the_recorded_bag_is_in_log_time_order(recorded):
+    """The launcher records header stamps, which arrive out of order across topics (the
+    reference runs ahead, a resent sample comes late); the file holds them in log-time order,
+    as rosbag2 writes it (read with the mcap library, CRCs checked)."""
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+
+    bag, _ = recorded
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        logs = [
+            r.log_time
+            for r in StreamReader(f, validate_crcs=True).records
+            if isinstance(r, Message)
+        ]
+    assert len(logs) > 10_000
+    late = sum(1 for a, b in zip(logs, logs[1:]) if b < a)
+    assert late == 0, f'{late} messages out of log-time order'

@@ -3,9 +3,12 @@
 ``vtol_tracking.cli`` calls :func:`register` with its subparsers; every parser sets ``func``
 to a callable taking the argparse Namespace and returning the exit code:
 
-  0 ok, 1 the bag is damaged or unreadable (message says what to run), 2 bad usage.
+  0 ok, 1 the bag is damaged or unreadable (message says what to run), 2 bad usage or a
+  missing optional dependency (the message says what to install).
 
-    vtol-tracking inspect BAG [--json] [--tol 0.05] [--pose-topic T] [--namespace /uav1] ...
+``inspect A B`` prints the metrics of several bags side by side (one column each).
+
+    vtol-tracking inspect BAG [BAG ...] [--json] [--tol 0.05] [--pose-topic T] [--namespace /uav1]
     vtol-tracking plot BAG -o DIR [--frame ros|paper]
     vtol-tracking bag info BAG [--json]
     vtol-tracking bag repair BAG [--keep-original] [--force] [--json]
@@ -78,12 +81,18 @@ def _fail(exc: Exception, code: int = EXIT_BAG) -> int:
 
 
 def cmd_inspect(a) -> int:
-    from .inspect import InspectOptions, format_text, summarize
     from .read import BagReadError
+    from .report import (
+        ReportOptions,
+        bag_report,
+        format_report,
+        format_side_by_side,
+        side_by_side,
+    )
 
     try:
         torque = tuple(a.max_torque) if a.max_torque else None
-        opts = InspectOptions(
+        opts = ReportOptions(
             tol_m=a.tol,
             names=_names(a),
             max_thrust_N=a.max_thrust,
@@ -94,15 +103,19 @@ def cmd_inspect(a) -> int:
     except ValueError as exc:
         return _fail(exc, EXIT_USAGE)
     try:
-        s = summarize(a.bag, opts)
+        reports = [bag_report(bag, opts) for bag in a.bag]
     except BagReadError as exc:
         return _fail(exc)
-    print(json.dumps(s, indent=2) if a.json else format_text(s))
+    if len(reports) == 1:
+        print(json.dumps(reports[0], indent=2) if a.json else format_report(reports[0]))
+    else:
+        table = side_by_side(reports)
+        print(json.dumps(table, indent=2) if a.json else format_side_by_side(table))
     return EXIT_OK
 
 
 def cmd_plot(a) -> int:
-    from .plot import plot_bag
+    from .plot import PlotUnavailable, plot_bag
     from .read import BagReadError
 
     try:
@@ -118,6 +131,8 @@ def cmd_plot(a) -> int:
             prefix=a.prefix,
             odom_twist_frame=a.odom_twist_frame,
         )
+    except PlotUnavailable as exc:
+        return _fail(exc, EXIT_USAGE)
     except BagReadError as exc:
         return _fail(exc)
     for p in paths:
@@ -196,9 +211,14 @@ def cmd_repair(a) -> int:
 
 
 def cmd_record(a) -> int:
-    from ..nodes.recorder import main, ros_args
+    """Run the recorder node as a child process (as ``ros2 run`` would); SIGINT and SIGTERM
+    reach it, it closes the bag, and its exit code is returned."""
+    import signal
+    import subprocess
 
-    args = ['recorder'] + ros_args(
+    from .record import command
+
+    argv = command(
         output=a.output,
         scenario=a.scenario,
         profile=a.profile,
@@ -206,19 +226,31 @@ def cmd_record(a) -> int:
         topics=a.topics or None,
         extra=a.param or (),
     )
-    return main(args)
+    child = subprocess.Popen(argv)
+
+    def forward(signum, _frame):
+        if child.poll() is None:
+            child.send_signal(signum)
+
+    old = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return child.wait()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def register(subparsers) -> None:
     """Add the inspect, plot and bag subcommands to ``vtol-tracking``'s subparsers."""
     p = subparsers.add_parser(
         'inspect',
-        help='topic table and tracking metrics of a bag',
+        help='topic table and tracking metrics of a bag (several: side by side)',
         description='Topic table (type, count, rate, gaps) and tracking metrics '
         '(settle time, RMS/max errors, thrust/torque, saturation, '
-        'late commands) computed from the bag alone.',
+        'late commands) computed from the bag alone. With several bags: their metrics '
+        'and topic counts side by side, one column per bag.',
     )
-    p.add_argument('bag', help='rosbag2 directory (or .mcap file)')
+    p.add_argument('bag', nargs='+', help='rosbag2 directory (or .mcap file); several to compare')
     p.add_argument(
         '--json',
         action='store_true',
@@ -245,7 +277,10 @@ def register(subparsers) -> None:
     _topic_args(p)
     p.set_defaults(func=cmd_inspect)
 
-    p = subparsers.add_parser('plot', help="the paper's figures (PNG) from a bag")
+    p = subparsers.add_parser(
+        'plot',
+        help="the paper's figures (PNG) from a bag (needs matplotlib: the 'plot' extra)",
+    )
     p.add_argument('bag', help='rosbag2 directory (or .mcap file)')
     p.add_argument('-o', '--out', required=True, help='output directory for the PNGs')
     p.add_argument(
@@ -278,7 +313,7 @@ def register(subparsers) -> None:
     v = verbs.add_parser(
         'record', help='run the recorder node here (like ros2 run vtol_tracking recorder)'
     )
-    v.add_argument('topics', nargs='*', help='topics (default: the vtol_tracking contract)')
+    v.add_argument('topics', nargs='*', help='topics (default: the recorded topics of the table)')
     v.add_argument(
         '-o', '--output', default='', help='bag directory (default: bags/<scenario>-<UTC time>)'
     )

@@ -1,7 +1,16 @@
-"""The paper's figures as PNGs from plain series (a bag's or an offline trace's).
+"""The paper's figures as PNGs from plain series: a bag's, or an offline simulation's trace.
+
+Every figure of the package is drawn here (matplotlib, the ``plot`` extra:
+``pip install 'vtol_tracking[plot]'``; headless, Agg):
+
+* :func:`plot_series` - one PNG per figure into a directory (``vtol-tracking plot BAG``,
+  the figures ``vtol-tracking sim --record`` writes beside its bag);
+* :func:`paper_figure` - every panel in one PNG (``vtol-tracking simulate --plot``);
+* :func:`plot_bag` - read a bag (:func:`vtol_tracking.bag.series.tracking_series`), then
+  :func:`plot_series`.
 
 ``plot_series(series, out_dir, frame='ros')`` takes a dict of numpy arrays with the keys of
-``vtol_tracking.core.simulate.Trace.series()`` / :func:`vtol_tracking.bag.inspect.tracking_series`:
+``vtol_tracking.core.simulate.Trace.series()`` / :func:`vtol_tracking.bag.series.tracking_series`:
 ``t`` (s, required) and any of e, ev, qe (vector part of Q~), omega, omega_d, p, p_d, vhat, v
 ((N, 3) each), thrust (N,), tau (N, 3). Figures whose keys are missing are skipped:
 
@@ -15,7 +24,8 @@
 
 ``series_frame`` is the frame the arrays are in and ``frame`` the one to draw: 'ros'
 (REP-103: world z up, body FLU) or 'paper' (z down), mapped through vtol_tracking.core.frames.
-Matplotlib runs headless (Agg).
+Both plotting functions can hand back the matplotlib figures they drew (``figures``: a dict
+filled by name, left open for the caller), so what a figure shows can be checked.
 """
 
 from __future__ import annotations
@@ -27,6 +37,28 @@ import numpy as np
 from ..core import frames
 
 FRAMES = ('ros', 'paper')
+#: What to install when matplotlib is missing.
+PLOT_EXTRA = "pip install 'vtol_tracking[plot]'  (or: pip install matplotlib)"
+
+
+class PlotUnavailable(ImportError):
+    """matplotlib is not installed; the message says which extra to install."""
+
+
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend; :class:`PlotUnavailable` without it."""
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise PlotUnavailable(
+            f'plotting needs matplotlib, which is not installed ({exc}); {PLOT_EXTRA}'
+        ) from None
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 _VECTOR_KEYS = ('e', 'ev', 'qe', 'omega', 'omega_d', 'p', 'p_d', 'vhat', 'v', 'v_d', 'tau')
 _QUAT_KEYS = ('q', 'q_d')
 
@@ -63,15 +95,16 @@ def plot_series(
     series_frame: str = 'ros',
     title: str = '',
     dpi: int = 110,
+    figures: dict | None = None,
 ) -> list[Path]:
-    """Write the figures of ``series`` into ``out_dir``; returns the PNG paths written."""
-    import matplotlib
+    """Write the figures of ``series`` into ``out_dir``; returns the PNG paths written.
 
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
+    ``figures``: if given, a dict that receives each matplotlib Figure by file name (without
+    prefix and suffix, e.g. 'fig2_position_error'), not closed; the caller closes them.
+    """
     if series.get('t') is None:
         raise ValueError("series needs a time vector 't' (s)")
+    plt = pyplot()
     s = to_frame(series, frame, series_frame)
     t = np.asarray(s['t'], dtype=float)
     out = Path(out_dir)
@@ -91,7 +124,10 @@ def plot_series(
             fig.suptitle(where, fontsize=9)
         p = out / f'{prefix}{name}.png'
         fig.savefig(p, dpi=dpi)
-        plt.close(fig)
+        if figures is None:
+            plt.close(fig)
+        else:
+            figures[name] = fig
         written.append(p)
 
     def components(key, label, unit, fig_name, with_norm=True):
@@ -192,14 +228,118 @@ def plot_series(
 
 
 def plot_bag(
-    bag, out_dir, frame: str = 'ros', names=None, prefix: str = '', odom_twist_frame: str = 'body'
+    bag,
+    out_dir,
+    frame: str = 'ros',
+    names=None,
+    prefix: str = '',
+    odom_twist_frame: str = 'body',
+    figures: dict | None = None,
 ) -> list[Path]:
-    """Read ``bag`` and write its figures (see :func:`plot_series`)."""
-    from .inspect import load, tracking_series
+    """Read ``bag`` and write its figures (see :func:`plot_series`, also for ``figures``)."""
+    from .series import load, tracking_series
 
+    pyplot()  # say what to install before reading the bag
     data, roles = load(bag, names)
-    series = tracking_series(data, roles, odom_twist_frame)
-    return plot_series(series, out_dir, frame=frame, prefix=prefix, title=Path(bag).name)
+    s = tracking_series(data, roles, odom_twist_frame)
+    return plot_series(
+        s, out_dir, frame=frame, prefix=prefix, title=Path(bag).name, figures=figures
+    )
 
 
-__all__ = ['plot_series', 'plot_bag', 'to_frame', 'FRAMES']
+def paper_figure(
+    series: dict, path, frame: str = 'ros', title: str = '', figures: dict | None = None
+) -> Path:
+    """One PNG with e (Fig. 2), v~ (Fig. 3), q~ (Fig. 4), omega vs omega_d (Fig. 5), the 3-D path
+    with plane projections (Fig. 6), v_hat vs v, thrust and torque; returns its path.
+
+    ``series`` holds REP-103 arrays (``Trace.series()`` keys: t, e, ev, qe, omega, omega_d, p,
+    p_d, optionally vhat, v, thrust); ``frame='paper'`` draws them in the paper's z-down
+    frames. ``figures``: as in :func:`plot_series` (key 'paper_figure').
+    """
+    plt = pyplot()
+    s = to_frame(series, frame, series_frame='ros')
+    t = np.asarray(s['t'])
+    fig = plt.figure(figsize=(16, 13), constrained_layout=True)
+    gs = fig.add_gridspec(4, 4)
+    comp = ('x', 'y', 'z')
+
+    def lines(ax, key, label, ylabel):
+        if s.get(key) is None:
+            ax.set_visible(False)
+            return
+        for i in range(3):
+            ax.plot(t, s[key][:, i], label=f'{label}$^{i + 1}$')
+        ax.set_xlabel('t (s)')
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right', fontsize=8)
+
+    lines(fig.add_subplot(gs[0, 0:2]), 'e', 'e', 'position error e (m)  [Fig. 2]')
+    lines(
+        fig.add_subplot(gs[0, 2:4]),
+        'ev',
+        r'$\tilde v$',
+        r'velocity error $\tilde v$ (m/s)  [Fig. 3]',
+    )
+    lines(fig.add_subplot(gs[1, 0:2]), 'qe', r'$\tilde q$', r'attitude error $\tilde q$  [Fig. 4]')
+    ax = fig.add_subplot(gs[1, 2:4])
+    for i in range(3):
+        ax.plot(t, s['omega'][:, i], label=rf'$\omega^{i + 1}$')
+        ax.plot(t, s['omega_d'][:, i], '--', label=rf'$\omega_d^{i + 1}$')
+    ax.set_xlabel('t (s)')
+    ax.set_ylabel(r'$\omega$, $\omega_d$ (rad/s)  [Fig. 5]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='upper right', fontsize=7, ncol=2)
+
+    ax3 = fig.add_subplot(gs[2:4, 0:2], projection='3d')
+    p, pd = s['p'], s['p_d']
+    ax3.plot(p[:, 0], p[:, 1], p[:, 2], 'b', label='vehicle')
+    ax3.plot(pd[:, 0], pd[:, 1], pd[:, 2], 'r', label='desired')
+    ax3.set_xlabel('x (m)')
+    ax3.set_ylabel('y (m)')
+    ax3.set_zlabel('z (m)')
+    if frame == 'paper':
+        ax3.invert_zaxis()  # z down
+    ax3.set_title('3-D trajectory [Fig. 6]')
+    ax3.legend()
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        axp = fig.add_subplot(gs[2, 2 + k] if k < 2 else gs[3, 2])
+        axp.plot(p[:, i], p[:, j], 'b', lw=1)
+        axp.plot(pd[:, i], pd[:, j], 'r', lw=1)
+        if frame == 'paper' and j == 2:
+            axp.invert_yaxis()  # z down
+        axp.set_xlabel(f'{comp[i]} (m)')
+        axp.set_ylabel(f'{comp[j]} (m)')
+        axp.grid(True, alpha=0.3)
+    ax = fig.add_subplot(gs[3, 3])
+    if s.get('vhat') is not None and s.get('v') is not None:
+        ax.plot(t, np.linalg.norm(s['vhat'] - s['v'], axis=1), 'k', label=r'$|\hat v - v|$ (m/s)')
+    if s.get('thrust') is not None:
+        ax2 = ax.twinx()
+        ax2.plot(t, s['thrust'], 'g', lw=1, label='thrust (N)')
+        ax2.set_ylabel('thrust (N)', color='g')
+    ax.set_yscale('log')
+    ax.set_xlabel('t (s)')
+    ax.set_title(r'velocity estimate error, thrust')
+    ax.grid(True, alpha=0.3)
+    fig.suptitle(title or f'vtol_tracking ({frame} frames)')
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    if figures is None:
+        plt.close(fig)
+    else:
+        figures['paper_figure'] = fig
+    return path
+
+
+__all__ = [
+    'plot_series',
+    'paper_figure',
+    'plot_bag',
+    'to_frame',
+    'pyplot',
+    'PlotUnavailable',
+    'FRAMES',
+]

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from vtol_tracking.bag.inspect import InspectOptions, summarize
 from vtol_tracking.bag.read import TopicNames
+from vtol_tracking.bag.report import ReportOptions, bag_report
 
 from . import synth
 from .helpers import dir_size, run_cli
@@ -35,7 +35,7 @@ def paper_trace():
 
 def test_metrics_of_a_synthetic_run_are_the_known_ones(synthetic):
     bag, s = synthetic
-    out = summarize(bag, tol=0.05, max_thrust_N=30.9)
+    out = bag_report(bag, tol=0.05, max_thrust_N=30.9)
     M, A = out['metrics'], out['absent']
     keep = np.ones(synth.N, dtype=bool)
     keep[list(synth.GAP)] = False
@@ -85,7 +85,7 @@ def test_a_plain_pose_and_reference_bag_gives_what_it_can_and_says_why_not_the_r
 
     bag = jazzy_like_bag(tmp_path / 'other', n=300)
     names = TopicNames(pose='/mocap/uav/pose', reference_pose='/planner/setpoint')
-    out = summarize(bag, InspectOptions(names=names))
+    out = bag_report(bag, ReportOptions(names=names))
     M, A = out['metrics'], out['absent']
     assert M['initial_e_m'] == pytest.approx(0.5)
     assert M['settle_time_s'] == pytest.approx(2.32, abs=1e-9)  # 0.5 e^-t on a 20 ms grid
@@ -109,7 +109,7 @@ def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(tmp_pat
 
     off = offline(paper_trace)
     bag = write_trace_bag(paper_trace, tmp_path / 'paper')
-    M = summarize(bag)['metrics']
+    M = bag_report(bag)['metrics']
     assert M['settle_time_s'] == pytest.approx(off['settle_time_s'], abs=1e-9)
     for k in ('final_e_m', 'final_ev_mps', 'peak_thrust_N', 'peak_torque_Nm'):
         assert M[k] == pytest.approx(off[k], rel=1e-9, abs=1e-12), k
@@ -128,7 +128,7 @@ def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace)
     full = write_trace_bag(paper_trace, tmp_path / 'full')
     compact = write_trace_bag(paper_trace, tmp_path / 'compact', profile='compact')
     assert dir_size(compact) <= 5e6 < dir_size(full)
-    a, b = summarize(full)['metrics'], summarize(compact)['metrics']
+    a, b = bag_report(full)['metrics'], bag_report(compact)['metrics']
     assert b['settle_time_s'] == pytest.approx(a['settle_time_s'], abs=0.01)  # one 100 Hz sample
     assert b['final_e_m'] == pytest.approx(a['final_e_m'], rel=1e-9)
     assert b['commands_missing'] == 0  # pose and wrench kept the same stamps
@@ -152,3 +152,40 @@ def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp
     assert p.returncode == 1 and 'does not exist' in p.stderr
     p = run_cli('inspect', str(bag), '--tol', '-1')
     assert p.returncode == 2 and 'tol' in p.stderr
+
+
+def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path):
+    """`inspect A B`: one column per bag, the values each bag's own report gives, n/a with the
+    reason where a bag cannot give one; --json carries the same table."""
+    full, _ = synthetic
+    plain = tmp_path / 'plain'
+    synth.write_synthetic(plain, with_controller=False)
+    a, b = bag_report(full), bag_report(plain)
+    assert a['metrics']['final_vhat_err_mps'] is not None
+    assert b['metrics']['final_vhat_err_mps'] is None
+
+    p = run_cli('inspect', str(full), str(plain), '--json')
+    assert p.returncode == 0, p.stderr
+    table = json.loads(p.stdout)
+    assert table['bags'] == [str(full), str(plain)]
+    M = table['metrics']
+    assert M['settle_time_s'] == [pytest.approx(2.31, abs=1e-9), pytest.approx(2.31, abs=1e-9)]
+    assert M['final_vhat_err_mps'] == [pytest.approx(0.01, rel=1e-9), None]
+    assert M['message_count'] == [a['message_count'], b['message_count']]
+    assert table['absent']['final_vhat_err_mps'][0] is None
+    assert 'velocity_estimate' in table['absent']['final_vhat_err_mps'][1]
+    assert table['topics']['/controller/velocity_estimate'] == [synth.N - len(synth.GAP) - 1, None]
+    assert table['topics']['/pose'] == [synth.N - len(synth.GAP)] * 2
+
+    p = run_cli('inspect', str(full), str(plain))
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    head = next(line for line in lines if line.startswith('metric'))
+    assert head.split() == ['metric', 'run', 'plain']
+    row = next(line for line in lines if line.startswith('final_vhat_err_mps '))
+    assert row.split() == ['final_vhat_err_mps', '0.01', 'n/a']
+    row = next(line for line in lines if line.startswith('settle_time_s '))
+    assert row.split() == ['settle_time_s', '2.31', '2.31']
+    assert any(line.startswith('  final_vhat_err_mps (plain): no controller') for line in lines)
+    p = run_cli('inspect', str(full), str(tmp_path / 'missing'))
+    assert p.returncode == 1 and 'does not exist' in p.stderr

@@ -1,22 +1,18 @@
-"""``vtol-tracking inspect``: topic table and tracking metrics computed from a bag alone.
+"""``vtol-tracking inspect``: the report of a bag - topic table and tracking metrics, from the
+bag alone.
 
-:func:`tracking_series` puts a run's signals on one time grid, the pose stamps (s, from the
-first pose, or from 0 for sim-time bags): the same keys as the offline simulation's
-``Trace.series()`` (REP-103 frames):
-
-  t, p, q (pose), p_d (reference/pose interpolated onto t), e = p - p_d, v (ground-truth world
-  velocity), v_d (reference/twist), ev = v - v_d, vhat (controller/velocity_estimate), q_d
-  (controller/attitude_setpoint), qe (vector part of Q~ = Q_d^-1 Q), omega (imu), omega_d
-  (controller/angular_velocity_setpoint), thrust (cmd/wrench force z, N, held), tau (N m,
-  body, held). Keys whose topic is absent are missing from the dict.
-
-:func:`summarize` returns a JSON-ready dict: the topic table (type, count, mean rate, gaps),
+:func:`bag_report` returns a JSON-ready dict: the topic table (type, count, mean rate, gaps),
 the duration and the metrics (settle time of |e| below ``tol``, RMS and max after settling,
-final values, thrust/torque ranges, saturation counts, pose gaps, late/missing commands).
-Every metric that cannot be computed is ``None`` and ``absent[name]`` says why. The metric
-names that also exist in ``vtol_tracking.core.simulate.summarize`` mean the same thing
-(settle_time_s, final_e_m, final_ev_mps, final_qe, final_vhat_err_mps, peak_thrust_N,
-peak_torque_Nm, saturated_steps), so a recorded run and its offline simulation compare key by key.
+final values, thrust/torque ranges, saturation counts, pose gaps, late/missing commands),
+computed from the signals :func:`vtol_tracking.bag.series.tracking_series` puts on the pose
+stamps. Every metric that cannot be computed is ``None`` and ``absent[name]`` says why. The
+metric names that also exist in the offline summary of a simulation
+(``vtol_tracking.core.simulate.summarize``) mean the same thing (settle_time_s, final_e_m,
+final_ev_mps, final_qe, final_vhat_err_mps, peak_thrust_N, peak_torque_Nm, saturated_steps),
+so a recorded run and its offline simulation compare key by key.
+
+:func:`format_report` is the text of one report; :func:`side_by_side` and
+:func:`format_side_by_side` put the metrics of several bags in columns (``inspect A B``).
 """
 
 from __future__ import annotations
@@ -28,18 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from ..core import metrics as core_metrics
-from ..core import rotation
-from . import metrics as bm
-from .read import BagData, BagReadError, TopicNames, read_bag
-
-#: Wall-clock bags (stamps since 1970) get their time origin at the first pose; sim-time bags
-#: (stamps from 0) keep 0 so times match the offline simulation.
-_WALL_CLOCK_S = 1e8
+from . import series
+from .read import BagData, BagReadError, TopicNames
 
 
 @dataclass(frozen=True)
-class InspectOptions:
-    """Options of :func:`summarize` (units in the names).
+class ReportOptions:
+    """Options of :func:`bag_report` (units in the names).
 
     tol_m: settle tolerance on |e|. max_thrust_N / max_torque_Nm: actuator limits for counting
     saturated commands (None: use counters from controller/simulator status if any).
@@ -73,134 +64,6 @@ class InspectOptions:
             )
 
 
-#: Roles whose messages the summary reads field by field.
-_DESERIALIZED = {
-    'pose',
-    'imu',
-    'reference_pose',
-    'reference_twist',
-    'reference_path',
-    'wrench',
-    'velocity_estimate',
-    'attitude_setpoint',
-    'angular_velocity_setpoint',
-    'status',
-    'simulator_status',
-    'odom',
-}
-
-
-def _roles(names: TopicNames) -> dict:
-    return {k: getattr(names, k) for k in names.__dataclass_fields__ if k != 'namespace'}
-
-
-def resolve_roles(data_topics, names: TopicNames) -> dict:
-    """role -> bag topic (or None) for every signal of :class:`TopicNames`."""
-    return {role: names.resolve(name, data_topics) for role, name in _roles(names).items()}
-
-
-def load(bag, names: TopicNames | None = None) -> tuple[BagData, dict]:
-    """Read the topics a tracking summary needs; returns the bag data and role -> topic."""
-    names = names or TopicNames()
-    from .read import open_reader
-
-    reader = open_reader(Path(bag))
-    try:
-        available = [c.topic for c in reader.connections]
-    finally:
-        reader.close()
-    roles = resolve_roles(available, names)
-    # deserialize only what the metrics use; the other topics still get their times
-    data = read_bag(bag, topics=[t for r, t in roles.items() if t and r in _DESERIALIZED])
-    return data, roles
-
-
-def time_origin_ns(data: BagData, roles: dict) -> int:
-    """0 for sim-time bags (stamps from 0), else the first pose stamp (ns)."""
-    pose = data.series.get(roles.get('pose') or '')
-    first = int(pose.t_ns.min()) if pose is not None and len(pose) else int(data.start_ns)
-    return first if first > _WALL_CLOCK_S * 1e9 else 0
-
-
-def tracking_series(
-    data: BagData, roles: dict, odom_twist_frame: str = 'body', t0_ns: int | None = None
-) -> dict:
-    """The run's signals on the pose stamps (see the module docstring); raises without a pose.
-
-    ``t`` is in s since ``t0`` (:func:`time_origin_ns` unless given; ``t0`` in the dict, s).
-    """
-    S = data.series
-    pose = S.get(roles.get('pose') or '')
-    if pose is None or not len(pose) or 'position' not in pose:
-        raise BagReadError(
-            f'no pose topic ({roles.get("pose") or "pose"}) with positions in {data.path}'
-        )
-    if t0_ns is None:
-        t0_ns = time_origin_ns(data, roles)
-    order = np.argsort(pose.t_ns, kind='stable')
-    stamps = pose.t_ns[order]
-    keep = np.concatenate(([True], np.diff(stamps) > 0))  # duplicate stamps: keep the first
-    idx = order[keep]
-    t_abs = pose.rel(t0_ns)[idx]  # "abs" = the grid everything is resampled onto
-    out: dict = {'t': t_abs, 't0': t0_ns * 1e-9, 'p': pose['position'][idx]}
-    if 'orientation' in pose:
-        out['q'] = pose['orientation'][idx]
-
-    def get(role, key):
-        s = S.get(roles.get(role) or '')
-        if s is None or not len(s) or key not in s:
-            return None
-        return s
-
-    def rel(s):
-        return s.rel(t0_ns)
-
-    ref = get('reference_pose', 'position')
-    if ref is not None:
-        out['p_d'] = bm.interp(rel(ref), ref['position'], t_abs)
-    else:
-        path = get('reference_path', 'path_position')
-        if (
-            path is not None
-            and path['path_t_ns'].size > 1
-            and np.all(np.diff(path['path_t_ns']) > 0)
-        ):
-            out['p_d'] = bm.interp((path['path_t_ns'] - t0_ns) / 1e9, path['path_position'], t_abs)
-    if 'p_d' in out:
-        out['e'] = out['p'] - out['p_d']
-
-    def resample(key, role, fld):
-        """out[key] = the role's field at the pose stamps (linear interpolation), if recorded."""
-        x = get(role, fld)
-        if x is not None:
-            out[key] = bm.interp(rel(x), x[fld], t_abs)
-
-    resample('v_d', 'reference_twist', 'linear')
-    od = get('odom', 'linear')
-    if od is not None:
-        v = od['linear']
-        if odom_twist_frame == 'body':
-            v = rotation.to_world(
-                od['orientation'], v
-            )  # nav_msgs/Odometry: twist in the child frame
-        out['v'] = bm.interp(rel(od), v, t_abs)
-        if 'v_d' in out:
-            out['ev'] = out['v'] - out['v_d']
-    resample('vhat', 'velocity_estimate', 'linear')
-    att = get('attitude_setpoint', 'orientation')
-    if att is not None:
-        out['q_d'] = bm.interp_quat(rel(att), att['orientation'], t_abs)
-        if 'q' in out:
-            out['qe'] = bm.attitude_error(out['q'], out['q_d'])[:, :3]
-    resample('omega', 'imu', 'angular_velocity')
-    resample('omega_d', 'angular_velocity_setpoint', 'vector')
-    w = get('wrench', 'force')
-    if w is not None:
-        out['thrust'] = bm.hold(rel(w), w['force'][:, 2], t_abs)
-        out['tau'] = bm.hold(rel(w), w['torque'], t_abs)
-    return out
-
-
 def _f(x) -> float | None:
     """A finite float or None (JSON has no NaN)."""
     if x is None:
@@ -210,12 +73,12 @@ def _f(x) -> float | None:
 
 
 def _final(t, x) -> float | None:
-    m = bm.finite_rows(x)
+    m = series.finite_rows(x)
     return _f(core_metrics.norms(np.asarray(x)[m])[-1]) if np.any(m) else None
 
 
 def _after(t, x, t_from, fn) -> float | None:
-    m = bm.finite_rows(x)
+    m = series.finite_rows(x)
     if not np.any(m) or t_from is None:
         return None
     return _f(fn(np.asarray(t)[m], np.asarray(x)[m], t_from))
@@ -228,7 +91,7 @@ def _topic_table(data: BagData) -> list:
         s = data.series.get(name)
         row = {'name': name, 'type': info.msgtype, 'count': info.count}
         if s is not None and len(s):
-            g = bm.gaps(s.rel_log(data.start_ns))
+            g = series.gaps(s.rel_log(data.start_ns))
             row.update(
                 {
                     'rate_hz': _f(g.rate_hz),
@@ -273,18 +136,18 @@ def _status_saturation(data: BagData, roles: dict) -> dict:
     return found
 
 
-def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
+def bag_report(bag, opts: ReportOptions | None = None, **kw) -> dict:
     """Topic table and tracking metrics of ``bag`` (see the module docstring).
 
-    Keyword arguments are :class:`InspectOptions` fields (``tol_m=0.02``, ...), or ``tol`` as a
+    Keyword arguments are :class:`ReportOptions` fields (``tol_m=0.02``, ...), or ``tol`` as a
     short name for ``tol_m``; ``names`` may also be given as a dict of TopicNames fields.
     """
     if 'tol' in kw:
         kw['tol_m'] = kw.pop('tol')
     if isinstance(kw.get('names'), dict):
         kw['names'] = TopicNames(**kw['names'])
-    opts = opts or InspectOptions(**kw)
-    data, roles = load(bag, opts.names)
+    opts = opts or ReportOptions(**kw)
+    data, roles = series.load(bag, opts.names)
     absent: dict = {}
     M: dict = {'settle_tol_m': opts.tol_m}
     out = {
@@ -314,7 +177,7 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
         'max_e_after_settle_m',
     )
     try:
-        s = tracking_series(data, roles, opts.odom_twist_frame)
+        s = series.tracking_series(data, roles, opts.odom_twist_frame)
     except BagReadError as exc:
         s = None
         mark(E_KEYS, str(exc))
@@ -353,7 +216,9 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     if s is not None and 'ev' in s:
         M['final_ev_mps'] = _final(t, s['ev'])
         M['max_ev_mps'] = (
-            _f(np.nanmax(core_metrics.norms(s['ev']))) if np.any(bm.finite_rows(s['ev'])) else None
+            _f(np.nanmax(core_metrics.norms(s['ev'])))
+            if np.any(series.finite_rows(s['ev']))
+            else None
         )
         if ts is not None:
             M['rms_ev_after_settle_mps'] = _after(t, s['ev'], ts, core_metrics.rms_after)
@@ -374,7 +239,7 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
         d = s['vhat'] - s['v']
         M['final_vhat_err_mps'] = _final(t, d)
         M['max_vhat_err_mps'] = (
-            _f(np.nanmax(core_metrics.norms(d))) if np.any(bm.finite_rows(d)) else None
+            _f(np.nanmax(core_metrics.norms(d))) if np.any(series.finite_rows(d)) else None
         )
         M['rms_vhat_err_after_settle_mps'] = (
             _after(t, d, ts, core_metrics.rms_after) if ts is not None else None
@@ -394,7 +259,9 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     if s is not None and 'qe' in s:
         M['final_qe'] = _final(t, s['qe'])
         M['max_qe'] = (
-            _f(np.nanmax(core_metrics.norms(s['qe']))) if np.any(bm.finite_rows(s['qe'])) else None
+            _f(np.nanmax(core_metrics.norms(s['qe'])))
+            if np.any(series.finite_rows(s['qe']))
+            else None
         )
         M['max_qe_after_settle'] = (
             _after(t, s['qe'], ts, core_metrics.max_after) if ts is not None else None
@@ -463,7 +330,7 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     # pose gaps (header stamps) and commands answering poses
     pose = data.series.get(roles.get('pose') or '')
     if pose is not None and len(pose) > 1:
-        g = bm.gaps(pose.rel(data.start_ns))
+        g = series.gaps(pose.rel(data.start_ns))
         M['pose_rate_hz'] = _f(g.rate_hz)
         M['pose_median_period_s'] = _f(g.median_period_s)
         M['pose_largest_gap_s'] = _f(g.largest_gap_s)
@@ -486,7 +353,7 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     )
     if pose is not None and len(pose) > 1 and w is not None and len(w) > 1:
         t0 = data.start_ns
-        gp, gw = bm.gaps(pose.rel(t0)), bm.gaps(w.rel(t0))
+        gp, gw = series.gaps(pose.rel(t0)), series.gaps(w.rel(t0))
         if gw.median_period_s > gp.median_period_s * 1.01:
             mark(
                 C_KEYS,
@@ -494,7 +361,7 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
                 f'({gp.rate_hz:.4g} Hz), e.g. rate-limited: poses cannot all be matched',
             )
         else:
-            cm = bm.match_commands(pose.rel(t0), pose.rel_log(t0), w.rel(t0), w.rel_log(t0))
+            cm = series.match_commands(pose.rel(t0), pose.rel_log(t0), w.rel(t0), w.rel_log(t0))
             M['commands_matched'] = cm.matched
             M['commands_missing'] = cm.missing
             src = data.custom_data.get('vtol_tracking.timestamp_source')
@@ -522,8 +389,8 @@ def summarize(bag, opts: InspectOptions | None = None, **kw) -> dict:
     return out
 
 
-def format_text(summary: dict) -> str:
-    """The human-readable form of :func:`summarize`'s dict."""
+def format_report(summary: dict) -> str:
+    """The text of a :func:`bag_report` dict (what ``vtol-tracking inspect BAG`` prints)."""
     lines = [
         f'bag       : {summary["bag"]}',
         f'duration  : {summary["duration_s"]:.3f} s, {summary["message_count"]} messages'
@@ -584,12 +451,129 @@ def format_text(summary: dict) -> str:
     return '\n'.join(lines)
 
 
+# --- several bags --------------------------------------------------------------------------------
+#: Where the side-by-side table starts (the order of :func:`format_report`); every other metric
+#: any of the reports has follows, in the order the reports give them.
+SIDE_BY_SIDE_FIRST = (
+    'duration_s',
+    'message_count',
+    'settle_tol_m',
+    'settle_time_s',
+    'initial_e_m',
+    'final_e_m',
+    'rms_e_after_settle_m',
+    'max_e_after_settle_m',
+    'final_ev_mps',
+    'rms_ev_after_settle_mps',
+    'max_ev_after_settle_mps',
+    'final_vhat_err_mps',
+    'max_vhat_err_mps',
+    'final_qe',
+    'max_qe_after_settle',
+    'thrust_min_N',
+    'thrust_max_N',
+    'torque_min_Nm',
+    'torque_max_Nm',
+    'peak_torque_Nm',
+    'saturated_steps',
+    'pose_rate_hz',
+    'pose_largest_gap_s',
+    'pose_gaps_over_2x_median',
+    'commands_missing',
+    'commands_late',
+    'command_latency_median_s',
+    'command_latency_max_s',
+)
+
+
+def side_by_side(reports) -> dict:
+    """The metrics of several :func:`bag_report` dicts in columns (JSON-ready).
+
+    Returns ``bags`` (their paths), ``metrics`` {name: [value of each bag]} (``duration_s``
+    and ``message_count`` included; None where a bag has no value), ``absent`` {name: [reason
+    or None of each bag]} for the metrics some bag lacks, ``topics`` {topic: [message count of
+    each bag or None]} and ``reports`` (the dicts themselves).
+    """
+    reports = list(reports)
+    keys = list(SIDE_BY_SIDE_FIRST)
+    for r in reports:
+        keys += [k for k in r['metrics'] if k not in keys]
+
+    def value(r, k):
+        return r.get(k) if k in ('duration_s', 'message_count') else r['metrics'].get(k)
+
+    metrics = {k: [value(r, k) for r in reports] for k in keys}
+    metrics = {
+        k: v
+        for k, v in metrics.items()
+        if any(x is not None for x in v) or any(k in r['absent'] for r in reports)
+    }
+    absent = {
+        k: [r['absent'].get(k) for r in reports]
+        for k in metrics
+        if any(k in r['absent'] for r in reports)
+    }
+    names = sorted({t['name'] for r in reports for t in r['topics']})
+    counts = [{t['name']: t['count'] for t in r['topics']} for r in reports]
+    return {
+        'bags': [r['bag'] for r in reports],
+        'metrics': metrics,
+        'absent': absent,
+        'topics': {n: [c.get(n) for c in counts] for n in names},
+        'reports': reports,
+    }
+
+
+def _cell(v) -> str:
+    if v is None:
+        return 'n/a'
+    if isinstance(v, list):
+        return '[' + ', '.join(_cell(x) for x in v) + ']'
+    if isinstance(v, float):
+        return f'{v:.3f}' if abs(v) >= 1e5 else f'{v:.4g}'  # epoch times keep their ms
+    return str(v)
+
+
+def format_side_by_side(table: dict) -> str:
+    """The text of :func:`side_by_side` (what ``vtol-tracking inspect A B`` prints): one column
+    per bag, a metric per row (n/a: absent, the reasons below), then message counts per topic
+    ('-': not in that bag)."""
+    bags = table['bags']
+    short = [Path(b).name or str(b) for b in bags]
+    heads = short if len(set(short)) == len(short) else [str(b) for b in bags]
+    rows = [(k, [_cell(x) for x in v]) for k, v in table['metrics'].items()]
+    topic_rows = [
+        (n, ['-' if x is None else str(x) for x in v]) for n, v in table['topics'].items()
+    ]
+    w0 = max([len(k) for k, _ in rows + topic_rows] + [6])
+    ws = [
+        max([len(h)] + [len(cells[i]) for _, cells in rows + topic_rows])
+        for i, h in enumerate(heads)
+    ]
+
+    def line(first, cells):
+        return f'{first:<{w0}}  ' + '  '.join(f'{c:>{w}}' for c, w in zip(cells, ws))
+
+    out = [f'bag {i + 1}: {b}' for i, b in enumerate(bags)]
+    out += ['', line('metric', heads)]
+    out += [line(k, cells) for k, cells in rows]
+    out += ['', line('topic', heads)]
+    out += [line(n, cells) for n, cells in topic_rows]
+    notes = [
+        f'  {k} ({heads[i]}): {why}'
+        for k, whys in table['absent'].items()
+        for i, why in enumerate(whys)
+        if why
+    ]
+    if notes:
+        out += ['', 'n/a:'] + notes
+    return '\n'.join(out)
+
+
 __all__ = [
-    'summarize',
-    'tracking_series',
-    'format_text',
-    'InspectOptions',
-    'load',
-    'resolve_roles',
-    'time_origin_ns',
+    'bag_report',
+    'format_report',
+    'side_by_side',
+    'format_side_by_side',
+    'ReportOptions',
 ]
