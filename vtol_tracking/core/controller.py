@@ -248,7 +248,10 @@ class VelocityFreeController:
 
     ``step(t, p, Q, omega, ref)`` first integrates the states over the measured interval
     t - t_prev with forward Euler (derivatives held from the previous sample, i.e. the states
-    see the same zero-order hold as the plant's inputs), then evaluates the law at t.
+    see the same zero-order hold as the plant's inputs), then evaluates the law at t. An
+    interval longer than ``max_dt`` is a gap (a dropout): its held derivatives are stale, so it
+    is not integrated; the states are kept and the event is counted in :attr:`gaps`. After a
+    longer outage the supervisor calls :meth:`reinitialize` instead.
 
     Parameters
     ----------
@@ -258,6 +261,8 @@ class VelocityFreeController:
         Initial states (zeros, as Table 1).
     fast : bool
         Use the float form (default) or the numpy reference form. Both compute the same law.
+    max_dt : float, optional
+        s; longest integrated interval (None: every interval is integrated).
     """
 
     def __init__(
@@ -266,10 +271,13 @@ class VelocityFreeController:
         vehicle: Vehicle | None = None,
         state: ControllerState | None = None,
         fast: bool = True,
+        max_dt: float | None = None,
     ):
         self.gains = gains or Gains()
         self.vehicle = vehicle or Vehicle()
         self.fast = fast
+        self.max_dt = max_dt
+        self.gaps = 0
         self._initial = (state or ControllerState.zeros()).as_vector()
         self.reset()
 
@@ -278,6 +286,19 @@ class VelocityFreeController:
         if state is not None:
             self._initial = state.as_vector()
         self._x = [float(v) for v in self._initial]
+        self._x_dot = None
+        self._t_prev = None
+        self._Q_prev = None
+
+    def reinitialize(self, t: float, p, ref) -> None:
+        """Restart the states from the current pose (after a failsafe, docs/derivation.md §6).
+
+        theta = theta_dot = 0, psi = xi_hat = xi = e, upsilon = 0: the observer error xi~ and
+        psi_dot start at zero and F = p_ddot_d, so the command does not jump with stale states.
+        p (m) and ref (a Reference at t) in the paper world frame.
+        """
+        e = [float(p[i]) - float(ref.p[i]) for i in range(3)]
+        self._x = [0.0] * 6 + e + e + [0.0, 0.0, 0.0]
         self._x_dot = None
         self._t_prev = None
         self._Q_prev = None
@@ -310,7 +331,10 @@ class VelocityFreeController:
             dt = t - self._t_prev
             if not dt >= 0.0:
                 raise ValueError(f'sample time {t} is before the previous sample {self._t_prev}')
-            if dt > 0.0:
+            if self.max_dt is not None and dt > self.max_dt:
+                # a gap: the held derivatives are stale; keep the states (docs/derivation.md §6)
+                self.gaps += 1
+            elif dt > 0.0:
                 x, xd = self._x, self._x_dot
                 self._x = [x[i] + dt * xd[i] for i in range(15)]
         Qn = _normalized(Q)

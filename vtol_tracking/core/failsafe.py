@@ -1,0 +1,163 @@
+"""Failsafe modes of the controller and their safe commands (numpy-free floats; no ROS).
+
+Modes
+-----
+``WAITING``   no valid input yet: zero thrust, zero torque.
+``TRACKING``  the paper's law on fresh inputs.
+``HOLD``      inputs stale (or the measured pose rate voids the certificate): level attitude and
+              hover thrust m g; the attitude is propagated from the gyro while the gyro lives.
+``LAND``      stale for longer (``hold_time`` in HOLD) with ``action: land``: the thrust ramps
+              from hover to ``min_thrust`` over ``land_duration``, attitude kept level.
+``CUT``       the same with ``action: cut``: zero thrust, zero torque.
+
+Back to TRACKING as soon as the inputs are fresh again; the caller re-initializes the law's
+states from the current pose (:meth:`VelocityFreeController.reinitialize`).
+
+Times (timeouts, durations) are seconds of the clock the caller passes as ``now``: the node's
+ROS clock in realtime, the stamps of the inputs in lockstep. Paper frames (world and body z down;
+Q = (q, eta) with R(Q) inertial -> body), as the rest of the core.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .rotation import multiply_scalar
+from .validate import finite_nonneg, finite_positive, require
+
+WAITING, TRACKING, HOLD, LAND, CUT = 'WAITING', 'TRACKING', 'HOLD', 'LAND', 'CUT'
+MODES = (WAITING, TRACKING, HOLD, LAND, CUT)
+ACTIONS = ('land', 'cut')
+
+
+@dataclass(frozen=True)
+class FailsafeConfig:
+    """Timeouts (s) and the safe behaviour.
+
+    pose_timeout, imu_timeout : an input older than this is stale -> HOLD (imu only matters with
+        angular_velocity_source 'imu').
+    reference_timeout : a reference older than this is frozen where it was (hover at the last
+        p_d); a stale reference alone does not leave TRACKING.
+    hold_time : seconds in HOLD before ``action``.
+    action : 'land' (thrust ramp-down) or 'cut' (zero thrust).
+    land_duration : s from hover thrust to min_thrust in LAND.
+    level_frequency, level_damping : natural frequency (rad/s) and damping ratio of the level
+        attitude loop of HOLD and LAND (per axis: J theta'' = -k_R theta/2 - k_w theta').
+    """
+
+    pose_timeout: float = 0.1
+    imu_timeout: float = 0.1
+    reference_timeout: float = 0.5
+    hold_time: float = 1.0
+    action: str = 'land'
+    land_duration: float = 5.0
+    level_frequency: float = 6.0
+    level_damping: float = 0.8
+
+    def __post_init__(self):
+        for name in (
+            'pose_timeout',
+            'imu_timeout',
+            'reference_timeout',
+            'land_duration',
+            'level_frequency',
+            'level_damping',
+        ):
+            object.__setattr__(self, name, finite_positive(name, getattr(self, name), 'failsafe'))
+        object.__setattr__(
+            self, 'hold_time', finite_nonneg('hold_time', self.hold_time, 'failsafe')
+        )
+        require(
+            self.action in ACTIONS,
+            'failsafe.action',
+            f'must be one of {ACTIONS}, got {self.action!r}',
+        )
+
+
+class Failsafe:
+    """The mode machine. Call :meth:`update` with the inputs' freshness at every step and tick.
+
+    ``mode`` is the current mode; ``reason`` says why it was entered; ``transitions`` lists
+    (now, from, to, reason) of every change (the node logs and publishes them).
+    """
+
+    def __init__(self, config: FailsafeConfig | None = None):
+        self.config = config or FailsafeConfig()
+        self.mode = WAITING
+        self.reason = 'no valid input yet'
+        self.since = None  # now (s) when the mode was entered
+        self.transitions: list = []
+
+    def _enter(self, mode: str, now: float, reason: str) -> None:
+        if mode != self.mode:
+            self.transitions.append((now, self.mode, mode, reason))
+            if len(self.transitions) > 256:
+                del self.transitions[:128]
+        self.mode, self.since, self.reason = mode, now, reason
+
+    def update(self, now: float, stale: str | None) -> str:
+        """The mode at ``now``.
+
+        stale : None when every input the law needs is fresh and valid; else the reason in
+            words ('no pose for 0.120 s', 'pose rate below the certified rate', ...).
+        Returns the mode. From WAITING, TRACKING starts at the first fresh set of inputs.
+        """
+        mode = self.mode
+        if stale is None:
+            if mode != TRACKING:
+                self._enter(TRACKING, now, 'inputs fresh' if mode == WAITING else 'inputs back')
+            return self.mode
+        if mode == WAITING:
+            self.reason = stale
+            return mode
+        if mode == TRACKING:
+            self._enter(HOLD, now, stale)
+        elif mode == HOLD and now - self.since >= self.config.hold_time:
+            action = LAND if self.config.action == 'land' else CUT
+            self._enter(action, now, f'{stale} (in HOLD for {now - self.since:.3f} s)')
+        return self.mode
+
+    def start_waiting(self, now: float, reason: str) -> None:
+        """Back to WAITING (lifecycle deactivate/activate, a reset)."""
+        self._enter(WAITING, now, reason)
+
+
+# --- safe commands -------------------------------------------------------------------------------
+def level_gains(inertia, config: FailsafeConfig) -> tuple:
+    """(k_R, k_w) per body axis for the level loop: k_R = 2 J w_n^2, k_w = 2 zeta w_n J.
+
+    Near level, q~ ~ theta/2, so J theta'' = -k_R theta/2 - k_w theta' has natural frequency w_n
+    and damping zeta.
+    """
+    wn, z = config.level_frequency, config.level_damping
+    return (tuple(2.0 * J * wn * wn for J in inertia), tuple(2.0 * z * wn * J for J in inertia))
+
+
+def level_torque(Q, omega, inertia, k_R, k_w) -> tuple:
+    """Torque (N m, paper body) that levels the body and keeps its heading.
+
+    Q_d is the yaw-only attitude with Q's heading; Q~ = Q_d^-1 (.) Q as in (11); the shortest
+    rotation is taken (eta~ >= 0). tau = -k_R q~ - k_w omega + omega x J omega.
+    """
+    q1, q2, q3, eta = Q
+    # heading of Q (rotation about world z of the body-to-world map, Hamilton reading of Q)
+    yaw = math.atan2(2.0 * (eta * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    s, c = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+    t1, t2, t3, te = multiply_scalar((0.0, 0.0, -s, c), (q1, q2, q3, eta))
+    if te < 0.0:
+        t1, t2, t3 = -t1, -t2, -t3
+    w1, w2, w3 = omega
+    J1, J2, J3 = inertia
+    gyro = (w2 * J3 * w3 - w3 * J2 * w2, w3 * J1 * w1 - w1 * J3 * w3, w1 * J2 * w2 - w2 * J1 * w1)
+    return (
+        -k_R[0] * t1 - k_w[0] * w1 + gyro[0],
+        -k_R[1] * t2 - k_w[1] * w2 + gyro[1],
+        -k_R[2] * t3 - k_w[2] * w3 + gyro[2],
+    )
+
+
+def land_thrust(hover: float, min_thrust: float, elapsed: float, duration: float) -> float:
+    """LAND's thrust (N): a linear ramp from hover to min_thrust over duration (s)."""
+    f = min(1.0, max(0.0, elapsed / duration))
+    return hover + (min_thrust - hover) * f
