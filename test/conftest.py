@@ -13,6 +13,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 #: In CI (CI=true) every dependency must be there: a skip is a failure (see the hooks below).
 IN_CI = bool(os.environ.get('CI'))
+CI_SKIP = 'skipped in CI, where every dependency must be present'
 
 
 def _skip_reason(report) -> str:
@@ -28,7 +29,7 @@ def pytest_runtest_makereport(item, call):
     rep = outcome.get_result()
     if IN_CI and rep.skipped and not hasattr(rep, 'wasxfail'):
         rep.outcome = 'failed'
-        rep.longrepr = f'skipped in CI, where every dependency must be present: {_skip_reason(rep)}'
+        rep.longrepr = f'{CI_SKIP}: {_skip_reason(rep)}'
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -38,7 +39,7 @@ def pytest_make_collect_report(collector):
     rep = outcome.get_result()
     if IN_CI and rep.skipped:
         rep.outcome = 'failed'
-        rep.longrepr = f'skipped in CI, where every dependency must be present: {_skip_reason(rep)}'
+        rep.longrepr = f'{CI_SKIP}: {_skip_reason(rep)}'
 
 
 @pytest.fixture
