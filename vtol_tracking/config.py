@@ -12,13 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
-from .core.gains import Gains, Vehicle
+from .core.failsafe import FailsafeConfig
+from .core.gains import Gains, Limits, Vehicle
 from .core.plant import PlantParams, PlantState
+from .core.supervisor import SupervisorConfig
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,9 @@ _ALL = (_CTRL, _SIM, _TRAJ)
 _G = Gains()
 _V = Vehicle()
 _P = PlantParams()
+_L = Limits()
+_S = SupervisorConfig()
+_F = FailsafeConfig()
 
 PARAMETERS: tuple = (
     ParamSpec(
@@ -191,6 +197,166 @@ PARAMETERS: tuple = (
         True,
         (),
     ),
+) + tuple(
+    # the safety layer around the law (vtol_tracking.core.supervisor): the controller node and
+    # the offline loop read the same values
+    ParamSpec(name, default, desc, unit, lo, hi, ro, (_CTRL,))
+    for name, default, desc, unit, lo, hi, ro in (
+        (
+            'limits.min_thrust',
+            _L.min_thrust,
+            'lowest thrust the controller commands',
+            'N',
+            0.0,
+            1e5,
+            True,
+        ),
+        (
+            'limits.max_thrust',
+            _L.max_thrust,
+            'highest thrust the controller commands, 0 = none',
+            'N',
+            0.0,
+            1e5,
+            True,
+        ),
+        (
+            'limits.max_torque',
+            list(_L.max_torque),
+            'torque limit per body axis the controller commands, 0 = none',
+            'N m',
+            0.0,
+            1e5,
+            True,
+        ),
+        (
+            'angular_velocity_source',
+            _S.angular_velocity_source,
+            "'imu': body rates from the gyro (Theorem 1's setting); 'pose': estimated from "
+            'successive pose quaternions (no imu subscription)',
+            '',
+            None,
+            None,
+            True,
+        ),
+        (
+            'checks.max_dt',
+            _S.max_dt,
+            'a pose interval longer than this is not integrated (a gap); 0 = 3 control periods',
+            's',
+            0.0,
+            10.0,
+            True,
+        ),
+        (
+            'checks.position_jump',
+            _S.position_jump,
+            'reject a pose farther than this (+ max_speed x dt) from the last one while tracking',
+            'm',
+            1e-3,
+            1e6,
+            True,
+        ),
+        (
+            'checks.max_speed',
+            _S.max_speed,
+            'fastest plausible motion for the jump check',
+            'm/s',
+            1e-3,
+            1e4,
+            True,
+        ),
+        (
+            'checks.reference_jump',
+            _S.reference_jump,
+            'reject a reference sample farther than this from the last good one (which is held)',
+            'm',
+            1e-3,
+            1e6,
+            True,
+        ),
+        (
+            'checks.quaternion_tolerance',
+            _S.quaternion_tolerance,
+            'reject a pose whose |q| is outside 1 +- this (others are normalized)',
+            '',
+            1e-6,
+            0.99,
+            True,
+        ),
+        (
+            'failsafe.pose_timeout',
+            _F.pose_timeout,
+            'no valid pose for this long: HOLD',
+            's',
+            1e-3,
+            60.0,
+            True,
+        ),
+        (
+            'failsafe.imu_timeout',
+            _F.imu_timeout,
+            'no gyro sample for this long: HOLD (angular_velocity_source imu)',
+            's',
+            1e-3,
+            60.0,
+            True,
+        ),
+        (
+            'failsafe.reference_timeout',
+            _F.reference_timeout,
+            'a reference older than this is frozen (hover at the last p_d)',
+            's',
+            1e-3,
+            600.0,
+            True,
+        ),
+        (
+            'failsafe.hold_time',
+            _F.hold_time,
+            'seconds in HOLD before failsafe.action',
+            's',
+            0.0,
+            600.0,
+            True,
+        ),
+        (
+            'failsafe.action',
+            _F.action,
+            "after HOLD: 'land' (thrust ramp-down) or 'cut' (zero thrust)",
+            '',
+            None,
+            None,
+            True,
+        ),
+        (
+            'failsafe.land_duration',
+            _F.land_duration,
+            'LAND: hover to min_thrust in this time',
+            's',
+            0.1,
+            600.0,
+            True,
+        ),
+        (
+            'failsafe.level_frequency',
+            _F.level_frequency,
+            'natural frequency of the level-attitude loop of HOLD and LAND',
+            'rad/s',
+            0.1,
+            100.0,
+            True,
+        ),
+        (
+            'failsafe.level_damping',
+            _F.level_damping,
+            'damping ratio of that loop',
+            '',
+            0.05,
+            5.0,
+            True,
+        ),
+    )
 )
 PARAMETER_BY_NAME = {p.name: p for p in PARAMETERS}
 
@@ -276,6 +442,7 @@ class Scenario:
     reference_rate: float = 500.0
     imu_rate: float = 500.0
     duration: float = 40.0
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
 
     def __post_init__(self):
         for name in ('control_rate', 'plant_rate', 'reference_rate', 'imu_rate', 'duration'):
@@ -351,7 +518,12 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
     for name in ('control_rate', 'plant_rate', 'reference_rate', 'imu_rate', 'duration'):
         if name in top:
             scal[name] = float(top[name])
+    # offline, the loop shows what the law does: the certificate is reported, not enforced
+    sup = supervisor_from_parameters(
+        flat, scal.get('control_rate', 500.0), require_certificate=False
+    )
     return Scenario(
+        supervisor=sup,
         name=str(top.get('scenario', 'scenario')),
         world_frame=str(top.get('world_frame', 'world')),
         body_frame=str(top.get('body_frame', 'base_link')),
@@ -361,6 +533,49 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
         trajectory=traj,
         initial=initial,
         **scal,
+    )
+
+
+def supervisor_from_parameters(
+    flat: Mapping, control_rate: float = 500.0, require_certificate: bool = True
+) -> SupervisorConfig:
+    """The SupervisorConfig of flat dotted parameters (limits.*, checks.*, failsafe.*,
+    angular_velocity_source); missing keys take the defaults. Errors name the parameter."""
+    for key, value in flat.items():
+        spec = PARAMETER_BY_NAME.get(key)
+        if (
+            spec is not None
+            and not isinstance(spec.default, str)
+            and key.startswith(('limits.', 'checks.', 'failsafe.'))
+        ):
+            _check_range(key, value, spec)
+    lim = _section(flat, 'limits')
+    chk = _section(flat, 'checks')
+    unknown = sorted(
+        set(chk)
+        - {'max_dt', 'position_jump', 'max_speed', 'reference_jump', 'quaternion_tolerance'}
+    )
+    if unknown:
+        raise ValueError(f'checks.{unknown[0]}: unknown key')
+    fsd = _section(flat, 'failsafe')
+    known = {f.name for f in dataclass_fields(FailsafeConfig)}
+    unknown = sorted(set(fsd) - known)
+    if unknown:
+        raise ValueError(f'failsafe.{unknown[0]}: unknown key; expected one of {sorted(known)}')
+    return SupervisorConfig(
+        control_rate=float(control_rate),
+        max_dt=float(chk.get('max_dt', _S.max_dt)),
+        angular_velocity_source=str(
+            flat.get('angular_velocity_source', _S.angular_velocity_source)
+        ),
+        world_frame=str(flat.get('world_frame', '')),
+        position_jump=float(chk.get('position_jump', _S.position_jump)),
+        max_speed=float(chk.get('max_speed', _S.max_speed)),
+        reference_jump=float(chk.get('reference_jump', _S.reference_jump)),
+        quaternion_tolerance=float(chk.get('quaternion_tolerance', _S.quaternion_tolerance)),
+        require_certificate=bool(require_certificate),
+        limits=Limits.from_dict(lim),
+        failsafe=FailsafeConfig(**fsd),
     )
 
 

@@ -452,7 +452,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
         while polled < 40 and time.monotonic() < deadline:
             polled += rec._poll()
             time.sleep(0.02)
-        rec.on_shutdown()  # takes the rest, then closes the bag
+        rec.finish()  # takes the rest, then closes the bag
         assert rec.topics['pose'].polled == 60
         pub_node.destroy_node()
         rec.destroy_node()

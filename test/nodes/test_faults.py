@@ -104,16 +104,19 @@ def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
     fake.send(10 * ms)
     assert fake.answered(10 * ms)
     fake.c.spin(0.3)
-    # 2 ms (NaN) and 4 ms (degenerate) got no answer; 6 ms waited for an imu sample at or after
-    # its stamp (its own was dropped) and was computed with the last good gyro (4 ms)
-    assert sorted(fake.wrench) == [0, 6 * ms, 8 * ms, 10 * ms]
+    # lockstep answers every new stamp: 2 ms (NaN) and 4 ms (degenerate) got the held command
+    # of 0; 6 ms waited for an imu sample at or after its stamp (its own was dropped) and was
+    # computed with the last good gyro (4 ms); 7 ms (backwards) got nothing
+    assert sorted(fake.wrench) == [0, 2 * ms, 4 * ms, 6 * ms, 8 * ms, 10 * ms]
+    assert fake.wrench[2 * ms] == fake.wrench[4 * ms] == fake.wrench[0]
     for vals in fake.wrench.values():
         assert all(math.isfinite(v) for v in vals)
     assert fake.c.spin_until(lambda: fake.c.status().get('rejected_stale') == '1', 5.0), (
         fake.c.status()
     )
     st = fake.c.status()
-    assert st['rejected_nonfinite'] == '2' and st['rejected_imu'] == '1', st
+    assert st['rejected_nonfinite'] == '1' and st['rejected_quaternion'] == '1', st
+    assert st['rejected_imu'] == '1' and st['mode'] == 'TRACKING', st
 
 
 def test_simulator_stops_when_no_wrench_answers_in_lockstep(ros_env, in_process_ros, tmp_path):

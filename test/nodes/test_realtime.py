@@ -25,6 +25,7 @@ def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
             extra={
                 'simulator': {'initial.position': [0.6, -0.6, 0.8]},
                 'trajectory_generator': {'autostart': True},
+                'controller': {'autostart': True},
             },
         )
         assert rc == 0, procs['simulator'].log_tail()

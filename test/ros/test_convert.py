@@ -27,13 +27,6 @@ def test_pose_roundtrip_through_paper_frame():
         assert np.allclose(p2, p) and np.allclose(Q2, Q)
 
 
-def test_degenerate_or_nonfinite_pose_is_refused():
-    assert convert.pose_values_to_paper((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) is None
-    assert convert.pose_values_to_paper((float('nan'), 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)) is None
-    assert convert.pose_values_to_paper((0.0, 0.0, float('inf'), 0.0, 0.0, 0.0, 1.0)) is None
-    assert convert.pose_values_to_paper((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)) is not None
-
-
 def test_wrench_is_body_flu_thrust_along_z():
     m = WrenchStamped()
     convert.set_wrench(m, 29.4, (0.1, 0.2, 0.3))

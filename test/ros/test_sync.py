@@ -94,3 +94,72 @@ def test_imu_latest_ignores_stamps():
     b.add(10 * MS, (0.0, 0.0, 1.0))
     b.add(12 * MS, (0.0, 0.0, 2.0))
     assert b.latest() == (12 * MS, (0.0, 0.0, 2.0))
+
+
+# --- the lockstep gate (no DDS) ------------------------------------------------------------------
+class _Inputs:
+    def __init__(self):
+        self.imu = -1
+        self.ref = -1
+
+    def ready(self, ns):
+        return self.imu >= ns and self.ref >= ns
+
+
+def test_a_pose_steps_at_once_when_its_inputs_are_there_and_waits_otherwise():
+    from vtol_tracking.ros.sync import LockstepGate
+
+    inp = _Inputs()
+    gate = LockstepGate(inp.ready, sync_timeout=2.0)
+    inp.imu = inp.ref = 10
+    assert gate.offer(10, 'p10', wall=0.0) == [(10, 'p10', False)]
+    assert gate.offer(20, 'p20', wall=0.0) == [] and gate.deferred == 1
+    inp.imu = 20
+    assert gate.poll(0.1) == []  # the reference of 20 is not final yet
+    inp.ref = 25
+    assert gate.poll(0.2) == [(20, 'p20', False)]
+    assert len(gate) == 0 and gate.sync_timeouts == 0
+
+
+def test_waiting_poses_keep_their_order_and_a_later_one_never_overtakes():
+    from vtol_tracking.ros.sync import LockstepGate
+
+    inp = _Inputs()
+    gate = LockstepGate(inp.ready)
+    assert gate.offer(1, 'a', 0.0) == [] and gate.offer(2, 'b', 0.0) == []
+    inp.imu = inp.ref = 3
+    # 3 is ready, but 1 and 2 are waiting: all three leave in order
+    assert gate.offer(3, 'c', 0.0) == [(1, 'a', False), (2, 'b', False), (3, 'c', False)]
+
+
+def test_a_pose_is_released_after_sync_timeout_and_counted():
+    from vtol_tracking.ros.sync import LockstepGate
+
+    inp = _Inputs()
+    gate = LockstepGate(inp.ready, sync_timeout=0.5)
+    gate.offer(1, 'a', wall=10.0)
+    gate.offer(2, 'b', wall=10.1)
+    assert gate.poll(10.49) == []
+    assert gate.poll(10.5) == [(1, 'a', True)]
+    assert gate.poll(10.59) == []
+    assert gate.poll(10.6) == [(2, 'b', True)]
+    assert gate.sync_timeouts == 2
+
+
+def test_at_most_max_pending_poses_wait_and_the_oldest_is_dropped():
+    from vtol_tracking.ros.sync import LockstepGate
+
+    inp = _Inputs()
+    gate = LockstepGate(inp.ready, max_pending=3)
+    for k in range(5):
+        gate.offer(k, k, 0.0)
+    assert gate.dropped == 2 and len(gate) == 3
+    inp.imu = inp.ref = 10
+    assert [ns for ns, _, _ in gate.poll(0.0)] == [2, 3, 4]
+
+
+def test_the_gate_refuses_a_non_positive_timeout():
+    from vtol_tracking.ros.sync import LockstepGate
+
+    with pytest.raises(ValueError, match='sync_timeout: must be > 0 s'):
+        LockstepGate(lambda ns: True, sync_timeout=0.0)

@@ -134,17 +134,22 @@ def level_gains(inertia, config: FailsafeConfig) -> tuple:
     return (tuple(2.0 * J * wn * wn for J in inertia), tuple(2.0 * z * wn * J for J in inertia))
 
 
+def level_attitude(Q) -> tuple:
+    """The level attitude with Q's heading (yaw about world z), paper convention."""
+    q1, q2, q3, eta = Q
+    # heading of Q (rotation about world z of the body-to-world map, Hamilton reading of Q)
+    yaw = math.atan2(2.0 * (eta * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
 def level_torque(Q, omega, inertia, k_R, k_w) -> tuple:
     """Torque (N m, paper body) that levels the body and keeps its heading.
 
     Q_d is the yaw-only attitude with Q's heading; Q~ = Q_d^-1 (.) Q as in (11); the shortest
     rotation is taken (eta~ >= 0). tau = -k_R q~ - k_w omega + omega x J omega.
     """
-    q1, q2, q3, eta = Q
-    # heading of Q (rotation about world z of the body-to-world map, Hamilton reading of Q)
-    yaw = math.atan2(2.0 * (eta * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
-    s, c = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
-    t1, t2, t3, te = multiply_scalar((0.0, 0.0, -s, c), (q1, q2, q3, eta))
+    _, _, s, c = level_attitude(Q)
+    t1, t2, t3, te = multiply_scalar((0.0, 0.0, -s, c), tuple(Q))
     if te < 0.0:
         t1, t2, t3 = -t1, -t2, -t3
     w1, w2, w3 = omega

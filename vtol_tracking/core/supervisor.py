@@ -75,18 +75,17 @@ class SupervisorConfig:
 
     def __post_init__(self):
         w = 'supervisor'
-        for name in (
-            'control_rate',
-            'position_jump',
-            'max_speed',
-            'reference_jump',
-            'rate_window',
-        ):
+        require(
+            isinstance(self.rate_window, int) and self.rate_window >= 3,
+            f'{w}.rate_window',
+            f'must be an integer >= 3, got {self.rate_window!r}',
+        )
+        for name in ('control_rate', 'position_jump', 'max_speed', 'reference_jump'):
             object.__setattr__(self, name, finite_positive(name, getattr(self, name), w))
         for name in ('max_dt', 'rate_error_after'):
             object.__setattr__(self, name, finite_nonneg(name, getattr(self, name), w))
         tol = finite_positive('quaternion_tolerance', self.quaternion_tolerance, w)
-        require(tol < 1.0, 'quaternion_tolerance', f'must be < 1, got {tol}')
+        require(tol < 1.0, f'{w}.quaternion_tolerance', f'must be < 1, got {tol}')
         require(
             self.angular_velocity_source in ANGULAR_VELOCITY_SOURCES,
             'angular_velocity_source',
@@ -183,8 +182,8 @@ class RateMonitor:
             return self.level
         self._dts.append(t - prev)
         self._n += 1
-        if self.period is not None and self._n % self.every:
-            return self.level
+        if self._n < self.window // 2 or (self.period is not None and self._n % self.every):
+            return self.level  # no verdict from a handful of intervals
         d = sorted(self._dts)
         self.period = d[len(d) // 2]
         hl = self.period * self.lambda_max
@@ -269,6 +268,20 @@ class Supervisor:
     @property
     def mode(self) -> str:
         return self.failsafe.mode
+
+    def set_gains(self, gains) -> None:
+        """New gains for the law between two steps (checked by the caller) and for the rate
+        check."""
+        self.law.set_gains(gains)
+        self.rate.lambda_max = float(attitude_loop_rates(gains, self.vehicle).max())
+
+    def safe_attitude(self) -> tuple:
+        """Q_d of the safe loops (level, with the heading of the attitude they use), paper
+        frames; identity before any pose."""
+        Q = self.Q_hat
+        if Q is None:
+            return (0.0, 0.0, 0.0, 1.0)
+        return fs.level_attitude(Q)
 
     # --- inputs --------------------------------------------------------------------------------
     def _reject(self, counter: str, message: str) -> None:

@@ -46,6 +46,7 @@ __all__ = [
     'parameter_specs',
     'extrapolate',
     'velocity_from_samples',
+    'ReferenceClock',
 ]
 
 TRAJECTORY_TYPES: tuple[str, ...] = ('helix', 'circle', 'figure_eight', 'hover', 'waypoints')
@@ -669,3 +670,54 @@ def velocity_from_samples(prev: Reference, cur: Reference) -> np.ndarray:
         - cur.j * (D * D / 6.0)
         + cur.s * (D**3 / 24.0)
     )
+
+
+class ReferenceClock:
+    """A trajectory on a clock, with ~/start and ~/hold semantics (trajectory generator, and the
+    controller's ``reference_source: internal``).
+
+    Trajectory time is ``stamp - shift``: 0 at ``start_s`` (the first tick). :meth:`hold`
+    freezes the reference where it is at a stamp (zero derivatives); :meth:`start` resumes (or
+    starts, with ``autostart=False``) from where it was held. :meth:`sample` returns the
+    Reference at a stamp (s), with ``t`` = the stamp, in the trajectory's own frame.
+    """
+
+    def __init__(self, trajectory: Trajectory, start_s: float = 0.0, autostart: bool = True):
+        self.trajectory = trajectory
+        self.shift = float(start_s)
+        self.held = None  # (trajectory time, Reference) while held
+        if not autostart:
+            self._hold_at(0.0)
+
+    def _hold_at(self, traj_t: float) -> None:
+        r = self.trajectory.sample(traj_t)
+        z = np.zeros(3)
+        self.held = (traj_t, Reference(r.t, r.p.copy(), z, z, z, z, r.yaw))
+
+    def sample(self, stamp_s: float) -> Reference:
+        if self.held is not None:
+            r = self.held[1]
+        else:
+            r = self.trajectory.sample(stamp_s - self.shift)
+        return Reference(float(stamp_s), r.p, r.v, r.a, r.j, r.s, r.yaw)
+
+    def hold(self, stamp_s: float) -> tuple[bool, str]:
+        """Freeze at trajectory time ``stamp_s - shift``; (done, message)."""
+        if self.held is not None:
+            return False, f'already holding at trajectory time {self.held[0]:.3f} s'
+        t = stamp_s - self.shift
+        self._hold_at(t)
+        p = self.held[1].p
+        return True, (
+            f'holding from stamp {stamp_s:.3f} s at trajectory time {t:.3f} s, '
+            f'p_d = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m'
+        )
+
+    def start(self, stamp_s: float) -> tuple[bool, str]:
+        """Run (again) from the held trajectory time at ``stamp_s``; (done, message)."""
+        if self.held is None:
+            return False, 'already running'
+        t_held = self.held[0]
+        self.shift = stamp_s - t_held
+        self.held = None
+        return True, f'running from stamp {stamp_s:.3f} s at trajectory time {t_held:.3f} s'

@@ -1,22 +1,30 @@
-"""controller: the velocity-free tracking law (Theorem 1) on measured pose and body rates.
+"""controller: the velocity-free tracking law (Theorem 1), a managed (lifecycle) node.
 
-Subscribes (all topic names relative, so namespaces and remaps apply):
-  pose (geometry_msgs/PoseStamped), imu (sensor_msgs/Imu; angular_velocity only), both with a
-  best-effort QoS that matches best-effort and reliable publishers;
-  reference/pose, reference/accel, reference/jerk, reference/snap (one sample per stamp).
-It subscribes to NO linear-velocity topic: not reference/twist, not odometry. The reference
-velocity, which only feeds the v_hat diagnostic, is estimated from consecutive samples.
+Interfaces (entries of :mod:`vtol_tracking.ros.topics`; names relative, so namespaces and remaps
+apply):
 
-Each pose sample is one control step at its header stamp (never at arrival time). The
-reference and imu samples used are the latest with stamp <= the pose stamp (extrapolated with
-their derivatives when the stamps differ). In ``mode: lockstep`` the step waits until those
-answers are final (a sample with stamp >= the pose stamp has arrived on every input),
-bounded by ``sync_timeout``: a lockstep run is deterministic.
+* subscribes ``pose`` (best effort: matches best-effort and reliable sources); ``imu``
+  (angular_velocity only; not with ``angular_velocity_source: pose``); ``reference/pose``,
+  ``/accel``, ``/jerk``, ``/snap`` (not with ``reference_source: internal``). It subscribes to NO
+  linear-velocity topic; the reference velocity, which only feeds the v_hat diagnostic, is
+  estimated from consecutive samples.
+* publishes ``cmd/wrench`` (WrenchStamped, body FLU: force.z = thrust N, torque N m; stamp = the
+  pose it answers), in every mode: one per pose, and in realtime a timer keeps it at
+  control_rate when no pose arrives; ``controller/*`` every ``diagnostics_decimation`` steps;
+  ``cmd/attitude_target`` with ``publish_attitude_target``; ``controller/status`` and
+  ``/diagnostics`` (:mod:`vtol_tracking.ros.status`).
+* services ``~/start`` and ``~/hold`` (std_srvs/Trigger) with ``reference_source: internal``;
+  the lifecycle services (``ros2 lifecycle set /controller activate``).
 
-Publishes cmd/wrench (WrenchStamped, body FLU, force.z = thrust N, torque N m, stamp = the pose
-stamp it answers) and, every ``diagnostics_decimation`` steps, controller/velocity_estimate,
-controller/attitude_setpoint, controller/angular_velocity_setpoint, controller/position_error;
-controller/status (DiagnosticArray) every ``status_period`` wall seconds.
+Every step goes through :class:`vtol_tracking.core.supervisor.Supervisor`: input checks,
+failsafe modes (WAITING / TRACKING / HOLD / LAND / CUT), limits and the measured-rate check.
+In ``mode: lockstep`` a pose waits until its imu and reference samples are final
+(:class:`vtol_tracking.ros.sync.LockstepGate`, bounded by sync_timeout) and every pose stamp is
+answered: a lockstep run is deterministic.
+
+Lifecycle: configure (parameters, certificate, subscriptions) -> activate (commands flow) ->
+deactivate (one final safe command, then silence) -> cleanup. With ``autostart`` it configures
+and activates at once. SIGINT and SIGTERM send the final safe command, then exit 0.
 
 Gains may change at run time (``ros2 param set``); a change is applied between two steps only
 if the gain certificate stays valid, otherwise it is rejected with the reason.
@@ -27,33 +35,42 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import deque
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (
-    AccelStamped,
-    PoseStamped,
-    QuaternionStamped,
-    TwistStamped,
-    Vector3Stamped,
-    WrenchStamped,
-)
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from sensor_msgs.msg import Imu
+from std_srvs.srv import Trigger
 
+from ..config import supervisor_from_parameters
+from ..core import failsafe as fs
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
+from ..core.frames import reference_ros_to_paper
 from ..core.gains import Gains, Vehicle, certificate
-from ..core.trajectory import from_spec
-from ..ros import cdr, convert, params, qos
-from ..ros.runtime import RuntimeNode, run
-from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, ReferenceAssembler
-
-#: Lockstep: most pose samples kept waiting for their imu/reference (normally one).
-MAX_PENDING = 64
+from ..core.supervisor import Supervisor
+from ..core.trajectory import ReferenceClock, from_spec
+from ..errors import ParameterError
+from ..ros import convert, io, params, status, topics
+from ..ros.runtime import ManagedNode, run
+from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, LockstepGate, ReferenceAssembler
 
 _DIAG_INDEX = {name: i for i, (name, _) in enumerate(DIAGNOSTIC_FIELDS)}
 _I_E, _I_QD, _I_WD, _I_VHAT = (_DIAG_INDEX[n] for n in ('e', 'Q_d', 'omega_d', 'v_hat'))
+#: rejection counters that make the 'inputs' task WARN
+_REJECTIONS = (
+    'rejected_nonfinite',
+    'rejected_quaternion',
+    'rejected_stale',
+    'rejected_frame',
+    'rejected_jump',
+    'rejected_imu',
+    'rejected_reference',
+)
+_MODE_LEVEL = {
+    fs.TRACKING: status.OK,
+    fs.WAITING: status.WARN,
+    fs.HOLD: status.WARN,
+    fs.LAND: status.ERROR,
+    fs.CUT: status.ERROR,
+}
 
 
 class _Window:
@@ -71,386 +88,381 @@ class _Window:
         self.wall0 = time.monotonic()
 
 
-class ControllerNode(RuntimeNode):
+class ControllerNode(ManagedNode):
     NODE_NAME = 'controller'
 
-    # --- setup -----------------------------------------------------------------------------------
-    def setup(self) -> None:
-        v = params.declare(self, params.CONTROLLER, trajectory='optional')
-        self.values = v
-        self.executor_kind = v['executor']
+    # --- parameters (declared at construction, read at configure) ------------------------------
+    def process_parameters(self) -> tuple:
+        self.values = params.declare(self, params.CONTROLLER, trajectory='optional')
+        return self.values['executor'], bool(self.values['autostart'])
+
+    def configure(self) -> None:
+        v = self.values
         self.mode = v['mode']
         self.lockstep = self.mode == 'lockstep'
+        self.raw = bool(v['raw_io'])
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
         self.control_rate = float(v['control_rate'])
-        self.require_certificate = bool(v['require_certificate'])
-        self.sync_timeout = float(v['sync_timeout'])
+        self.period = 1.0 / self.control_rate
         self.decimation = int(v['diagnostics_decimation'])
+        self.require_certificate = bool(v['require_certificate'])
+        self.internal = v['reference_source'] == 'internal'
         try:
             gains = Gains.from_dict(params.section(v, 'gains'))
-            vehicle = Vehicle.from_dict(params.section(v, 'vehicle'))
+            self.vehicle = Vehicle.from_dict(params.section(v, 'vehicle'))
+            sup_cfg = supervisor_from_parameters(v, self.control_rate, self.require_certificate)
         except ValueError as exc:
-            name = str(exc).split(':', 1)[0]
-            raise params.ParameterError(name, str(exc).split(':', 1)[-1].strip()) from None
+            name, _, msg = str(exc).partition(':')
+            raise ParameterError(name, msg.strip()) from None
+        self.pose_source = sup_cfg.angular_velocity_source == 'pose'
         self.trajectory = None
         if 'trajectory.type' in v:
             self.trajectory = from_spec(params.trajectory_from_values(v))
+        elif self.internal:
+            raise ParameterError(
+                'reference_source', "'internal' needs the trajectory.* parameters"
+            )
         else:
             self.get_logger().warning(
-                'no trajectory.* parameters: the gain certificate cannot check '
-                'Assumption 1 and uses sup|p_ddot_d| = 0 in (36)'
+                'no trajectory.* parameters: the gain certificate cannot check Assumption 1 '
+                'and uses sup|p_ddot_d| = 0 in (36)'
             )
-        self.vehicle = vehicle
         self.cert = self._certificate(gains)
         if not self.cert.ok:
             msg = 'the gain certificate is not valid:\n' + self.cert.text()
             if self.require_certificate:
-                raise params.ParameterError(
+                raise ParameterError(
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
-        self.ctrl = VelocityFreeController(gains, vehicle)
+        if self.pose_source:
+            raise ParameterError(
+                'angular_velocity_source', "'pose' is not available in this build"
+            )
+        law = VelocityFreeController(gains, self.vehicle)
+        self.sup = Supervisor(law, self.vehicle, sup_cfg)
+        self.limits = sup_cfg.limits
+        if self.limits.unlimited:
+            self.get_logger().warning(
+                'no limits.* set: commands are not clipped to what the vehicle can give'
+            )
+        self.final_hover = v['final_command'] == 'hover'
+        self.refuse_multiple = bool(v['refuse_multiple_publishers'])
 
+        # inputs, in the order the step needs them
         self.refs = ReferenceAssembler()
         self.imu = ImuBuffer()
-        self._last_ns = -1
-        self._pending = deque()  # (ns, (p, Q), wall time) waiting for imu/reference, in order
-        self._k = 0
-        self.counts = dict(
-            rejected_nonfinite=0,
-            rejected_stale=0,
-            repeated=0,
-            rejected_imu=0,
-            deferred=0,
-            sync_timeouts=0,
-            pending_dropped=0,
-            no_input=0,
-            law_errors=0,
+        self.clock_ref = None
+        if self.internal:
+            base = 0 if self.get_parameter('use_sim_time').value else self._now_ns()
+            start = convert.grid_ns(
+                convert.grid_index_at_or_after(base, self.control_rate), self.control_rate
+            )
+            self.clock_ref = ReferenceClock(
+                self.trajectory,
+                start * 1e-9,
+                # as the generator: autostart false holds the start point until ~/start
+                bool(v['autostart']),
+            )
+        self.gate = (
+            LockstepGate(self._inputs_ready, float(v['sync_timeout'])) if self.lockstep else None
         )
-        self.last_error = ''
-        self.peak_thrust = 0.0
-        self.peak_torque = 0.0
+        self.inputs = []
+        self.inputs.append(
+            io.Input(
+                self,
+                topics.POSE,
+                self._on_pose,
+                self.raw,
+                frame=True,
+                event_callbacks=self._qos_events(topics.POSE),
+            )
+        )
+        if not self.pose_source:
+            self.inputs.append(
+                io.Input(
+                    self,
+                    topics.IMU,
+                    self._on_imu,
+                    self.raw,
+                    event_callbacks=self._qos_events(topics.IMU),
+                )
+            )
+        if not self.internal:
+            rq = (
+                topics.REFERENCE
+                if v['reference_durability'] == 'transient_local'
+                else topics.REFERENCE_VOLATILE
+            )
+            for topic, slot, n in (
+                (topics.REFERENCE_POSE, POSE, 7),
+                (topics.REFERENCE_ACCEL, ACCEL, 3),
+                (topics.REFERENCE_JERK, JERK, 3),
+                (topics.REFERENCE_SNAP, SNAP, 3),
+            ):
+                self.inputs.append(
+                    io.Input(
+                        self,
+                        topic,
+                        self._on_ref(slot),
+                        self.raw,
+                        n=n,
+                        qos=rq,
+                        event_callbacks=self._qos_events(topic, rq),
+                    )
+                )
+
+        # outputs (created once; no allocation on the control path)
+        wf, bf, r = self.world_frame, self.body_frame, self.raw
+        self.o_wrench = io.Output(self, topics.CMD_WRENCH, bf, r)
+        self.o_vel = io.Output(self, topics.VELOCITY_ESTIMATE, wf, r)
+        self.o_att = io.Output(self, topics.ATTITUDE_SETPOINT, wf, r)
+        self.o_rate = io.Output(self, topics.ANGULAR_VELOCITY_SETPOINT, bf, r)
+        self.o_err = io.Output(self, topics.POSITION_ERROR, wf, r)
+        self.o_target = (
+            io.Output(self, topics.ATTITUDE_TARGET, bf, r)
+            if v['publish_attitude_target']
+            else None
+        )
+
+        self._k = 0
+        self._last_ns = -1  # stamp of the last answered pose
+        self._last_wrench = None  # (ns, values) of the last command
+        self._last_pub = -math.inf  # now (s) of the last published command
         self.last_e = float('nan')
         self.last_t = float('nan')
+        self.counts = dict(resent=0, deferred=0, sync_timeouts=0, pending_dropped=0)
+        self.input_publishers = {}
         self.win = _Window()
-
-        # messages are created once and refilled (no allocation on the control path)
-        self.m_wrench = WrenchStamped()
-        self.m_wrench.header.frame_id = self.body_frame
-        self.m_vel = TwistStamped()
-        self.m_vel.header.frame_id = self.world_frame
-        self.m_att = QuaternionStamped()
-        self.m_att.header.frame_id = self.world_frame
-        self.m_rate = Vector3Stamped()
-        self.m_rate.header.frame_id = self.body_frame
-        self.m_err = Vector3Stamped()
-        self.m_err.header.frame_id = self.world_frame
-
-        self.raw = bool(v['raw_io'])
-        rq = (
-            qos.REFERENCE
-            if v['reference_durability'] == 'transient_local'
-            else qos.REFERENCE_VOLATILE
-        )
-        r = self.raw
-        self.create_subscription(
-            PoseStamped,
-            'pose',
-            self._on_pose_raw if r else self._on_pose_msg,
-            qos.SENSOR_IN,
-            raw=r,
-        )
-        self.create_subscription(
-            Imu, 'imu', self._on_imu_raw if r else self._on_imu_msg, qos.SENSOR_IN, raw=r
-        )
-        self.create_subscription(
-            PoseStamped,
-            'reference/pose',
-            self._on_ref_pose_raw if r else self._on_ref_pose,
-            rq,
-            raw=r,
-        )
-        self.create_subscription(
-            AccelStamped,
-            'reference/accel',
-            self._on_ref_accel_raw if r else self._on_ref_accel,
-            rq,
-            raw=r,
-        )
-        self.create_subscription(
-            Vector3Stamped,
-            'reference/jerk',
-            self._on_ref_jerk_raw if r else self._on_ref_jerk,
-            rq,
-            raw=r,
-        )
-        self.create_subscription(
-            Vector3Stamped,
-            'reference/snap',
-            self._on_ref_snap_raw if r else self._on_ref_snap,
-            rq,
-            raw=r,
-        )
-        self.p_wrench = self.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
-        self.p_vel = self.create_publisher(
-            TwistStamped, 'controller/velocity_estimate', qos.RELIABLE
-        )
-        self.p_att = self.create_publisher(
-            QuaternionStamped, 'controller/attitude_setpoint', qos.RELIABLE
-        )
-        self.p_rate = self.create_publisher(
-            Vector3Stamped, 'controller/angular_velocity_setpoint', qos.RELIABLE
-        )
-        self.p_err = self.create_publisher(
-            Vector3Stamped, 'controller/position_error', qos.RELIABLE
-        )
-        self.p_status = self.create_publisher(DiagnosticArray, 'controller/status', qos.RELIABLE)
-        self.k_wrench = cdr.StampedPacker(self.body_frame, 6)
-        self.k_vel = cdr.StampedPacker(self.world_frame, 6)
-        self.k_att = cdr.StampedPacker(self.world_frame, 4)
-        self.k_rate = cdr.StampedPacker(self.body_frame, 3)
-        self.k_err = cdr.StampedPacker(self.world_frame, 3)
-        self._last_wrench = None  # what answered the last stamp (bytes or message)
+        self.active = False
+        self._logged_transitions = 0
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(float(v['status_period']), self._publish_status, clock=steady)
+        self._own_timers = []
         if self.lockstep:
-            self.create_timer(
-                min(0.05, self.sync_timeout / 4.0), self._check_pending, clock=steady
+            self._own_timers.append(
+                self.create_timer(
+                    min(0.05, self.gate.sync_timeout / 4.0), self._poll_gate, clock=steady
+                )
             )
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        else:
+            # realtime: keep cmd/wrench at control_rate when no pose answers (failsafe modes)
+            self._own_timers.append(self.create_timer(self.period, self._tick))
+        self._own_timers.append(self.create_timer(1.0, self._check_graph, clock=steady))
+        self._own_services = []
+        if self.internal:
+            self._own_services = [
+                self.create_service(Trigger, '~/start', self._srv_start),
+                self.create_service(Trigger, '~/hold', self._srv_hold),
+            ]
+        ns = self.get_namespace().strip('/')
+        self.status = status.StatusPublisher(
+            self,
+            topics.CONTROLLER_STATUS,
+            self._tasks,
+            hardware_id=ns or 'vtol_tracking',
+            status_period=float(v['status_period']),
+            diagnostics_period=float(v['diagnostics_period']),
+        )
+        self._param_cb = self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
+        self._next = None
         self.get_logger().info(
-            f'{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}; '
-            f'certificate {"valid" if self.cert.ok else "NOT valid"} '
+            f'{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}, '
+            f'reference {"internal" if self.internal else "topics"}, omega from '
+            f'{"pose" if self.pose_source else "imu"}; certificate '
+            f'{"valid" if self.cert.ok else "NOT valid"} '
             + ', '.join(f'{k} {m:+.3g}' for k, m in self.cert.margins.items())
         )
 
     def _certificate(self, gains: Gains):
         return certificate(gains, self.vehicle, self.trajectory, control_rate=self.control_rate)
 
-    # --- parameters at run time ---------------------------------------------------------------
-    def _on_set_parameters(self, changed) -> SetParametersResult:
-        gain_changes = {
-            p.name[len('gains.') :]: p.value for p in changed if p.name.startswith('gains.')
-        }
-        for p in changed:
-            spec = params.SPEC_BY_NAME.get(p.name)
-            if spec is not None:
-                try:
-                    params.coerce_spec(spec, p.value)
-                except params.ParameterError as exc:
-                    return SetParametersResult(successful=False, reason=str(exc))
-        if not gain_changes:
-            return SetParametersResult(successful=True)
-        try:
-            cur = self.ctrl.gains.to_dict()
-            cur.update(gain_changes)
-            gains = Gains.from_dict(cur)
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        cert = self._certificate(gains)
-        if not cert.ok and self.require_certificate:
-            failed = ', '.join(cert.errors + cert.warnings)
-            return SetParametersResult(
-                successful=False,
-                reason=(
-                    f'rejected: the gain certificate would not be valid ({failed}):\n{cert.text()}'
-                ),
-            )
-        self._next_gains, self._next_cert = gains, cert
-        return SetParametersResult(successful=True)
+    def _qos_events(self, topic, qos=None):
+        from rclpy.event_handler import SubscriptionEventCallbacks
 
-    def _after_set_parameters(self, changed) -> None:
-        for p in changed:
-            if p.name == 'diagnostics_decimation':
-                self.decimation = int(p.value)
-        if any(p.name.startswith('gains.') for p in changed) and getattr(
-            self, '_next_gains', None
+        q = qos or topic.sub_qos
+
+        def incompatible(info):
+            fix = {
+                'DURABILITY': 'a volatile publisher cannot serve a transient-local subscription: '
+                'set reference_durability: volatile, or publish transient local',
+                'RELIABILITY': 'a best-effort publisher cannot serve a reliable subscription: '
+                'publish reliable',
+            }.get(getattr(info.last_policy_kind, 'name', ''), 'make the publisher match')
+            self.get_logger().error(
+                f'{topic.name}: a publisher offers a QoS incompatible with the subscription '
+                f'({q.describe()}; policy {getattr(info.last_policy_kind, "name", "?")}): {fix}'
+            )
+
+        return SubscriptionEventCallbacks(incompatible_qos=incompatible)
+
+    # --- lifecycle -------------------------------------------------------------------------------
+    def activate(self) -> None:
+        self.sup.reset(self._now(), 'activated')
+        self.gate and self.gate.clear()
+        self._last_ns = -1
+        self.active = True
+        self.get_logger().info('active: commands flow')
+
+    def deactivate(self) -> None:
+        self._final_command('deactivated')
+        self.active = False
+
+    def cleanup(self) -> None:
+        self.active = False
+        for i in getattr(self, 'inputs', ()):
+            self.destroy_subscription(i.sub)
+        for o in (
+            getattr(self, a, None)
+            for a in ('o_wrench', 'o_vel', 'o_att', 'o_rate', 'o_err', 'o_target')
         ):
-            self.ctrl.set_gains(self._next_gains)
-            self.cert = self._next_cert
-            self._next_gains = None
+            if o is not None:
+                self.destroy_publisher(o.pub)
+        for t in getattr(self, '_own_timers', ()):
+            self.destroy_timer(t)
+        for s in getattr(self, '_own_services', ()):
+            self.destroy_service(s)
+        if getattr(self, 'status', None) is not None:
+            self.status.destroy()
+        if getattr(self, '_param_cb', None) is not None:
+            self.remove_on_set_parameters_callback(self._param_cb)
+        self.inputs, self._own_timers, self._own_services, self.status, self._param_cb = (
+            [],
+            [],
+            [],
+            None,
+            None,
+        )
+
+    def finish(self) -> None:
+        if getattr(self, 'active', False):
+            self._final_command('shutting down')
+            self.active = False
+        if getattr(self, 'sup', None) is not None and self._k:
+            s = self.sup
             self.get_logger().info(
-                'gains changed: '
-                + ', '.join(f'{p.name}={p.value}' for p in changed)
-                + '; certificate '
-                + ('valid' if self.cert.ok else 'NOT valid')
+                f'{self._k} steps; last t = {self.last_t:.3f} s, |e| = {self.last_e:.4g} m, '
+                f'mode {s.mode}, peak thrust {s.peak_thrust:.4g} N, peak |tau| '
+                f'{s.peak_torque:.4g} N m; '
+                + ', '.join(f'{k} {n}' for k, n in {**s.counts, **self.counts}.items() if n)
             )
 
-    # --- inputs (raw CDR bytes, or messages with raw_io: false) -------------------------------
-    def _on_imu_raw(self, buf) -> None:
-        ns, w = cdr.unpack_imu_angular_velocity(buf)
-        self._on_imu(ns, w)
+    def _final_command(self, why: str) -> None:
+        T = self.vehicle.mass * self.vehicle.gravity if self.final_hover else 0.0
+        T, tau, _ = self.limits.saturate(T, (0.0, 0.0, 0.0))
+        ns = self._now_ns()
+        self.o_wrench.publish(ns, *convert.wrench_values(T, tau))
+        try:
+            self.o_wrench.pub.wait_for_all_acked(_duration(0.5))
+        except Exception:  # noqa: BLE001 - best effort: no subscriber, or the context is going
+            pass
+        self.get_logger().info(f'{why}: final command thrust {T:g} N, zero torque')
 
-    def _on_imu_msg(self, msg: Imu) -> None:
-        w = msg.angular_velocity
-        self._on_imu(convert.stamp_ns(msg.header.stamp), (w.x, w.y, w.z))
+    # --- time ------------------------------------------------------------------------------------
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
-    def _on_imu(self, ns: int, w_ros) -> None:
-        w = convert.values3_to_paper(*w_ros)
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # --- inputs ----------------------------------------------------------------------------------
+    def _inputs_ready(self, ns: int) -> bool:
+        """Lockstep: the imu and reference answers for stamp ns can no longer change."""
+        return (self.pose_source or self.imu.last_ns >= ns) and (
+            self.internal or self.refs.last_ns >= ns
+        )
+
+    def _on_imu(self, ns: int, w, _frame) -> None:
+        if not self.active:
+            return
+        w = convert.values3_to_paper(*w)
         if w is None:
-            self.counts['rejected_imu'] += 1
+            self.sup.imu(ns * 1e-9, 0.0, (math.nan, 0.0, 0.0))  # counted there
             return
         if self.imu.add(ns, w):
             self.win.imu += 1
-            if self._pending:
-                self._try_pending()
+            self.sup.imu(ns * 1e-9, ns * 1e-9 if self.lockstep else self._now(), w)
+            if self.gate is not None and len(self.gate):
+                self._run(self.gate.poll(time.monotonic()))
 
-    def _on_ref(self, ns: int, slot: int, value, yaw: float = 0.0) -> None:
-        if value is None:
-            self.counts['rejected_nonfinite'] += 1
+    def _on_ref(self, slot: int):
+        add = self.refs.add
+        if slot == POSE:
+
+            def handler(ns, v, _frame):
+                value = convert.finite3(v[:3])
+                if value is not None and add(ns, POSE, value, convert.yaw_of_values(*v[3:])):
+                    self._ref_done()
+        else:
+
+            def handler(ns, v, _frame):
+                value = convert.finite3(v)
+                if value is not None and add(ns, slot, value):
+                    self._ref_done()
+
+        return handler
+
+    def _ref_done(self) -> None:
+        self.win.ref += 1
+        if self.gate is not None and len(self.gate):
+            self._run(self.gate.poll(time.monotonic()))
+
+    def _on_pose(self, ns: int, vals, frame_id) -> None:
+        if not self.active:
             return
-        if self.refs.add(ns, slot, value, yaw):
-            self.win.ref += 1
-            if self._pending:
-                self._try_pending()
-
-    def _on_ref_pose_raw(self, buf) -> None:
-        ns, v = cdr.unpack_pose_stamped(buf)
-        self._on_ref(ns, POSE, convert.finite3(v[:3]), convert.yaw_of_values(*v[3:]))
-
-    def _on_ref_accel_raw(self, buf) -> None:
-        ns, v = cdr.unpack_vector3_stamped(buf)
-        self._on_ref(ns, ACCEL, convert.finite3(v))
-
-    def _on_ref_jerk_raw(self, buf) -> None:
-        ns, v = cdr.unpack_vector3_stamped(buf)
-        self._on_ref(ns, JERK, convert.finite3(v))
-
-    def _on_ref_snap_raw(self, buf) -> None:
-        ns, v = cdr.unpack_vector3_stamped(buf)
-        self._on_ref(ns, SNAP, convert.finite3(v))
-
-    def _on_ref_pose(self, msg: PoseStamped) -> None:
-        self._on_ref(
-            convert.stamp_ns(msg.header.stamp),
-            POSE,
-            convert.vector3_tuple(msg.pose.position),
-            convert.yaw_of(msg.pose.orientation),
-        )
-
-    def _on_ref_accel(self, msg: AccelStamped) -> None:
-        self._on_ref(
-            convert.stamp_ns(msg.header.stamp), ACCEL, convert.vector3_tuple(msg.accel.linear)
-        )
-
-    def _on_ref_jerk(self, msg: Vector3Stamped) -> None:
-        self._on_ref(convert.stamp_ns(msg.header.stamp), JERK, convert.vector3_tuple(msg.vector))
-
-    def _on_ref_snap(self, msg: Vector3Stamped) -> None:
-        self._on_ref(convert.stamp_ns(msg.header.stamp), SNAP, convert.vector3_tuple(msg.vector))
-
-    def _on_pose_raw(self, buf) -> None:
-        ns, vals = cdr.unpack_pose_stamped(buf)
-        self._on_pose(ns, vals)
-
-    def _on_pose_msg(self, msg: PoseStamped) -> None:
-        self._on_pose(convert.stamp_ns(msg.header.stamp), convert.pose_values(msg.pose))
-
-    def _on_pose(self, ns: int, vals) -> None:
-        if ns <= self._last_ns:
-            if ns == self._last_ns:
-                # the same sample again (a lockstep resend): the answer is the wrench already sent
-                self.counts['repeated'] += 1
-                if self._last_wrench is not None:
-                    self.p_wrench.publish(self._last_wrench)
-            else:
-                self.counts['rejected_stale'] += 1  # stamps going backwards: ignored
-            return
-        pq = convert.pose_values_to_paper(vals)
-        if pq is None:
-            self.counts['rejected_nonfinite'] += 1
-            self.last_error = (
-                f'rejected a non-finite or degenerate pose at stamp {ns * 1e-9:.6f} s'
-            )
-            self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
+        if ns == self._last_ns and self._last_wrench is not None:
+            # the same sample again (a lockstep resend): the answer is the one already sent
+            self.counts['resent'] += 1
+            self.o_wrench.publish(*self._last_wrench)
             return
         self.win.pose += 1
-        pending = self._pending
-        if pending:
-            last = pending[-1][0]
-            if ns <= last:  # a resend of a sample still waiting, or older than one: not twice
-                if ns < last:
-                    self.counts['rejected_stale'] += 1
-                return
-        if self.lockstep and (pending or not (self.imu.last_ns >= ns and self.refs.last_ns >= ns)):
-            # wait for the imu and reference answers of this stamp to be final; keep the order
-            self.counts['deferred'] += 1
-            if len(pending) >= MAX_PENDING:
-                pending.popleft()
-                self.counts['pending_dropped'] += 1
-            pending.append((ns, pq, time.monotonic()))
-            self._try_pending()
+        payload = (convert.pose_values_to_paper(vals), frame_id)
+        if self.gate is None:
+            self._step(ns, payload)
             return
-        self._step(ns, pq)
-
-    def _try_pending(self) -> None:
-        """Compute the waiting samples, oldest first, as far as their inputs are final."""
-        pending = self._pending
-        while pending:
-            ns = pending[0][0]
-            if not (self.imu.last_ns >= ns and self.refs.last_ns >= ns):
-                return
-            ns, pq, _ = pending.popleft()
-            self._step(ns, pq)
-
-    def _check_pending(self) -> None:
-        pending = self._pending
-        if not pending or time.monotonic() - pending[0][2] < self.sync_timeout:
+        if ns <= self.gate.last_ns:  # a resend of a sample still waiting: not twice
             return
-        ns, pq, _ = pending.popleft()
-        self.counts['sync_timeouts'] += 1
-        missing = [n for n, b in (('imu', self.imu), ('reference', self.refs)) if b.last_ns < ns]
-        self.last_error = (
-            f'no {" and no ".join(missing)} sample for pose stamp {ns * 1e-9:.6f} s '
-            f'within sync_timeout = {self.sync_timeout:g} s: using the latest, extrapolated'
-        )
-        self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
-        self._step(ns, pq)
-        self._try_pending()
+        self._run(self.gate.offer(ns, payload, time.monotonic()))
 
-    # --- one control step ---------------------------------------------------------------------
-    def _step(self, ns: int, pq) -> None:
+    def _poll_gate(self) -> None:
+        if self.active and len(self.gate):
+            self._run(self.gate.poll(time.monotonic()))
+
+    def _run(self, items) -> None:
+        for ns, payload, timed_out in items:
+            if timed_out:
+                self.get_logger().warning(
+                    f'no imu or reference sample for pose stamp {ns * 1e-9:.6f} s within '
+                    f'sync_timeout = {self.gate.sync_timeout:g} s: using the latest, extrapolated',
+                    throttle_duration_sec=1.0,
+                )
+            self._step(ns, payload)
+
+    # --- one control step ------------------------------------------------------------------------
+    def _step(self, ns: int, payload) -> None:
         c0 = time.perf_counter()
-        # lockstep: the imu sample of this stamp (deterministic); realtime: the freshest one (a
-        # flight controller's gyro may be stamped by another clock than the pose source)
-        imu = self.imu.lookup(ns) if self.lockstep else self.imu.latest()
-        ref = self.refs.lookup(ns)
-        if imu is None or ref is None:
-            self.counts['no_input'] += 1
-            self.last_error = 'waiting for ' + ' and '.join(
-                n for n, x in (('imu', imu), ('reference', ref)) if x is None
-            )
-            self.get_logger().warning(self.last_error, throttle_duration_sec=2.0)
-            return
-        p, Q = pq
+        (p, Q), frame_id = payload
         t = ns * 1e-9
-        try:
-            out = self.ctrl.step(t, p, Q, imu[1], ref[1])
-        except ValueError as exc:  # (8) violated or a degenerate attitude: no command
-            self.counts['law_errors'] += 1
-            self.last_error = f'control law failed at t = {t:.6f} s: {exc}'
-            self.get_logger().error(self.last_error, throttle_duration_sec=1.0)
+        now = t if self.lockstep else self._now()
+        w = None
+        if not self.pose_source:
+            # lockstep: the imu sample of this stamp (deterministic); realtime: the freshest one
+            # (a flight controller's gyro may be stamped by another clock than the pose source)
+            s = self.imu.lookup(ns) if self.lockstep else self.imu.latest()
+            w = s[1] if s is not None else None
+        if self.internal:
+            ref, ref_t = reference_ros_to_paper(self.clock_ref.sample(t)), t
+        else:
+            found = self.refs.lookup(ns)
+            ref, ref_t = (found[1], found[0] * 1e-9) if found is not None else (None, None)
+        # lockstep answers every new stamp (a rejected sample gets the held or safe command)
+        answer = self.lockstep and ns > self._last_ns
+        cmd = self.sup.pose(t, now, p, Q, w, ref, ref_t, frame_id, answer=answer)
+        if cmd is None:
             return
         self._last_ns = ns
-        T, tau = out.thrust, out.tau
-        if self.raw:
-            w = self.k_wrench.pack(ns, *convert.wrench_values(T, tau))
-        else:
-            w = self.m_wrench
-            w.header.stamp.sec, w.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-            convert.set_wrench(w, T, tau)
-        self.p_wrench.publish(w)
-        self._last_wrench = w
-        k = self._k = self._k + 1
-        if T > self.peak_thrust:
-            self.peak_thrust = T
-        tn = math.sqrt(tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
-        if tn > self.peak_torque:
-            self.peak_torque = tn
-        if (k - 1) % self.decimation == 0:
-            self._publish_diagnostics(ns, out.diag.raw_values())
+        self._publish(ns, cmd, now)
         dt = time.perf_counter() - c0
         win = self.win
         win.steps += 1
@@ -462,112 +474,267 @@ class ControllerNode(RuntimeNode):
         win.t_last = t
         self.last_t = t
 
-    def _publish_diagnostics(self, ns: int, d) -> None:
-        e = _floats(d[_I_E])
-        self.last_e = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-        vhat = convert.vec_p2r(_floats(d[_I_VHAT]))
-        qd = convert.quat_p2r(_floats(d[_I_QD]))
-        wd = convert.vec_p2r(_floats(d[_I_WD]))
-        er = convert.vec_p2r(e)
-        if self.raw:
-            self.p_vel.publish(self.k_vel.pack(ns, *vhat, 0.0, 0.0, 0.0))
-            self.p_att.publish(self.k_att.pack(ns, *qd))
-            self.p_rate.publish(self.k_rate.pack(ns, *wd))
-            self.p_err.publish(self.k_err.pack(ns, *er))
+    def _tick(self) -> None:
+        """Realtime timer: a command when no pose has been answered for 1.5 periods."""
+        if not self.active:
             return
-        for m in (self.m_vel, self.m_att, self.m_rate, self.m_err):
-            convert.set_stamp(m.header.stamp, ns)
-        convert.set_vector3(self.m_vel.twist.linear, vhat)
-        q = self.m_att.quaternion
-        q.x, q.y, q.z, q.w = qd
-        convert.set_vector3(self.m_rate.vector, wd)
-        convert.set_vector3(self.m_err.vector, er)
-        self.p_vel.publish(self.m_vel)
-        self.p_att.publish(self.m_att)
-        self.p_rate.publish(self.m_rate)
-        self.p_err.publish(self.m_err)
+        now_ns = self._now_ns()
+        now = now_ns * 1e-9
+        if now - self._last_pub < 1.5 * self.period:
+            return
+        self._publish(now_ns, self.sup.tick(now), now)
 
-    # --- status -------------------------------------------------------------------------------
-    def _publish_status(self) -> None:
-        win = self.win
+    def _publish(self, ns: int, cmd, now: float) -> None:
+        vals = convert.wrench_values(cmd.thrust, cmd.tau)
+        self.o_wrench.publish(ns, *vals)
+        self._last_wrench = (ns, *vals)
+        self._last_pub = now
+        self._log_transitions()
+        out = cmd.out
+        if self.o_target is not None:
+            self._publish_target(ns, cmd)
+        if out is None:
+            return
+        k = self._k = self._k + 1
+        if (k - 1) % self.decimation == 0:
+            d = out.diag.raw_values()
+            e = d[_I_E]
+            self.last_e = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            self.o_vel.publish(ns, *convert.vec_p2r(d[_I_VHAT]), 0.0, 0.0, 0.0)
+            self.o_att.publish(ns, *convert.quat_p2r(d[_I_QD]))
+            self.o_rate.publish(ns, *convert.vec_p2r(d[_I_WD]))
+            self.o_err.publish(ns, *convert.vec_p2r(e))
+
+    def _publish_target(self, ns: int, cmd) -> None:
+        if cmd.out is not None:
+            d = cmd.out.diag.raw_values()
+            Q_d, w_d = d[_I_QD], d[_I_WD]
+        else:
+            Q_d, w_d = self.sup.safe_attitude(), (0.0, 0.0, 0.0)
+        a = cmd.thrust / self.vehicle.mass
+        self.o_target.publish_imu(ns, convert.quat_p2r(Q_d), convert.vec_p2r(w_d), (0.0, 0.0, a))
+
+    def _log_transitions(self) -> None:
+        tr = self.sup.failsafe.transitions
+        if len(tr) == self._logged_transitions:
+            return
+        for now, a, b, why in tr[self._logged_transitions :]:
+            log = self.get_logger().info if b == fs.TRACKING else self.get_logger().warning
+            log(f'{a} -> {b} at t = {now:.3f} s: {why}')
+        self._logged_transitions = len(tr)
+
+    # --- graph checks --------------------------------------------------------------------------
+    def _check_graph(self) -> None:
+        counts = {i.topic.name: i.publisher_count() for i in self.inputs}
+        self.input_publishers = counts
+        many = [f'{n} publishers on {t}' for t, n in counts.items() if n > 1]
+        if many:
+            self.get_logger().warning(
+                ', '.join(many)
+                + (
+                    '; refusing those inputs (refuse_multiple_publishers)'
+                    if self.refuse_multiple
+                    else ' (a rogue publisher?)'
+                ),
+                throttle_duration_sec=10.0,
+            )
+        if getattr(self, 'sup', None) is not None:
+            self.sup.refused = ', '.join(many) if (many and self.refuse_multiple) else None
+
+    # --- services (reference_source: internal) -------------------------------------------------
+    def _srv_start(self, _req, res):
+        res.success, res.message = self.clock_ref.start(self._next_stamp())
+        self.get_logger().info(res.message)
+        return res
+
+    def _srv_hold(self, _req, res):
+        res.success, res.message = self.clock_ref.hold(self._next_stamp())
+        self.get_logger().info(res.message)
+        return res
+
+    def _next_stamp(self) -> float:
+        """The next pose stamp on the control grid (s): where a start or hold takes effect."""
+        last = self._last_ns if self._last_ns >= 0 else self._now_ns()
+        return (
+            convert.grid_ns(
+                convert.grid_index_at_or_after(last + 1, self.control_rate), self.control_rate
+            )
+            * 1e-9
+        )
+
+    # --- parameters at run time ---------------------------------------------------------------
+    def _on_set_parameters(self, changed) -> SetParametersResult:
+        gain_changes = {
+            p.name[len('gains.') :]: p.value for p in changed if p.name.startswith('gains.')
+        }
+        for p in changed:
+            spec = params.SPEC_BY_NAME.get(p.name)
+            if spec is not None:
+                try:
+                    params.coerce_spec(spec, p.value)
+                except ParameterError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        if not gain_changes:
+            return SetParametersResult(successful=True)
+        try:
+            cur = self.sup.law.gains.to_dict()
+            cur.update(gain_changes)
+            gains = Gains.from_dict(cur)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        cert = self._certificate(gains)
+        if not cert.ok and self.require_certificate:
+            failed = ', '.join(cert.errors + cert.warnings)
+            return SetParametersResult(
+                successful=False,
+                reason=f'rejected: the gain certificate would not be valid ({failed}):\n'
+                + cert.text(),
+            )
+        self._next = (gains, cert)
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, changed) -> None:
+        for p in changed:
+            if p.name == 'diagnostics_decimation':
+                self.decimation = int(p.value)
+        if any(p.name.startswith('gains.') for p in changed) and self._next:
+            gains, self.cert = self._next
+            self.sup.set_gains(gains)
+            self._next = None
+            self.get_logger().info(
+                'gains changed: '
+                + ', '.join(f'{p.name}={p.value}' for p in changed)
+                + '; certificate '
+                + ('valid' if self.cert.ok else 'NOT valid')
+            )
+
+    # --- status -----------------------------------------------------------------------------
+    def _tasks(self) -> list:
+        if getattr(self, 'sup', None) is None:
+            return [status.Task('mode', status.STALE, f'{self.lifecycle_state}: not configured')]
+        sup, win = self.sup, self.win
+        st = sup.status()
         wall = max(1e-9, time.monotonic() - win.wall0)
-        span = (
-            (win.t_last - win.t_first)
-            if win.t_first is not None and win.t_last is not None
-            else 0.0
+        span = (win.t_last - win.t_first) if win.t_first is not None else 0.0
+        mode = st['mode']
+        if not self.active:
+            level, msg = status.STALE, f'{self.lifecycle_state}: no commands'
+        else:
+            level, msg = (
+                _MODE_LEVEL[mode],
+                (
+                    f'{mode}: {st["mode_reason"]}'
+                    if mode != fs.TRACKING
+                    else f'{self.mode}: tracking, |e| = {self.last_e:.4g} m'
+                ),
+            )
+        tasks = [
+            status.Task(
+                'mode',
+                level,
+                msg,
+                {
+                    'mode': mode,
+                    'lifecycle': self.lifecycle_state,
+                    'mode_reason': st['mode_reason'],
+                    'transitions': len(sup.failsafe.transitions),
+                    'controller_mode': self.mode,
+                    'executor': self.executor_kind,
+                },
+            )
+        ]
+        rejected = {k: st[k] for k in _REJECTIONS if st[k]}
+        many = {t: n for t, n in self.input_publishers.items() if n > 1}
+        ilevel = status.WARN if (rejected or many or self.counts['sync_timeouts']) else status.OK
+        imsg = (
+            '; '.join(
+                filter(
+                    None,
+                    [
+                        sup.last_error if rejected else '',
+                        ', '.join(f'{n} publishers on {t}' for t, n in many.items()),
+                        f'{self.counts["sync_timeouts"]} sync timeouts'
+                        if self.counts['sync_timeouts']
+                        else '',
+                    ],
+                )
+            )
+            or 'inputs fine'
         )
-        st = DiagnosticStatus(
-            name=f'{self.get_fully_qualified_name()}', hardware_id='vtol_tracking'
-        )
-        problems = []
+        ivals = {
+            'pose_rate_hz_wall': win.pose / wall,
+            'imu_rate_hz_wall': win.imu / wall,
+            'reference_rate_hz_wall': win.ref / wall,
+        }
+        ivals.update({f'publishers:{t}': n for t, n in self.input_publishers.items()})
+        ivals.update({k: st[k] for k in _REJECTIONS + ('repeated', 'reference_held')})
+        if self.gate is not None:
+            self.counts.update(
+                deferred=self.gate.deferred,
+                sync_timeouts=self.gate.sync_timeouts,
+                pending_dropped=self.gate.dropped,
+            )
+        ivals.update(self.counts)
+        tasks.append(status.Task('inputs', ilevel, imsg, ivals))
+        rl = st['rate_check']
+        clevel = {'OK': status.OK, 'WARN': status.WARN, 'ERROR': status.ERROR}[rl]
         if not self.cert.ok:
-            problems.append(
+            clevel = max(clevel, status.WARN)
+        cmsg = (
+            'certificate valid'
+            if self.cert.ok
+            else (
                 'gain certificate not valid: ' + ', '.join(self.cert.errors + self.cert.warnings)
             )
-        if self.counts['law_errors'] or self.counts['no_input']:
-            problems.append(self.last_error)
-        level = DiagnosticStatus.OK
-        if problems:
-            level = DiagnosticStatus.ERROR if self.counts['law_errors'] else DiagnosticStatus.WARN
-        elif (
-            self.counts['sync_timeouts']
-            or self.counts['rejected_nonfinite']
-            or self.counts['rejected_stale']
-        ):
-            level = DiagnosticStatus.WARN
-            problems.append(self.last_error or 'inputs rejected (see counters)')
-        st.level = level
-        st.message = (
-            '; '.join(problems)
-            if problems
-            else (
-                f'{self.mode}: tracking, |e| = {self.last_e:.4g} m'
-                if self._k
-                else f'{self.mode}: waiting for pose'
+        )
+        if rl != 'OK':
+            cmsg += (
+                f'; measured pose rate {st["measured_pose_rate_hz"]:.1f} Hz: h lambda_max = '
+                f'{st["h_lambda_max"]:.2f} ({rl})'
+            )
+        cvals = {f'certificate_margin_{k}': m for k, m in self.cert.margins.items()}
+        cvals.update(
+            certificate_valid=self.cert.ok,
+            measured_pose_rate_hz=st['measured_pose_rate_hz'],
+            h_lambda_max=st['h_lambda_max'],
+            rate_check=rl,
+        )
+        tasks.append(status.Task('certificate', clevel, cmsg, cvals))
+        lvl = status.ERROR if st['law_errors'] else status.OK
+        tasks.append(
+            status.Task(
+                'command',
+                lvl,
+                sup.last_error if st['law_errors'] else f'{st["saturated"]} saturated steps',
+                {
+                    'steps': self._k,
+                    'commands': st['steps'],
+                    'sim_time_s': f'{self.last_t:.6f}',
+                    'position_error_m': self.last_e,
+                    'peak_thrust_N': st['peak_thrust_N'],
+                    'peak_torque_Nm': st['peak_torque_Nm'],
+                    'saturated': st['saturated'],
+                    'gaps': st['gaps'],
+                    'law_errors': st['law_errors'],
+                    'failsafe_steps': st['failsafe_steps'],
+                    'reinitialized': st['reinitialized'],
+                    'step_rate_hz_sim': (win.steps - 1) / span if span > 0 else None,
+                    'step_compute_mean_us': 1e6 * win.step_sum / win.steps if win.steps else None,
+                    'step_compute_max_us': 1e6 * win.step_max,
+                    'realtime_factor': span / wall if span > 0 else None,
+                },
             )
         )
-        vals = {
-            'mode': self.mode,
-            'executor': self.executor_kind,
-            'steps': self._k,
-            'sim_time_s': f'{self.last_t:.6f}',
-            'position_error_m': f'{self.last_e:.6g}',
-            'peak_thrust_N': f'{self.peak_thrust:.6g}',
-            'peak_torque_Nm': f'{self.peak_torque:.6g}',
-            'pose_rate_hz_wall': f'{win.pose / wall:.1f}',
-            'imu_rate_hz_wall': f'{win.imu / wall:.1f}',
-            'reference_rate_hz_wall': f'{win.ref / wall:.1f}',
-            'step_rate_hz_sim': f'{(win.steps - 1) / span:.1f}' if span > 0 else 'nan',
-            'step_compute_mean_us': f'{1e6 * win.step_sum / win.steps:.1f}'
-            if win.steps
-            else 'nan',
-            'step_compute_max_us': f'{1e6 * win.step_max:.1f}',
-            'realtime_factor': f'{span / wall:.3f}' if span > 0 else 'nan',
-        }
-        for k, m in self.cert.margins.items():
-            vals[f'certificate_margin_{k}'] = f'{m:+.6g}'
-        vals['certificate_valid'] = str(self.cert.ok).lower()
-        vals.update({k: str(n) for k, n in self.counts.items()})
-        st.values = [KeyValue(key=k, value=str(x)) for k, x in vals.items()]
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.p_status.publish(arr)
-        win.reset()
+        return tasks
 
-    def on_shutdown(self) -> None:
-        if getattr(self, 'ctrl', None) is not None and self._k:
-            self.get_logger().info(
-                f'{self._k} steps; last t = {self.last_t:.3f} s, |e| = {self.last_e:.4g} m, '
-                f'peak thrust '
-                f'{self.peak_thrust:.4g} N, peak |tau| {self.peak_torque:.4g} N m; '
-                + ', '.join(f'{k} {n}' for k, n in self.counts.items() if n)
-            )
+    def _tasks_and_reset(self) -> list:
+        return self._tasks()
 
 
-def _floats(v):
-    if hasattr(v, 'tolist'):
-        return v.tolist()
-    return [float(x) for x in v]
+def _duration(seconds: float):
+    from rclpy.duration import Duration
+
+    return Duration(nanoseconds=int(seconds * 1e9))
 
 
 def main(args=None) -> int:

@@ -647,7 +647,7 @@ class Recorder(RuntimeNode):
         arr.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(arr)
 
-    def on_shutdown(self) -> None:
+    def finish(self) -> None:
         """Close the bag (called by runtime.run on SIGINT/SIGTERM, duration reached, or error)."""
         if self.writer is None or self.writer.closed:
             return

@@ -460,7 +460,7 @@ class SimulatorNode(RuntimeNode):
         arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(self.t_ns, 1_000_000_000)
         self.p_status.publish(arr)
 
-    def on_shutdown(self) -> None:
+    def finish(self) -> None:
         if not hasattr(self, 'state'):
             return
         if self.state == 'running':

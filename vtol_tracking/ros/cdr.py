@@ -26,6 +26,7 @@ _D3 = struct.Struct('<3d')
 _D4 = struct.Struct('<4d')
 _D7 = struct.Struct('<7d')
 _II = struct.Struct('<iI')
+_U32 = struct.Struct('<I')
 
 
 def _data_offset(buf, name_len: int) -> int:
@@ -40,6 +41,12 @@ def header(buf):
         raise CdrError(f'not little-endian XCDR1 (encapsulation {bytes(buf[:4]).hex()})')
     sec, nsec, n = _HDR.unpack_from(buf, 4)
     return sec * 1_000_000_000 + nsec, _data_offset(buf, n)
+
+
+def frame_id(buf) -> str:
+    """The header's frame_id of a CDR buffer with a Header."""
+    n = _U32.unpack_from(buf, 12)[0]
+    return bytes(buf[16 : 15 + n]).decode(errors='replace') if n else ''
 
 
 def unpack_pose_stamped(buf):

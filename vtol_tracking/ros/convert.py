@@ -76,23 +76,14 @@ def pose_values(msg) -> tuple:
 
 
 def pose_to_paper(msg):
-    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples, or None.
-
-    See pose_values_to_paper.
-    """
+    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples."""
     return pose_values_to_paper(pose_values(msg))
 
 
 def pose_values_to_paper(vals):
-    """(x, y, z, qx, qy, qz, qw) REP-103 -> (p, Q) paper tuples, or None if not finite or the
-    quaternion is degenerate (norm outside (0.5, 1.5))."""
+    """(x, y, z, qx, qy, qz, qw) REP-103 -> (p, Q) paper tuples (no checks: the supervisor
+    rejects non-finite and degenerate poses, and counts them)."""
     x, y, z, qx, qy, qz, qw = vals
-    s = x + y + z + qx + qy + qz + qw
-    if s - s != 0.0:
-        return None
-    n2 = qx * qx + qy * qy + qz * qz + qw * qw
-    if not 0.25 < n2 < 2.25:
-        return None
     return _vec_r2p(x, y, z), _quat_r2p(qx, qy, qz, qw)
 
 

@@ -70,9 +70,11 @@ NODE_PARAMETERS: tuple = (
     ParamSpec(
         'autostart',
         True,
-        'start the trajectory at once; false: hold the start point until ~/start is called',
+        'controller: configure and activate at start (lifecycle; false: wait for `ros2 '
+        'lifecycle set`); trajectory_generator: start the trajectory at once (false: hold the '
+        'start point until ~/start)',
         read_only=True,
-        nodes=(TRAJECTORY_GENERATOR,),
+        nodes=(CONTROLLER, TRAJECTORY_GENERATOR),
     ),
     ParamSpec(
         'path_duration',
@@ -131,9 +133,53 @@ NODE_PARAMETERS: tuple = (
         'require_certificate',
         True,
         'refuse to start, and reject gain changes, when the gain certificate (Assumption 1, '
-        'condition (36), sampling) is not valid; false: warn only',
+        'condition (36), sampling) is not valid, and go to HOLD when the measured pose rate '
+        'voids it; false: warn only',
         read_only=True,
         nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'reference_source',
+        'topics',
+        "'topics': the reference/* topics of a trajectory_generator; 'internal': the "
+        'controller evaluates its own trajectory.* at each pose stamp (~/start, ~/hold as the '
+        "generator's)",
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'final_command',
+        'zero',
+        "what the controller sends last (deactivate, SIGINT, SIGTERM): 'zero' (zero thrust "
+        "and torque) or 'hover' (hover thrust m g, zero torque)",
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'publish_attitude_target',
+        False,
+        'also publish cmd/attitude_target (Q_d, omega_d, T/m) at every step, for the PX4 '
+        '(attitude mode) and MAVROS bridges',
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'refuse_multiple_publishers',
+        False,
+        'more than one publisher on pose, imu or a reference topic: warn (false) or also '
+        'refuse those inputs, which sends the controller to HOLD (true)',
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
+        'diagnostics_period',
+        1.0,
+        '/diagnostics period (wall clock)',
+        's',
+        0.05,
+        3600.0,
+        True,
+        (CONTROLLER, SIMULATOR),
     ),
     ParamSpec(
         'reference_durability',
@@ -232,10 +278,23 @@ CHOICES: dict = {
     'mode': ('lockstep', 'realtime'),
     'executor': ('events', 'single'),
     'reference_durability': ('transient_local', 'volatile'),
+    'reference_source': ('topics', 'internal'),
+    'final_command': ('zero', 'hover'),
+    'angular_velocity_source': ('imu', 'pose'),
+    'failsafe.action': ('land', 'cut'),
 }
 
 #: Key prefixes where an unknown key is almost certainly a typo: reject it.
-STRICT_PREFIXES = ('gains.', 'vehicle.', 'plant.', 'initial.', 'trajectory.')
+STRICT_PREFIXES = (
+    'gains.',
+    'vehicle.',
+    'plant.',
+    'initial.',
+    'trajectory.',
+    'limits.',
+    'checks.',
+    'failsafe.',
+)
 #: Parameters rclpy declares itself, or that belong to the ROS tooling.
 _BUILTIN_PREFIXES = ('qos_overrides.',)
 _BUILTIN = {'use_sim_time', 'start_type_description_service', 'start_parameter_event_publisher'}

@@ -2,14 +2,25 @@
 
 * Ctrl-C (SIGINT) and SIGTERM end the spin loop through a flag set by a Python signal handler
   (rclpy's own handlers are not installed): no exception is raised inside a callback, so no
-  traceback; the process exits 0. A context shut down from elsewhere
+  traceback; the node's ``finish()`` runs (the controller publishes its final safe command
+  there) and the process exits 0. A context shut down from elsewhere
   (ExternalShutdownException) also exits 0.
-* A :class:`~vtol_tracking.ros.params.ParameterError` while the node sets up is printed as one
-  line naming the parameter, and the process exits 2.
+* A :class:`~vtol_tracking.errors.ParameterError` while the node sets up is printed as one line
+  naming the parameter, and the process exits 2.
 * The executor is a parameter (``executor``): ``events`` = rclpy.experimental.EventsExecutor
   (callbacks dispatched from C++; several times less overhead per message) or ``single`` =
   SingleThreadedExecutor. Both are driven by ``spin_once(timeout)`` so the loop can notice
   signals and the node's own ``done`` flag.
+
+Two kinds of node:
+
+* :class:`RuntimeNode` (trajectory generator, simulator, recorder): ``setup()`` declares its
+  parameters and starts it.
+* :class:`ManagedNode` (the controller: a node that actuates a vehicle): a ROS 2 lifecycle
+  node. ``configure()`` reads parameters and creates its interfaces, ``activate()`` arms it,
+  ``deactivate()`` disarms it, ``cleanup()`` drops what configure made. With the ``autostart``
+  parameter true, :func:`run` configures and activates it at once (a configure failure exits
+  2); otherwise it waits, unconfigured, for ``ros2 lifecycle set <node> configure`` etc.
 """
 
 from __future__ import annotations
@@ -20,14 +31,18 @@ import traceback
 
 from rclpy.node import Node
 
+from ..errors import ParameterError
+
 #: Exit codes of the node processes.
 EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
 
 
 class RuntimeNode(Node):
-    """Base of the package's nodes: named ``NODE_NAME``, with the attributes :func:`run` reads.
+    """Base of the package's plain nodes: named ``NODE_NAME``, with the attributes :func:`run`
+    reads.
 
-    Subclasses declare parameters in ``setup()`` (called by run(), so a ParameterError exits 2).
+    Subclasses declare parameters in ``setup()`` (called by run(), so a ParameterError exits 2)
+    and may define ``finish()`` (called once before the node is destroyed).
     """
 
     NODE_NAME = ''
@@ -37,6 +52,131 @@ class RuntimeNode(Node):
         self.done = False  # run() stops spinning once True
         self.exit_code = EXIT_OK
         self.executor_kind = 'events'  # setup() sets it from the ``executor`` parameter
+
+    def start(self) -> None:
+        self.setup()
+
+
+def _lifecycle_base():
+    from rclpy.lifecycle import LifecycleNode
+
+    return LifecycleNode
+
+
+class ManagedNode(_lifecycle_base()):
+    """Base of the lifecycle nodes (see the module docstring).
+
+    Subclasses implement ``configure()`` (raise ParameterError on a bad parameter),
+    ``activate()``, ``deactivate()``, ``cleanup()`` and ``finish()``; :meth:`process_parameters`
+    returns the values of ``executor`` and ``autostart``, declared before configure.
+    """
+
+    NODE_NAME = ''
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.done = False
+        self.exit_code = EXIT_OK
+        self.configure_error: ParameterError | None = None
+        self.executor_kind, self.autostart = self.process_parameters()
+
+    def process_parameters(self) -> tuple:
+        """(executor kind, autostart), declared at construction (before configure)."""
+        return 'events', True
+
+    # --- lifecycle callbacks -------------------------------------------------------------------
+    def on_configure(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.configure_error = None
+        try:
+            self.configure()
+        except (ParameterError, ValueError, FileNotFoundError) as exc:
+            self.configure_error = (
+                exc if isinstance(exc, ParameterError) else ParameterError('configure', str(exc))
+            )
+            self.get_logger().error(f'configure failed: {exc}')
+            self._safe_cleanup()
+            return TransitionCallbackReturn.FAILURE
+        except Exception as exc:  # a bug: report it whole, leave the node unconfigured
+            self.configure_error = exc
+            self.get_logger().error('configure failed:\n' + traceback.format_exc())
+            self._safe_cleanup()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.activate()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.deactivate()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self._safe_cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.finish()
+        self._safe_cleanup()
+        self.done = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        self.get_logger().error('lifecycle error: cleaning up')
+        self._safe_cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _safe_cleanup(self) -> None:
+        try:
+            self.cleanup()
+        except Exception:  # noqa: BLE001 - a half-configured node still cleans up the rest
+            self.get_logger().error('cleanup failed:\n' + traceback.format_exc())
+
+    @property
+    def lifecycle_state(self) -> str:
+        """'unconfigured', 'inactive', 'active', 'finalized', ..."""
+        return self._state_machine.current_state[1]
+
+    def start(self) -> None:
+        if not self.autostart:
+            name = self.get_fully_qualified_name()
+            self.get_logger().info(
+                f'autostart is false: waiting for `ros2 lifecycle set {name} configure`, '
+                'then activate'
+            )
+            return
+        self.trigger_configure()
+        if self.configure_error is not None:
+            raise self.configure_error
+        self.trigger_activate()
+
+    # subclasses
+    def configure(self) -> None:
+        raise NotImplementedError
+
+    def activate(self) -> None:
+        pass
+
+    def deactivate(self) -> None:
+        pass
+
+    def cleanup(self) -> None:
+        pass
+
+    def finish(self) -> None:
+        pass
 
 
 def make_executor(kind: str, context=None):
@@ -61,16 +201,14 @@ class _Stop:
 
 
 def run(node_cls, args=None, name: str | None = None) -> int:
-    """Create ``node_cls()``, call its ``setup()``, spin until a signal or ``node.done``.
+    """Create ``node_cls()``, start it, spin until a signal or ``node.done``; return the exit code.
 
     The node class may define ``done`` (bool), ``exit_code`` (int), ``executor_kind`` (str) and
-    ``on_shutdown()`` (called once before the node is destroyed).
+    ``finish()`` (called once before the node is destroyed).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
-
-    from .params import ParameterError
 
     label = name or getattr(node_cls, 'NODE_NAME', node_cls.__name__)
     stop = _Stop()
@@ -79,16 +217,13 @@ def run(node_cls, args=None, name: str | None = None) -> int:
     node = executor = None
     try:
         rclpy.init(
-            args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO
+            args=sys.argv if args is None else args,
+            signal_handler_options=SignalHandlerOptions.NO,
         )
-        node = node_cls()
         try:
-            node.setup()
-        except ParameterError as exc:
-            print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
-            rc = EXIT_BAD_PARAMETER
-            return rc
-        except (ValueError, FileNotFoundError) as exc:
+            node = node_cls()
+            node.start()
+        except (ParameterError, ValueError, FileNotFoundError) as exc:
             print(f'[{label}] error: {exc}', file=sys.stderr, flush=True)
             rc = EXIT_BAD_PARAMETER
             return rc
@@ -97,8 +232,9 @@ def run(node_cls, args=None, name: str | None = None) -> int:
         executor.add_node(node)
         ok = rclpy.ok
         if kind == 'events':
-            # stay in the C++ event loop for up to 0.1 s per call (a future that never completes):
-            # no return to Python per message; signals and node.done are seen within 0.1 s
+            # stay in the C++ event loop for up to 0.1 s per call (a future that never
+            # completes): no return to Python per message; signals and node.done are seen
+            # within 0.1 s
             from rclpy.task import Future
 
             never = Future()
@@ -118,13 +254,13 @@ def run(node_cls, args=None, name: str | None = None) -> int:
     finally:
         if node is not None:
             try:
-                hook = getattr(node, 'on_shutdown', None)
+                hook = getattr(node, 'finish', None)
                 if hook is not None:
                     hook()
             except Exception:
                 traceback.print_exc()
-        # rclpy 7.1's EventsExecutor can deadlock in teardown; the node's work is done and flushed
-        # by now, so a watchdog ends the process with its exit code if teardown hangs
+        # rclpy 7.1's EventsExecutor can deadlock in teardown; the node's work is done and
+        # flushed by now, so a watchdog ends the process with its exit code if teardown hangs
         watchdog = _exit_watchdog(rc, TEARDOWN_TIMEOUT_S)
         if executor is not None:
             try:

@@ -142,3 +142,69 @@ class ImuBuffer:
         while len(b) >= 2 and b[1][0] <= ns:
             b.popleft()
         return b[0] if b else None
+
+
+class LockstepGate:
+    """Lockstep: pose samples wait, in stamp order, until their inputs' answers are final.
+
+    ``ready(ns)`` says whether every input the step needs has a sample with stamp >= ns (each
+    topic arrives in order, so the lookup for ns can no longer change). A sample waits at most
+    ``sync_timeout`` s of the caller's wall clock; then it is released anyway (the step uses the
+    latest samples, extrapolated) and counted. At most ``max_pending`` samples wait; beyond
+    that the oldest is dropped and counted.
+
+    :meth:`offer` and :meth:`poll` return the samples to step now, oldest first, as
+    ``(ns, payload, timed_out)``.
+    """
+
+    def __init__(self, ready, sync_timeout: float = 2.0, max_pending: int = 64):
+        if not sync_timeout > 0:
+            raise ValueError(f'sync_timeout: must be > 0 s, got {sync_timeout!r}')
+        self.ready = ready
+        self.sync_timeout = float(sync_timeout)
+        self.max_pending = int(max_pending)
+        self._q: deque = deque()  # (ns, payload, wall)
+        self.deferred = 0
+        self.sync_timeouts = 0
+        self.dropped = 0
+
+    def __len__(self) -> int:
+        return len(self._q)
+
+    @property
+    def last_ns(self) -> int:
+        return self._q[-1][0] if self._q else -1
+
+    def offer(self, ns: int, payload, wall: float) -> list:
+        """A new pose sample (stamps must increase; the caller drops older ones)."""
+        q = self._q
+        if not q and self.ready(ns):
+            return [(ns, payload, False)]
+        self.deferred += 1
+        if len(q) >= self.max_pending:
+            q.popleft()
+            self.dropped += 1
+        q.append((ns, payload, wall))
+        return self._release()
+
+    def poll(self, wall: float) -> list:
+        """On new imu/reference samples and on a timer: what became ready or timed out."""
+        out = self._release()
+        q = self._q
+        if q and wall - q[0][2] >= self.sync_timeout:
+            ns, payload, _ = q.popleft()
+            self.sync_timeouts += 1
+            out.append((ns, payload, True))
+            out.extend(self._release())
+        return out
+
+    def _release(self) -> list:
+        q, ready = self._q, self.ready
+        out = []
+        while q and ready(q[0][0]):
+            ns, payload, _ = q.popleft()
+            out.append((ns, payload, False))
+        return out
+
+    def clear(self) -> None:
+        self._q.clear()

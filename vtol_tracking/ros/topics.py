@@ -293,6 +293,30 @@ GROUND_TRUTH_ODOM = Topic(
     publisher='simulator',
     what='true state (twist in the child = body frame, as Odometry specifies); for evaluation',
 )
+ATTITUDE_TARGET = Topic(
+    name='cmd/attitude_target',
+    msgtype='sensor_msgs/msg/Imu',
+    qos=STREAM,
+    frame=_B,
+    rate='one per pose (with publish_attitude_target)',
+    publisher='controller',
+    what=(
+        'what the bridges fly in attitude mode: orientation = Q_d (body -> world), '
+        'angular_velocity = omega_d, linear_acceleration = (0, 0, T/m) (the specific force asked '
+        'for); stamp = the pose it answers'
+    ),
+)
+DIAGNOSTICS = Topic(
+    name='/diagnostics',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STATUS,
+    frame='-',
+    rate='diagnostics_period (1 Hz)',
+    publisher='every node',
+    what="'<node>: <task>' statuses for rqt_robot_monitor and the diagnostic aggregator",
+    record=None,
+    stream=False,
+)
 CLOCK = Topic(
     name='/clock',
     msgtype='rosgraph_msgs/msg/Clock',
@@ -315,6 +339,7 @@ TOPICS: tuple[Topic, ...] = (
     REFERENCE_SNAP,
     REFERENCE_PATH,
     CMD_WRENCH,
+    ATTITUDE_TARGET,
     VELOCITY_ESTIMATE,
     ATTITUDE_SETPOINT,
     ANGULAR_VELOCITY_SETPOINT,
@@ -324,6 +349,7 @@ TOPICS: tuple[Topic, ...] = (
     GROUND_TRUTH_ODOM,
     CLOCK,
     RECORDER_STATUS,
+    DIAGNOSTICS,
 )
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 
