@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>px4_msgs</name>
+  <version>1.16.0</version>
+  <description>
+    PX4 uORB message definitions for ROS 2 (PX4/px4_msgs, release/1.16).
+    A subset vendored by vtol_tracking (see interfaces/README.md); on a ROS 2 install use the
+    upstream package instead.
+  </description>
+  <maintainer email="maintainers@vtol-tracking.invalid">vtol_tracking maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>

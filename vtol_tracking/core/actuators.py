@@ -1,0 +1,308 @@
+"""Actuator model for autopilot bridges: N and N m <-> PX4 / MAVROS normalized setpoints.
+
+numpy only. The controller's own saturation (thrust and torque limits it clips to) lives in
+:class:`vtol_tracking.core.gains.Limits`; this module maps an already-computed command to what
+an autopilot takes, and back (for a simulated autopilot), plus a first-order motor lag.
+
+Where PX4 applies THR_MDL_FAC, and why the setpoints here are linear
+---------------------------------------------------------------------
+PX4 (1.14 and later; source PX4/PX4-Autopilot):
+
+1. ``vehicle_thrust_setpoint`` / ``vehicle_torque_setpoint`` (body FRD, normalized) go to the
+   control allocator. Its pseudo-inverse mix is normalized
+   (``ControlAllocationPseudoInverse::updateControlAllocationMatrixScale``): collective thrust
+   by the mean norm of the rotors' thrust columns, roll and pitch by one common scale, yaw by
+   its own. Its output, ``actuator_motors.control[i]`` in [0, 1], is each rotor's *relative
+   thrust*, linear in the setpoints.
+2. The output stage applies THR_MDL_FAC: ``FunctionMotors::updateValues``
+   (src/lib/mixer_module/functions/FunctionMotors.hpp) inverts
+   ``rel_thrust = f x^2 + (1 - f) x`` to the motor signal ``x``.
+
+So the curve is applied after allocation, in the output stage: the normalized thrust setpoint
+must be **linear in thrust**, ``-T / max_thrust`` on FRD z, and must not be pre-curved (doing so
+would apply the curve twice). :func:`motor_signal` and :func:`relative_thrust` reproduce step 2
+for a simulated autopilot that models motor signals. For a symmetric X quadrotor with rotor
+thrust coefficient CT (N at full thrust), arm length d (m) and moment ratio KM (m), PX4's
+normalized 1 is ``4 CT`` N of thrust, ``2 CT d`` N m about x and y and ``4 CT KM`` N m about z:
+set ``max_thrust`` and ``max_torque`` to those.
+
+MAVROS AttitudeTarget.thrust (0..1, MAVLink SET_ATTITUDE_TARGET.thrust):
+
+* PX4 (``MavlinkReceiver::fill_thrust``) writes ``thrust_body[2] = -thrust`` for multicopters,
+  i.e. the same normalized collective thrust as above (linear; THR_MDL_FAC in the output stage).
+* ArduPilot Copter reads it as thrust only with GUID_OPTIONS bit 3 (value 8,
+  ``SetAttitudeTarget_ThrustAsThrust``); otherwise as a climb rate (0.5 = hold altitude), and
+  this map does not apply. As thrust, it goes to the motors' throttle, which
+  ``Thrust_Linearization::thrust_to_actuator`` (libraries/AP_Motors) linearizes with
+  MOT_THST_EXPO (the same curve as THR_MDL_FAC) between MOT_SPIN_MIN and MOT_SPIN_MAX, with
+  battery-voltage compensation: again linear in thrust, ``T / max_thrust``.
+
+Frames: commands are body FLU (thrust along +z, the REP-103 convention of the package);
+PX4 setpoints are body FRD. Conversions go through :mod:`vtol_tracking.core.frames` only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .frames import flu_to_frd, frd_to_flu
+
+
+def _positive(where: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{where}: expected a number, got {value!r}') from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f'{where}: must be a finite number > 0, got {value!r}')
+    return v
+
+
+def _unit_interval(where: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{where}: expected a number, got {value!r}') from None
+    if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+        raise ValueError(f'{where}: must be in [0, 1], got {value!r}')
+    return v
+
+
+def _nonneg(where: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{where}: expected a number, got {value!r}') from None
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ValueError(f'{where}: must be a finite number >= 0, got {value!r}')
+    return v
+
+
+def _finite3(where: str, value) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (3,):
+        raise ValueError(f'{where}: expected 3 numbers, got shape {v.shape}')
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f'{where}: must be finite, got {v.tolist()}')
+    return v
+
+
+def _finite(where: str, value) -> float:
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f'{where}: must be finite, got {value!r}')
+    return v
+
+
+def _clip(v: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, int]:
+    out = np.clip(v, lo, hi)
+    return out, int(np.count_nonzero(out != v))
+
+
+@dataclass(frozen=True)
+class Px4Setpoint:
+    """PX4 normalized setpoints of one command.
+
+    thrust_frd : (3,) VehicleThrustSetpoint.xyz, body FRD, in [-1, 1] (z = -T / max_thrust).
+    torque_frd : (3,) VehicleTorqueSetpoint.xyz, body FRD, in [-1, 1] (tau_i / max_torque_i).
+    clipped : number of components (of the 6) that were outside [-1, 1] and were clipped.
+    """
+
+    thrust_frd: np.ndarray
+    torque_frd: np.ndarray
+    clipped: int
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """Physical command decoded from normalized setpoints (what a simulated autopilot applies).
+
+    thrust : N along body FLU +z (up for a level vehicle).
+    torque_flu : (3,) N m, body FLU.
+    clipped : number of normalized components that were outside their range and were clipped.
+    """
+
+    thrust: float
+    torque_flu: np.ndarray
+    clipped: int
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    """What normalized 1 means: collective thrust and body torques, and PX4's thrust curve.
+
+    Parameters
+    ----------
+    max_thrust : float
+        Collective thrust in N at normalized thrust 1 (PX4: the allocator's thrust scale, 4 CT
+        for a quadrotor; ArduPilot: full thrust at MOT_SPIN_MAX).
+    max_torque : (3,) float
+        Torque in N m about body x, y, z at normalized torque 1 (the same magnitudes in FLU and
+        FRD: the axes are the same lines).
+    thr_mdl_fac : float
+        PX4's THR_MDL_FAC in [0, 1] (ArduPilot's MOT_THST_EXPO plays the same role): the motor
+        curve ``rel_thrust = f x^2 + (1 - f) x`` that the output stage inverts. It does not
+        enter the setpoint maps (see the module docstring); :meth:`motor_signals` and
+        :meth:`motor_thrusts` use it.
+    """
+
+    max_thrust: float
+    max_torque: tuple
+    thr_mdl_fac: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, 'max_thrust', _positive('actuators.max_thrust', self.max_thrust))
+        try:
+            tau = tuple(float(x) for x in self.max_torque)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f'actuators.max_torque: expected 3 numbers (N m), got {self.max_torque!r}'
+            ) from None
+        if len(tau) != 3:
+            raise ValueError(f'actuators.max_torque: expected 3 numbers (N m), got {len(tau)}')
+        tau = tuple(_positive(f'actuators.max_torque[{i}]', x) for i, x in enumerate(tau))
+        object.__setattr__(self, 'max_torque', tau)
+        object.__setattr__(
+            self, 'thr_mdl_fac', _unit_interval('actuators.thr_mdl_fac', self.thr_mdl_fac)
+        )
+
+    # --- PX4 VehicleThrustSetpoint / VehicleTorqueSetpoint --------------------------------------
+    def to_px4(self, thrust: float, torque_flu) -> Px4Setpoint:
+        """Normalize a command for PX4's thrust and torque setpoints (body FRD).
+
+        Parameters
+        ----------
+        thrust : float
+            Collective thrust, N, along body FLU +z.
+        torque_flu : (3,) array_like
+            Body torque, N m, FLU.
+
+        Returns
+        -------
+        Px4Setpoint
+            ``thrust_frd = flu_to_frd((0, 0, T)) / max_thrust``, ``torque_frd =
+            flu_to_frd(tau) / max_torque``, each component clipped to [-1, 1] and the clipped
+            ones counted. Linear in T: PX4 applies THR_MDL_FAC after allocation.
+        """
+        T = _finite('thrust', thrust)
+        tau = _finite3('torque_flu', torque_flu)
+        t_frd = flu_to_frd(np.array([0.0, 0.0, T])) / self.max_thrust
+        q_frd = flu_to_frd(tau) / np.asarray(self.max_torque)
+        t_frd, n_t = _clip(t_frd, -1.0, 1.0)
+        q_frd, n_q = _clip(q_frd, -1.0, 1.0)
+        return Px4Setpoint(thrust_frd=t_frd, torque_frd=q_frd, clipped=n_t + n_q)
+
+    def from_px4(self, thrust_frd, torque_frd) -> Wrench:
+        """Decode PX4's normalized setpoints to N and N m in body FLU (simulated autopilot).
+
+        Components outside [-1, 1] are clipped first (and counted). The x and y of the thrust
+        setpoint are ignored: a multirotor's thrust is along its z axis.
+        """
+        t = _finite3('thrust_frd', thrust_frd)
+        q = _finite3('torque_frd', torque_frd)
+        t, n_t = _clip(t, -1.0, 1.0)
+        q, n_q = _clip(q, -1.0, 1.0)
+        thrust = float(frd_to_flu(t)[2]) * self.max_thrust
+        torque = frd_to_flu(q * np.asarray(self.max_torque))
+        return Wrench(thrust=thrust, torque_flu=torque, clipped=n_t + n_q)
+
+    # --- MAVROS AttitudeTarget.thrust -----------------------------------------------------------
+    def to_attitude_target_thrust(self, thrust: float) -> tuple[float, bool]:
+        """MAVROS AttitudeTarget.thrust in [0, 1] for a thrust in N (FLU +z).
+
+        Returns ``(T / max_thrust clipped to [0, 1], clipped?)``. Linear for PX4 and for
+        ArduPilot with GUID_OPTIONS bit 3 (see the module docstring).
+        """
+        v = _finite('thrust', thrust) / self.max_thrust
+        c = min(max(v, 0.0), 1.0)
+        return c, c != v
+
+    def from_attitude_target_thrust(self, value: float) -> tuple[float, bool]:
+        """Thrust in N (FLU +z) for an AttitudeTarget.thrust; ``(N, clipped?)`` with the value
+        clipped to [0, 1] first."""
+        v = _finite('thrust', value)
+        c = min(max(v, 0.0), 1.0)
+        return c * self.max_thrust, c != v
+
+    # --- output stage (THR_MDL_FAC) -------------------------------------------------------------
+    def motor_signals(self, rel_thrust) -> np.ndarray:
+        """Motor signals for relative rotor thrusts (PX4's output stage): :func:`motor_signal`."""
+        return motor_signal(rel_thrust, self.thr_mdl_fac)
+
+    def motor_thrusts(self, signals) -> np.ndarray:
+        """Relative rotor thrusts a motor with this curve gives: :func:`relative_thrust`."""
+        return relative_thrust(signals, self.thr_mdl_fac)
+
+
+def relative_thrust(signal, thr_mdl_fac: float) -> np.ndarray:
+    """Relative thrust of a motor driven by ``signal`` in [0, 1]: f x^2 + (1 - f) x.
+
+    PX4 parameter THR_MDL_FAC = f (0: thrust linear in the signal, 1: quadratic).
+    """
+    f = _unit_interval('thr_mdl_fac', thr_mdl_fac)
+    x = np.asarray(signal, dtype=float)
+    return f * x * x + (1.0 - f) * x
+
+
+def motor_signal(rel_thrust, thr_mdl_fac: float) -> np.ndarray:
+    """Motor signal for a relative thrust in [0, 1]: the inverse of :func:`relative_thrust`.
+
+    The positive root of f x^2 + (1 - f) x = r, as PX4's FunctionMotors::updateValues computes
+    it: ``x = -b / (2a) + sqrt(b^2 / (4 a^2) + r / a)`` with a = f, b = 1 - f (x = r for f = 0).
+    """
+    f = _unit_interval('thr_mdl_fac', thr_mdl_fac)
+    r = np.asarray(rel_thrust, dtype=float)
+    if f == 0.0:
+        return r.copy()
+    b = 1.0 - f
+    return -b / (2.0 * f) + np.sqrt(b * b / (4.0 * f * f) + r / f)
+
+
+class MotorLag:
+    """First-order lag of thrust and body torque: ``tau y' = u - y``, exactly discretized.
+
+    For an input held over a step dt (zero-order hold), ``y(t + dt) = u + (y(t) - u)
+    exp(-dt / tau)``: exact for any dt, so n steps of dt equal one step of n dt. tau = 0 passes
+    the input through.
+
+    Parameters
+    ----------
+    tau_thrust : float
+        Time constant of the thrust, s (>= 0).
+    tau_torque : float
+        Time constant of the torque, s (>= 0); the same for the three axes.
+    thrust0 : float
+        Initial thrust, N.
+    torque0 : (3,) array_like, optional
+        Initial torque, N m (default zero).
+    """
+
+    def __init__(self, tau_thrust: float, tau_torque: float, thrust0: float = 0.0, torque0=None):
+        self.tau_thrust = _nonneg('motor_lag.tau_thrust', tau_thrust)
+        self.tau_torque = _nonneg('motor_lag.tau_torque', tau_torque)
+        self.reset(thrust0, torque0)
+
+    def reset(self, thrust: float = 0.0, torque=None) -> None:
+        """Set the state: thrust in N, torque (3,) in N m (default zero)."""
+        self.thrust = _finite('motor_lag.thrust', thrust)
+        self.torque = (
+            np.zeros(3) if torque is None else _finite3('motor_lag.torque', torque).copy()
+        )
+
+    @staticmethod
+    def _decay(dt: float, tau: float) -> float:
+        return 0.0 if tau == 0.0 else math.exp(-dt / tau)
+
+    def step(self, thrust: float, torque, dt: float) -> tuple[float, np.ndarray]:
+        """Advance by dt (s, >= 0) with the input held; returns (thrust N, torque (3,) N m)."""
+        dt = _nonneg('motor_lag.dt', dt)
+        u_t = _finite('thrust', thrust)
+        u_q = _finite3('torque', torque)
+        a_t = self._decay(dt, self.tau_thrust)
+        a_q = self._decay(dt, self.tau_torque)
+        self.thrust = u_t + (self.thrust - u_t) * a_t
+        self.torque = u_q + (self.torque - u_q) * a_q
+        return self.thrust, self.torque.copy()
