@@ -48,3 +48,13 @@ class BagWriteError(VtolTrackingError, RuntimeError):
 
 class RepairError(VtolTrackingError, RuntimeError):
     """A bag that cannot be repaired (the message says why)."""
+
+
+class InterfacesError(VtolTrackingError, RuntimeError):
+    """The vendored message packages cannot be built (the text lists what is missing and how to
+    get it, or holds the build log's tail)."""
+
+
+class InterfacesMissing(VtolTrackingError, ImportError):
+    """A message package (px4_msgs, ...) is neither installed (ROS) nor built in the cache; the
+    text says how to get it. A bridge node exits 2 on it."""

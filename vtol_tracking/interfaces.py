@@ -48,6 +48,27 @@ import time
 import uuid
 from pathlib import Path
 
+from .errors import InterfacesError, InterfacesMissing
+
+__all__ = [
+    'InterfacesError',
+    'InterfacesMissing',
+    'available',
+    'build',
+    'cache_key',
+    'cache_root',
+    'environment',
+    'find_install',
+    'import_msgs',
+    'info',
+    'is_valid',
+    'missing_build_tools',
+    'missing_text',
+    'origin',
+    'read_marker',
+    'source_dir',
+]
+
 #: Bump when the build recipe below changes in a way that changes the install space.
 RECIPE_VERSION = 1
 #: The vendored packages, in no particular order (none depends on another).
@@ -65,14 +86,6 @@ _APT = {
     'mavros_msgs': 'ros-jazzy-mavros-msgs',
     'tf2_msgs': 'ros-jazzy-tf2-msgs',
 }
-
-
-class InterfacesError(RuntimeError):
-    """The vendored interfaces cannot be built (the text says what is missing and how to fix)."""
-
-
-class InterfacesMissing(ImportError):
-    """A message package is neither installed (ROS) nor built in the cache."""
 
 
 # --- where things are ----------------------------------------------------------------------------

@@ -49,36 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frames import flu_to_frd, frd_to_flu
-
-
-def _positive(where: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}: expected a number, got {value!r}') from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f'{where}: must be a finite number > 0, got {value!r}')
-    return v
-
-
-def _unit_interval(where: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}: expected a number, got {value!r}') from None
-    if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-        raise ValueError(f'{where}: must be in [0, 1], got {value!r}')
-    return v
-
-
-def _nonneg(where: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}: expected a number, got {value!r}') from None
-    if not (math.isfinite(v) and v >= 0.0):
-        raise ValueError(f'{where}: must be a finite number >= 0, got {value!r}')
-    return v
+from .validate import finite_nonneg, finite_positive, require, vec3
 
 
 def _finite3(where: str, value) -> np.ndarray:
@@ -94,6 +65,12 @@ def _finite(where: str, value) -> float:
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f'{where}: must be finite, got {value!r}')
+    return v
+
+
+def _unit_interval(name: str, value, where: str) -> float:
+    v = finite_nonneg(name, value, where)
+    require(v <= 1.0, f'{where}.{name}', f'must be in [0, 1], got {value!r}')
     return v
 
 
@@ -154,20 +131,12 @@ class ActuatorModel:
     thr_mdl_fac: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, 'max_thrust', _positive('actuators.max_thrust', self.max_thrust))
-        try:
-            tau = tuple(float(x) for x in self.max_torque)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f'actuators.max_torque: expected 3 numbers (N m), got {self.max_torque!r}'
-            ) from None
-        if len(tau) != 3:
-            raise ValueError(f'actuators.max_torque: expected 3 numbers (N m), got {len(tau)}')
-        tau = tuple(_positive(f'actuators.max_torque[{i}]', x) for i, x in enumerate(tau))
-        object.__setattr__(self, 'max_torque', tau)
+        w = 'actuators'
+        object.__setattr__(self, 'max_thrust', finite_positive('max_thrust', self.max_thrust, w))
         object.__setattr__(
-            self, 'thr_mdl_fac', _unit_interval('actuators.thr_mdl_fac', self.thr_mdl_fac)
+            self, 'max_torque', vec3('max_torque', self.max_torque, w, positive=True)
         )
+        object.__setattr__(self, 'thr_mdl_fac', _unit_interval('thr_mdl_fac', self.thr_mdl_fac, w))
 
     # --- PX4 VehicleThrustSetpoint / VehicleTorqueSetpoint --------------------------------------
     def to_px4(self, thrust: float, torque_flu) -> Px4Setpoint:
@@ -242,7 +211,7 @@ def relative_thrust(signal, thr_mdl_fac: float) -> np.ndarray:
 
     PX4 parameter THR_MDL_FAC = f (0: thrust linear in the signal, 1: quadratic).
     """
-    f = _unit_interval('thr_mdl_fac', thr_mdl_fac)
+    f = _unit_interval('thr_mdl_fac', thr_mdl_fac, 'actuators')
     x = np.asarray(signal, dtype=float)
     return f * x * x + (1.0 - f) * x
 
@@ -253,7 +222,7 @@ def motor_signal(rel_thrust, thr_mdl_fac: float) -> np.ndarray:
     The positive root of f x^2 + (1 - f) x = r, as PX4's FunctionMotors::updateValues computes
     it: ``x = -b / (2a) + sqrt(b^2 / (4 a^2) + r / a)`` with a = f, b = 1 - f (x = r for f = 0).
     """
-    f = _unit_interval('thr_mdl_fac', thr_mdl_fac)
+    f = _unit_interval('thr_mdl_fac', thr_mdl_fac, 'actuators')
     r = np.asarray(rel_thrust, dtype=float)
     if f == 0.0:
         return r.copy()
@@ -281,8 +250,8 @@ class MotorLag:
     """
 
     def __init__(self, tau_thrust: float, tau_torque: float, thrust0: float = 0.0, torque0=None):
-        self.tau_thrust = _nonneg('motor_lag.tau_thrust', tau_thrust)
-        self.tau_torque = _nonneg('motor_lag.tau_torque', tau_torque)
+        self.tau_thrust = finite_nonneg('tau_thrust', tau_thrust, 'motor_lag')
+        self.tau_torque = finite_nonneg('tau_torque', tau_torque, 'motor_lag')
         self.reset(thrust0, torque0)
 
     def reset(self, thrust: float = 0.0, torque=None) -> None:
@@ -298,7 +267,7 @@ class MotorLag:
 
     def step(self, thrust: float, torque, dt: float) -> tuple[float, np.ndarray]:
         """Advance by dt (s, >= 0) with the input held; returns (thrust N, torque (3,) N m)."""
-        dt = _nonneg('motor_lag.dt', dt)
+        dt = finite_nonneg('dt', dt, 'motor_lag')
         u_t = _finite('thrust', thrust)
         u_q = _finite3('torque', torque)
         a_t = self._decay(dt, self.tau_thrust)
