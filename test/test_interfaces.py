@@ -103,7 +103,7 @@ def _typestore():
     return store
 
 
-# --- the vendored files (no build) --------------------------------------------------------------
+# --- the vendored files (no build) ---------------------------------------------------------------
 def test_the_vendored_files_are_the_recorded_ones():
     found = sorted(
         p.relative_to(SRC).as_posix()
@@ -163,7 +163,7 @@ def test_without_a_build_nothing_pretends_to_be_there(monkeypatch, tmp_path):
     assert 'apt install ros-jazzy-px4-msgs' in text and 'from source' in text
 
 
-# --- the build ---------------------------------------------------------------------------------
+# --- the build -----------------------------------------------------------------------------------
 @pytest.fixture(scope='module')
 def install():
     """The cached install space (built here if `make interfaces` has not built it)."""
