@@ -163,6 +163,28 @@ def test_without_a_build_nothing_pretends_to_be_there(monkeypatch, tmp_path):
     assert 'apt install ros-jazzy-px4-msgs' in text and 'from source' in text
 
 
+def test_missing_build_tools_are_named_with_how_to_get_them(monkeypatch, tmp_path):
+    real_which = shutil.which
+    monkeypatch.setattr(
+        interfaces.shutil, 'which', lambda name: None if name == 'cmake' else real_which(name)
+    )
+    monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path))  # nothing cached: build() must build
+    assert 'cmake (apt-get install cmake)' in interfaces.missing_build_tools()
+    with pytest.raises(interfaces.InterfacesError, match='apt-get install cmake'):
+        interfaces.build()
+    assert not (tmp_path / 'vtol_tracking' / 'interfaces' / interfaces.cache_key()).exists()
+
+
+def test_an_unfinished_build_is_not_used(monkeypatch, tmp_path):
+    """A build that died before writing its marker is not valid; build() would redo it."""
+    monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path))
+    install = interfaces.cache_root() / interfaces.cache_key() / 'install'
+    for pkg in interfaces.PACKAGES:
+        (install / 'share' / pkg).mkdir(parents=True)
+        (install / 'share' / pkg / 'package.xml').write_text('<package/>')
+    assert not interfaces.is_valid(install) and interfaces.find_install() is None
+
+
 # --- the build -----------------------------------------------------------------------------------
 @pytest.fixture(scope='module')
 def install():

@@ -194,12 +194,7 @@ def _ros_prefixes() -> list[Path]:
     out = [Path(sys.prefix)]
     for var in ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH'):
         out += [Path(p) for p in os.environ.get(var, '').split(os.pathsep) if p]
-    seen, uniq = set(), []
-    for p in out:
-        if p not in seen:
-            seen.add(p)
-            uniq.append(p)
-    return uniq
+    return list(dict.fromkeys(out))
 
 
 def _colcon() -> str | None:
