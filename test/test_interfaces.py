@@ -163,6 +163,18 @@ def test_without_a_build_nothing_pretends_to_be_there(monkeypatch, tmp_path):
     assert 'apt install ros-jazzy-px4-msgs' in text and 'from source' in text
 
 
+def test_the_module_imports_no_ros_and_the_actuators_only_numpy():
+    code = (
+        'import sys, vtol_tracking.interfaces, vtol_tracking.interfaces_cli, '
+        'vtol_tracking.core.actuators; '
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('rclpy', 'px4_msgs', 'mavros_msgs', 'tf2_msgs', 'geometry_msgs', 'std_msgs')))"
+    )
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == '[]'
+
+
 def test_missing_build_tools_are_named_with_how_to_get_them(monkeypatch, tmp_path):
     real_which = shutil.which
     monkeypatch.setattr(
