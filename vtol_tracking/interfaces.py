@@ -8,7 +8,8 @@ vendors the few .msg files the bridges use (``interfaces/``, sources in its READ
 
 ``<key>`` is the first 16 hex digits of a SHA-256 over :data:`RECIPE_VERSION`, the Python
 implementation, version and ABI (``SOABI``), numpy's major version (the generated C extensions
-use its C API) and every vendored file (path and content). A change of any of them builds
+use its C API), the versions of the ROS runtime wheels the generated libraries link, and every
+vendored file (path and content). A change of any of them builds
 a new install space; an unchanged one is reused (``vtol-tracking interfaces build`` is then a
 no-op, so CI pays the build once per change).
 
@@ -113,18 +114,37 @@ def _python_tag() -> str:
     return f'{sys.implementation.name}-{sys.version_info[0]}.{sys.version_info[1]}-{soabi}'
 
 
-def _numpy_major() -> str:
+def _version(dist: str) -> str:
     try:
-        return importlib.metadata.version('numpy').split('.')[0]
+        return importlib.metadata.version(dist)
     except importlib.metadata.PackageNotFoundError:
         return 'none'
+
+
+#: PyPI wheels whose ABI the generated libraries depend on (absent on a ROS install: 'none').
+_ABI_DISTS = (
+    'ros-rosidl-runtime-c',
+    'ros-rosidl-typesupport-c',
+    'ros-rosidl-generator-py',
+    'ros-rosidl-typesupport-fastrtps-c',
+    'ros-fastcdr',
+)
+
+
+def _abi_tag() -> str:
+    """numpy's major version (the C extensions use its C API) and the ROS runtime wheels'."""
+    versions = [f'numpy={_version("numpy").split(".")[0]}']
+    versions += [f'{d}={_version(d)}' for d in _ABI_DISTS]
+    return ','.join(versions)
 
 
 def cache_key(src: Path | None = None) -> str:
     """The cache key of the vendored files in ``src`` (default :func:`source_dir`), 16 hex.
 
     SHA-256 over the recipe version, the Python tag (implementation, version, SOABI), numpy's
-    major version and, for each vendored file, its path relative to ``src`` and its content.
+    major version, the versions of the ROS runtime wheels the generated code links (rosidl
+    runtime and type support, Fast CDR) and, for each vendored file, its path relative to
+    ``src`` and its content.
     """
     src = source_dir() if src is None else Path(src)
     missing = [str(src / p) for p in (*PACKAGES, CMAKE_FIX) if not (src / p).exists()]
@@ -135,7 +155,7 @@ def cache_key(src: Path | None = None) -> str:
             'or set VTOL_TRACKING_INTERFACES_SRC)'
         )
     h = hashlib.sha256()
-    h.update(f'recipe={RECIPE_VERSION}\npython={_python_tag()}\nnumpy={_numpy_major()}\n'.encode())
+    h.update(f'recipe={RECIPE_VERSION}\npython={_python_tag()}\nabi={_abi_tag()}\n'.encode())
     for f in _source_files(src):
         h.update(f.relative_to(src).as_posix().encode() + b'\0')
         h.update(hashlib.sha256(f.read_bytes()).digest())
