@@ -63,3 +63,25 @@ def test_skew_is_cross_product(rng):
 def test_normalize_rejects_zero_quaternion():
     with pytest.raises(ValueError, match='cannot be normalized'):
         rot.normalize([0, 0, 0, 0])
+
+
+def test_relative_rotation_vector_inverts_the_exponential_and_ignores_signs(rng):
+    for _ in range(50):
+        Q = random_quat(rng)
+        phi = rng.normal(size=3)
+        phi *= rng.uniform(1e-9, 3.0) / np.linalg.norm(phi)   # |phi| < pi
+        Q2 = rot.multiply(Q, rot.from_rotation_vector(phi))
+        for a, b in ((Q, Q2), (-Q, Q2), (Q, -Q2)):
+            np.testing.assert_allclose(rot.relative_rotation_vector(a, b), phi, atol=1e-12, rtol=1e-10)
+
+
+def test_from_rotation_vector_is_a_rotation_about_the_vector_by_its_norm():
+    phi = np.array([0.3, -0.4, 1.2])
+    np.testing.assert_allclose(rot.from_rotation_vector(phi), rot.from_axis_angle(phi, np.linalg.norm(phi)),
+                               atol=1e-15)
+    np.testing.assert_allclose(rot.from_rotation_vector([0.0, 0.0, 0.0]), rot.IDENTITY, atol=0)
+    # a constant body rate: Q' = 1/2 Q (.) (omega, 0), so Q(dt) = Q (.) exp(omega dt / 2)
+    Q, w = rot.normalize([0.1, 0.2, -0.3, 0.9]), np.array([1.0, -2.0, 0.5])
+    eps = 1e-6
+    numeric = (rot.multiply(Q, rot.from_rotation_vector(w * eps)) - rot.multiply(Q, rot.from_rotation_vector(-w * eps))) / (2 * eps)
+    np.testing.assert_allclose(numeric, rot.kinematics(Q, w), atol=1e-9)

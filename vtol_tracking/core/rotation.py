@@ -7,6 +7,8 @@ Frame conversions live in :mod:`vtol_tracking.core.frames`, not here.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -68,3 +70,38 @@ def from_axis_angle(axis, angle: float) -> np.ndarray:
     k = np.asarray(axis, dtype=float)
     k = k / np.linalg.norm(k)
     return np.concatenate((k * np.sin(0.5 * angle), [np.cos(0.5 * angle)]))
+
+
+def from_rotation_vector(phi) -> np.ndarray:
+    """Q = exp(phi / 2): the rotation by |phi| rad about phi / |phi| (identity for phi = 0).
+
+    With Q' = 1/2 Q (.) (omega, 0) (the kinematics (1)), a constant body rate omega gives
+    Q(t + dt) = Q(t) (.) from_rotation_vector(omega dt).
+    """
+    x, y, z = (float(c) for c in phi)
+    n = math.sqrt(x * x + y * y + z * z)
+    # sin(n/2)/n, with its series where n is tiny (relative error < 1e-16 below 1e-4)
+    c = math.sin(0.5 * n) / n if n > 1e-4 else 0.5 - n * n / 48.0
+    return np.array([c * x, c * y, c * z, math.cos(0.5 * n)])
+
+
+def relative_rotation_vector(Q_prev, Q) -> tuple:
+    """phi (rad, body frame of Q_prev) with Q = Q_prev (.) exp(phi / 2), the shortest (|phi| <= pi).
+
+    Scalar form (hot path). The inverse of :func:`from_rotation_vector` applied to
+    Q_prev^{-1} (.) Q; unchanged when either argument changes sign (Q and -Q are one attitude).
+    For a constant body rate omega over dt it returns omega dt exactly (up to rounding).
+    """
+    a1, a2, a3, ae = (float(c) for c in Q_prev)
+    b1, b2, b3, be = (float(c) for c in Q)
+    # Q_prev^{-1} (.) Q with Q_prev^{-1} = (-a, ae): (ae b - be a - a x b, ae be + a . b)
+    x = ae * b1 - be * a1 - (a2 * b3 - a3 * b2)
+    y = ae * b2 - be * a2 - (a3 * b1 - a1 * b3)
+    z = ae * b3 - be * a3 - (a1 * b2 - a2 * b1)
+    s = ae * be + a1 * b1 + a2 * b2 + a3 * b3
+    if s < 0.0:  # the other sign of the increment: the same rotation, the shorter way
+        x, y, z, s = -x, -y, -z, -s
+    n = math.sqrt(x * x + y * y + z * z)
+    # 2 atan2(n, s) / n, with its series where n is tiny (then s ~ 1)
+    c = 2.0 * math.atan2(n, s) / n if n > 1e-6 else 2.0 / s * (1.0 - n * n / (3.0 * s * s))
+    return (c * x, c * y, c * z)
