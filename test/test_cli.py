@@ -59,3 +59,14 @@ def test_a_bad_config_is_an_error_message_not_a_traceback(tmp_path):
     bad.write_text((REPO / 'config' / 'paper.yaml').read_text().replace('k_q: 40.0', 'k_q: -40.0'))
     p = subprocess.run(cli() + ['simulate', '--config', str(bad), '--duration', '1'], capture_output=True, text=True)
     assert p.returncode == 2 and 'gains.k_q' in p.stderr and 'Traceback' not in p.stderr
+
+
+def test_check_gains_accounts_for_a_pose_derived_angular_velocity():
+    p = subprocess.run(cli() + ['check-gains', str(REPO / 'config' / 'paper.yaml'), '--angular-velocity-source', 'pose'],
+                       capture_output=True, text=True)
+    assert p.returncode == 1 and 'angular velocity from pose' in p.stdout and 'delay 3.000 ms' in p.stdout
+    assert '[WARN] Sampled-data' in p.stdout and 'gain margin' in p.stdout
+    for source in ('imu', 'pose'):
+        ok = subprocess.run(cli() + ['check-gains', str(REPO / 'config' / 'mocap_200hz.yaml'),
+                                     '--angular-velocity-source', source], capture_output=True, text=True)
+        assert ok.returncode == 0 and 'certificate: valid' in ok.stdout, ok.stdout

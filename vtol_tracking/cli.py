@@ -1,7 +1,7 @@
 """`vtol-tracking`: the command line.
 
     vtol-tracking simulate --config config/paper.yaml --duration 40 --rate 1000 --out run.csv --plot run.png
-    vtol-tracking check-gains config/paper.yaml [--rate 500]
+    vtol-tracking check-gains config/paper.yaml [--rate 500] [--angular-velocity-source pose]
     vtol-tracking sim ...            (ROS nodes as processes; vtol_tracking.launcher)
     vtol-tracking inspect|plot|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
 """
@@ -92,8 +92,9 @@ def cmd_check_gains(args) -> int:
     scen = load_scenario(cfg)
     rate = scen.control_rate if args.rate is None else args.rate
     cert = certificate(scen.gains, scen.vehicle, scen.make_trajectory(), control_rate=rate,
-                       horizon=args.horizon)
-    print(f"gain certificate for {cfg} (trajectory {scen.trajectory.get('type')}, control {rate:g} Hz)")
+                       horizon=args.horizon, angular_velocity_source=args.angular_velocity_source)
+    print(f"gain certificate for {cfg} (trajectory {scen.trajectory.get('type')}, "
+          f"control {rate:g} Hz, angular velocity from {args.angular_velocity_source})")
     print(cert.text())
     return 0 if cert.ok else 1
 
@@ -120,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument('config', help='ROS params YAML')
     c.add_argument('--rate', type=float, help='control rate in Hz (default: the config\'s control_rate)')
     c.add_argument('--horizon', type=float, default=200.0, help='trajectory horizon checked, s')
+    c.add_argument('--angular-velocity-source', choices=('imu', 'pose'), default='imu',
+                   help="omega from the gyro ('imu') or estimated from pose ('pose': the sampling check "
+                        "includes the estimator's delay); default: %(default)s")
     c.set_defaults(func=cmd_check_gains)
 
     for mod in ('vtol_tracking.launcher', 'vtol_tracking.bag.cli'):

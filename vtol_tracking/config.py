@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from .core.faults import FaultConfig
 from .core.gains import Gains, Vehicle
 from .core.plant import PlantParams, PlantState
 
@@ -70,6 +71,37 @@ PARAMETERS: tuple = (
     ParamSpec('plant_rate', 1000.0, 'RK4 rate of the plant (rounded up to a multiple of control_rate)', 'Hz', 1.0, 1e6, True, (_SIM,)),
     ParamSpec('reference_rate', 500.0, 'reference publish rate', 'Hz', 0.1, 1e5, True, (_TRAJ,)),
     ParamSpec('imu_rate', 500.0, 'IMU publish rate', 'Hz', 1.0, 1e5, True, (_SIM,)),
+    # faults (vtol_tracking.core.faults.FaultConfig): all off by default
+    ParamSpec('faults.seed', 0, 'seed of every fault source (one generator per source)', '', 0, 2 ** 31 - 1,
+              True, (_SIM,)),
+    ParamSpec('faults.pose_position_noise', 0.0, 'pose position noise std per axis', 'm', 0.0, 100.0, True, (_SIM,)),
+    ParamSpec('faults.pose_attitude_noise', 0.0, 'pose attitude noise std per body axis (small rotation)', 'rad',
+              0.0, 3.0, True, (_SIM,)),
+    ParamSpec('faults.pose_latency', 0.0, 'pose latency, rounded to whole control periods', 's', 0.0, 10.0, True,
+              (_SIM,)),
+    ParamSpec('faults.pose_rate', 0.0, 'pose capture rate, 0 = every control step (<= control_rate)', 'Hz', 0.0,
+              1e5, True, (_SIM,)),
+    ParamSpec('faults.pose_dropout_probability', 0.0, 'chance per captured pose sample that a dropout burst '
+              'starts', '', 0.0, 0.999999, True, (_SIM,)),
+    ParamSpec('faults.pose_dropout_burst', 1, 'pose samples lost per dropout burst', 'samples', 1, 1000000, True,
+              (_SIM,)),
+    ParamSpec('faults.pose_outlier_probability', 0.0, 'chance per delivered pose sample of an outlier', '', 0.0,
+              0.999999, True, (_SIM,)),
+    ParamSpec('faults.pose_outlier_position', 0.0, "size of an outlier's position jump (random direction)", 'm',
+              0.0, 1e4, True, (_SIM,)),
+    ParamSpec('faults.pose_outlier_attitude', 0.0, "angle of an outlier's attitude jump (random axis)", 'rad',
+              0.0, 3.141592653589793, True, (_SIM,)),
+    ParamSpec('faults.gyro_noise', 0.0, 'gyro white noise std per axis per sample', 'rad/s', 0.0, 100.0, True,
+              (_SIM,)),
+    ParamSpec('faults.gyro_bias', [0.0, 0.0, 0.0], 'constant gyro bias, body FLU', 'rad/s', -100.0, 100.0, True,
+              (_SIM,)),
+    ParamSpec('faults.gyro_bias_random_walk', 0.0, 'gyro bias random walk intensity per axis', 'rad/s/sqrt(s)',
+              0.0, 100.0, True, (_SIM,)),
+    ParamSpec('faults.wind_force', [0.0, 0.0, 0.0], 'constant wind force on the vehicle, world', 'N', -1e5, 1e5,
+              True, (_SIM,)),
+    ParamSpec('faults.wind_gust_sigma', 0.0, 'gust std per world axis (first-order Gauss-Markov)', 'N', 0.0, 1e5,
+              True, (_SIM,)),
+    ParamSpec('faults.wind_gust_time_constant', 1.0, 'gust correlation time', 's', 1e-3, 1e4, True, (_SIM,)),
     ParamSpec('duration', 40.0, 'simulated duration for `vtol-tracking simulate|sim`', 's', 0.0, 1e7, True, ()),
 )
 PARAMETER_BY_NAME = {p.name: p for p in PARAMETERS}
@@ -147,11 +179,17 @@ class Scenario:
     reference_rate: float = 500.0
     imu_rate: float = 500.0
     duration: float = 40.0
+    faults: FaultConfig = field(default_factory=FaultConfig)
 
     def __post_init__(self):
         for name in ('control_rate', 'plant_rate', 'reference_rate', 'imu_rate', 'duration'):
             spec = PARAMETER_BY_NAME[name]
             _check_range(name, getattr(self, name), spec)
+        if not isinstance(self.faults, FaultConfig):
+            raise TypeError('Scenario.faults must be a FaultConfig')
+        if self.faults.pose_rate > self.control_rate:
+            raise ValueError(f'faults.pose_rate: {self.faults.pose_rate:g} Hz is above control_rate '
+                             f'{self.control_rate:g} Hz (the pose is captured on control steps)')
 
     def make_trajectory(self):
         from .core.trajectory import from_spec
@@ -206,6 +244,7 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
         _tuple('initial.velocity', init.get('velocity', [0.0] * 3), 3),
         _tuple('initial.orientation', init.get('orientation', [0.0, 0.0, 0.0, 1.0]), 4),
         _tuple('initial.angular_velocity', init.get('angular_velocity', [0.0] * 3), 3))
+    faults = FaultConfig.from_dict(_section(flat, 'faults'))
     traj = _section(flat, 'trajectory')
     if 'type' not in traj:
         raise ValueError("trajectory.type: missing; choose one of helix, circle, figure_eight, hover, waypoints")
@@ -218,7 +257,7 @@ def scenario_from_parameters(flat: Mapping) -> Scenario:
             scal[name] = float(top[name])
     return Scenario(name=str(top.get('scenario', 'scenario')), world_frame=str(top.get('world_frame', 'world')),
                     body_frame=str(top.get('body_frame', 'base_link')), vehicle=vehicle, plant=plant,
-                    gains=gains, trajectory=traj, initial=initial, **scal)
+                    gains=gains, trajectory=traj, initial=initial, faults=faults, **scal)
 
 
 def load_scenario(path) -> Scenario:

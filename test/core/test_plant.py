@@ -79,3 +79,28 @@ def test_specific_force_is_thrust_over_mass_along_minus_body_z():
     plant = RigidBodyPlant(P)
     plant.step(12.0, (0, 0, 0), 0.001)
     assert plant.specific_force_body() == (0.0, 0.0, -12.0 / P.mass)
+
+
+def test_an_external_world_force_adds_force_over_mass_to_the_acceleration():
+    P = PlantParams(mass=2.0)
+    F = (1.0, -4.0, 2.0)  # N, paper world
+    plant = RigidBodyPlant(P, PlantState(Q=tuple(rot.from_axis_angle([0.2, 1.0, 0.0], 0.7))))
+    t = 1.5
+    for _ in range(300):
+        plant.step(0.0, (0.0, 0.0, 0.0), t / 300, force=F)
+    a = np.array(F) / 2.0 + (0.0, 0.0, P.gravity)
+    np.testing.assert_allclose(plant.state.v, a * t, rtol=1e-12)
+    np.testing.assert_allclose(plant.state.p, 0.5 * a * t * t, rtol=1e-12)
+    # the accelerometer sees the force in the body frame (no thrust)
+    fb = rot.rotation(plant.state.Q) @ np.array(F) / 2.0
+    np.testing.assert_allclose(plant.specific_force_body(), fb, atol=1e-12)
+
+
+def test_no_force_and_a_zero_force_give_the_same_bits():
+    a = RigidBodyPlant(PlantParams(), PlantState(omega=(0.3, -0.2, 1.0)))
+    b = RigidBodyPlant(PlantParams(), PlantState(omega=(0.3, -0.2, 1.0)))
+    for _ in range(50):
+        a.step(25.0, (0.01, 0.02, -0.01), 0.002, 2)
+        b.step(25.0, (0.01, 0.02, -0.01), 0.002, 2, force=(0.0, 0.0, 0.0))
+    assert a._s == b._s
+    assert a.specific_force_body() == b.specific_force_body()

@@ -7,6 +7,9 @@ Checks (all numpy, no ROS):
 * :func:`check_condition36` - (36) with the bound Lambda of (24), searching sigma1, sigma2.
 * :func:`check_sampling` - the theorem is continuous-time; a zero-order-hold loop needs a
   control period short against the loop's fastest time constant (PAPER_NOTES section 6).
+  With the body rate estimated from pose (``angular_velocity_source='pose'``) the estimate's
+  delay is in the loop too: the check is then an exact discrete-time stability analysis of
+  the linearized attitude loop with the estimator (:func:`attitude_gain_margins`).
 
 :func:`certificate` runs all three and renders a readable report.
 """
@@ -217,12 +220,114 @@ def attitude_loop_rates(gains: Gains, vehicle: Vehicle) -> np.ndarray:
     return np.array(rates)
 
 
-def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> CheckResult:
+#: Angular-velocity sources of the controller: the gyro ('imu') or an estimate from 'pose'.
+ANGULAR_VELOCITY_SOURCES = ('imu', 'pose')
+
+#: Gain margin the pose-source rule demands: the same 2 / SAMPLING_LIMIT = 1.25 as the imu rule
+#: (a sampled first-order mode with h*lambda = 1.6 tolerates its gain times 2/1.6 before |z| = 1).
+SAMPLING_GAIN_MARGIN = 2.0 / SAMPLING_LIMIT
+
+
+def attitude_loop_discrete(gains: Gains, vehicle: Vehicle, control_rate: float,
+                           angular_velocity_source: str = 'imu', rate_window: int | None = None,
+                           latency_steps: int = 0, scale: float = 1.0) -> list:
+    """Closed-loop matrices A (one per body axis) of the sampled, linearized attitude loop.
+
+    Per axis, near Q_tilde = identity (as :func:`attitude_loop_rates`): q~' = omega~ / 2,
+    J_i omega~' = tau, tau = -K_q q~_m - K_w omega_m, with K_q = k_q + k_Omega k_beta and
+    K_w = J_i k_beta / 2 + k_Omega (both multiplied by ``scale``). tau is held over each
+    period h = 1/control_rate (exact zero-order-hold discretization). The attitude is measured
+    ``latency_steps`` samples late (q~_m = q~_{k-L}); omega_m is the gyro (omega~_k, 'imu') or,
+    for 'pose', the least-squares estimator of :mod:`vtol_tracking.core.estimation`:
+    omega_m = sum_j c_j 2 q~_{k-L-j} (Phi = 2 q~ near identity).
+    State: (omega~_k, q~_k, q~_{k-1}, ..., q~_{k-M}). The loop is stable iff every eigenvalue
+    of every A has modulus < 1.
+    """
+    from .estimation import DEFAULT_WINDOW, lsq_slope_weights
+    if angular_velocity_source not in ANGULAR_VELOCITY_SOURCES:
+        raise ValueError(f"angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, "
+                         f"got {angular_velocity_source!r}")
+    h = 1.0 / _finite_positive('control_rate', control_rate, 'sampling')
+    L = int(latency_steps)
+    pose = angular_velocity_source == 'pose'
+    c = lsq_slope_weights(DEFAULT_WINDOW if rate_window is None else rate_window, h) if pose else None
+    M = L + (len(c) - 1 if pose else 0)
+    out = []
+    for Ji in vehicle.inertia:
+        Kq = scale * (gains.k_q + gains.k_Omega * gains.k_beta)
+        Kw = scale * (0.5 * Ji * gains.k_beta + gains.k_Omega)
+        tau = np.zeros(2 + M)           # tau_k as a row on the state
+        tau[1 + L] -= Kq
+        if pose:
+            tau[1 + L:1 + L + len(c)] -= Kw * 2.0 * c
+        else:
+            tau[0] -= Kw
+        A = np.zeros((2 + M, 2 + M))
+        A[0, 0] = 1.0
+        A[0] += (h / Ji) * tau                          # omega~_{k+1} = omega~_k + h tau / J
+        A[1, 0] += 0.5 * h
+        A[1, 1] += 1.0
+        A[1] += (h * h / (4.0 * Ji)) * tau              # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
+        for i in range(M):
+            A[2 + i, 1 + i] = 1.0                       # shift register of past q~
+        out.append(A)
+    return out
+
+
+def _spectral_radius(A) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def attitude_gain_margins(gains: Gains, vehicle: Vehicle, control_rate: float,
+                          angular_velocity_source: str = 'imu', rate_window: int | None = None,
+                          latency_steps: int = 0, upper: float = 100.0) -> np.ndarray:
+    """Per-axis gain margin of the sampled attitude loop of :func:`attitude_loop_discrete`.
+
+    The factor by which (K_q, K_w) can grow together before an eigenvalue reaches |z| = 1
+    (bisection to 1e-4; ``upper`` if none does below it; 0 if the loop is unstable as it is).
+    With the imu source and no latency this is close to 2 / (h lambda_max) for fast modes.
+    """
+    def rho(axis, s):
+        return _spectral_radius(attitude_loop_discrete(gains, vehicle, control_rate, angular_velocity_source,
+                                                       rate_window, latency_steps, s)[axis])
+    out = []
+    for axis in range(3):
+        if rho(axis, 1.0) >= 1.0:
+            out.append(0.0)
+            continue
+        lo, hi = 1.0, 1.02
+        while hi < upper and rho(axis, hi) < 1.0:
+            lo, hi = hi, hi * 1.02
+        if hi >= upper and rho(axis, upper) < 1.0:
+            out.append(float(upper))
+            continue
+        while hi - lo > 1e-4:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if rho(axis, mid) < 1.0 else (lo, mid)
+        out.append(lo)
+    return np.array(out)
+
+
+def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float,
+                   angular_velocity_source: str = 'imu', rate_window: int | None = None,
+                   pose_latency: float = 0.0) -> CheckResult:
     """Warn when the control period h = 1/control_rate is long against the fastest time constant.
 
-    Rule: h * lambda_max <= SAMPLING_LIMIT, lambda_max from :func:`attitude_loop_rates`
-    (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes and 200 Hz is flagged).
+    Rule for the imu source: h * lambda_max <= SAMPLING_LIMIT, lambda_max from
+    :func:`attitude_loop_rates` (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes
+    and 200 Hz is flagged).
+
+    Rule for the pose source (omega estimated from pose, :mod:`vtol_tracking.core.estimation`,
+    least-squares window ``rate_window``, default 4): the sampled attitude loop *with the
+    estimator* must keep a gain margin >= SAMPLING_GAIN_MARGIN = 1.25 (the imu rule's margin) on
+    every axis, from :func:`attitude_gain_margins`. ``pose_latency`` (s, rounded to whole
+    control periods) delays the attitude samples too; it is used by the pose rule only.
     """
+    if angular_velocity_source == 'pose':
+        return _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency)
+    if angular_velocity_source != 'imu':
+        raise ValueError(f"angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, "
+                         f"got {angular_velocity_source!r}")
     rate = _finite_positive('control_rate', control_rate, 'sampling')
     h = 1.0 / rate
     lam_max = float(attitude_loop_rates(gains, vehicle).max())
@@ -233,6 +338,51 @@ def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> Check
              f"control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} "
              f"({'<=' if ok else '>'} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz",)
     return CheckResult('sampling', ok, float(SAMPLING_LIMIT - ratio), lines, warning=True)
+
+
+def latency_in_periods(latency: float, control_rate: float) -> int:
+    """A latency (s) in whole control periods, rounded half up (as core.faults.PoseSensor does)."""
+    return int(math.floor(latency * control_rate + 0.5 + 1e-9))
+
+
+def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency) -> CheckResult:
+    from .estimation import DEFAULT_WINDOW, estimator_delay
+    rate = _finite_positive('control_rate', control_rate, 'sampling')
+    window = DEFAULT_WINDOW if rate_window is None else rate_window
+    lat = float(pose_latency)
+    _require(math.isfinite(lat) and lat >= 0.0, 'sampling.pose_latency', f'must be >= 0 s, got {pose_latency!r}')
+    h = 1.0 / rate
+    L = latency_in_periods(lat, rate)
+    gm = attitude_gain_margins(gains, vehicle, rate, 'pose', window, L)
+    worst = int(np.argmin(gm))
+    ok = bool(gm[worst] >= SAMPLING_GAIN_MARGIN)
+    lam_max = float(attitude_loop_rates(gains, vehicle).max())
+    delay = estimator_delay(window, h)
+
+    def passes(r):
+        return bool(np.min(attitude_gain_margins(gains, vehicle, r, 'pose', window, latency_in_periods(lat, r),
+                                                 upper=2.0 * SAMPLING_GAIN_MARGIN)) >= SAMPLING_GAIN_MARGIN)
+    need = ''
+    if not ok:  # the lowest rate up to 10x that passes with this window (the delay shrinks with h)
+        r_max = 10.0 * rate
+        lo, r = rate, rate
+        while r <= r_max and not passes(r):
+            lo, r = r, r * 1.25
+        for _ in range(12 if r <= r_max else 0):  # refine to ~0.01 %
+            mid = 0.5 * (lo + r)
+            lo, r = (lo, mid) if passes(mid) else (mid, r)
+        need = (f'; needs control_rate >= {r:.0f} Hz with this window' if r <= r_max else
+                f'; no control rate up to {r_max:g} Hz passes with this window'
+                + (' (the pose latency alone may be too long for these gains)' if L else ''))
+    axes = ', '.join(f'{g:.4g}' for g in gm)
+    lines = (f"angular velocity from pose (Theorem 1 assumes it measured): "
+             f"least-squares window {window}, delay {1e3 * delay:.3f} ms"
+             + (f", pose latency {L} period(s) = {1e3 * L * h:.3f} ms" if L else ''),
+             f"fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s "
+             f"(h*lambda_max = {h * lam_max:.3f} at {1e3 * h:.3f} ms)",
+             f"gain margin of the sampled loop with the estimator, per axis: {axes} "
+             f"({'>=' if ok else '<'} {SAMPLING_GAIN_MARGIN:g} on axis {worst + 1})" + need)
+    return CheckResult('sampling', ok, float(gm[worst] - SAMPLING_GAIN_MARGIN), lines, warning=True)
 
 
 @dataclass(frozen=True)
@@ -272,10 +422,13 @@ class Certificate:
 
 
 def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: float | None = None,
-                horizon: float = 200.0, dt: float = 0.01, delta_d: float | None = None) -> Certificate:
+                horizon: float = 200.0, dt: float = 0.01, delta_d: float | None = None,
+                angular_velocity_source: str = 'imu', rate_window: int | None = None,
+                pose_latency: float = 0.0) -> Certificate:
     """Run Assumption 1 (if a trajectory is given), (36) and the sampling check (if a rate is given).
 
     delta_d defaults to the sampled sup ||p_ddot_d|| of the trajectory (0 without one).
+    angular_velocity_source, rate_window, pose_latency: passed to :func:`check_sampling`.
     """
     checks = []
     if trajectory is not None:
@@ -284,5 +437,6 @@ def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: f
             delta_d = float(np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1)))
     checks.append(check_condition36(gains, vehicle, 0.0 if delta_d is None else delta_d))
     if control_rate is not None:
-        checks.append(check_sampling(gains, vehicle, control_rate))
+        checks.append(check_sampling(gains, vehicle, control_rate, angular_velocity_source, rate_window,
+                                     pose_latency))
     return Certificate(tuple(checks))

@@ -113,6 +113,7 @@ class RigidBodyPlant:
         s = state or PlantState()
         self._s = tuple(float(x) for x in (*s.p, *s.v, *s.Q, *s.omega))
         self.last_input = (0.0, (0.0, 0.0, 0.0))
+        self.last_force = None  # N, paper world: the external force of the last step (None: none)
         self.saturation_count = 0
 
     @property
@@ -129,8 +130,12 @@ class RigidBodyPlant:
         P = self.params
         return _deriv(self._s, thrust / P.mass, *tau, P.gravity, *P.inertia)
 
-    def step(self, thrust: float, tau, dt: float, substeps: int = 1) -> bool:
-        """Hold (thrust N, tau N m body) for dt s, in ``substeps`` RK4 steps. Returns True if limited."""
+    def step(self, thrust: float, tau, dt: float, substeps: int = 1, force=None) -> bool:
+        """Hold (thrust N, tau N m body) for dt s in ``substeps`` RK4 steps; True if limited.
+
+        force : optional (3,) N, an external world force (paper world frame, e.g. wind) held over
+            dt: v' gains force / mass. None or zero keeps the unforced (cheaper) path.
+        """
         P = self.params
         T, tq, sat = P.saturate(thrust, tau)
         self.saturation_count += sat
@@ -140,11 +145,21 @@ class RigidBodyPlant:
         t1, t2, t3 = tq
         h = dt / substeps
         s = self._s
+        f = _deriv
+        if force is not None:
+            a1, a2, a3 = (float(x) / P.mass for x in force)
+            self.last_force = (float(force[0]), float(force[1]), float(force[2]))
+            if a1 or a2 or a3:
+                def f(s, T_m, t1, t2, t3, g, J1, J2, J3):
+                    d = _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3)
+                    return (*d[0:3], d[3] + a1, d[4] + a2, d[5] + a3, *d[6:])
+        elif self.last_force is not None:
+            self.last_force = None
         for _ in range(substeps):
-            k1 = _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3)
-            k2 = _deriv(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3)
-            k3 = _deriv(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3)
-            k4 = _deriv(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k1 = f(s, T_m, t1, t2, t3, g, J1, J2, J3)
+            k2 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k3 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k4 = f(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
             h6 = h / 6.0
             s = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
             n = 1.0 / math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
@@ -157,8 +172,14 @@ class RigidBodyPlant:
         return sat
 
     def specific_force_body(self) -> tuple:
-        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b, m/s^2, paper body (last input)."""
-        return (0.0, 0.0, -self.last_input[0] / self.params.mass)
+        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b + R(Q) F_ext/m, m/s^2, paper body
+        (last input and external force; the attitude is the current one)."""
+        m = self.params.mass
+        if self.last_force is None:
+            return (0.0, 0.0, -self.last_input[0] / m)
+        from .rotation import rotation
+        fb = rotation(self._s[6:10]) @ np.asarray(self.last_force) / m
+        return (float(fb[0]), float(fb[1]), float(fb[2]) - self.last_input[0] / m)
 
     def kinetic_energy(self) -> float:
         """Rotational plus translational kinetic energy, J."""

@@ -4,6 +4,12 @@ sub-steps at a chosen rate. The ROS nodes run the same controller and plant obje
 Scenario numbers are REP-103 (``input_frame='ros'``, the YAML convention) or the paper's own
 (``input_frame='paper'``); the loop itself always runs in the paper's frames, and the Trace is
 reported in REP-103 frames (world ENU-like, body FLU) unless ``output_frame='paper'``.
+
+Without faults the controller sees the exact pose and body rate. With ``faults`` (a
+:class:`~vtol_tracking.core.faults.FaultConfig`, by default ``scenario.faults``) it sees what
+the pose and gyro sensors deliver and the plant feels the wind; with
+``angular_velocity_source='pose'`` the body rate comes from
+:class:`~vtol_tracking.core.estimation.AngularRateEstimator` on the pose samples.
 """
 from __future__ import annotations
 
@@ -16,7 +22,9 @@ from typing import Callable
 import numpy as np
 
 from . import frames
-from .controller import ControllerState, VelocityFreeController
+from .controller import ControlOutput, ControllerState, VelocityFreeController
+from .estimation import AngularRateEstimator
+from .faults import FaultConfig, FaultSources, PoseSample
 from .plant import PlantState, RigidBodyPlant
 
 
@@ -42,6 +50,9 @@ class Trace:
     omega, omega_d (rad/s, body); thrust (N, commanded), thrust_applied (N, after limits);
     tau (N m, body, commanded); vhat (observer's velocity estimate, m/s, world);
     F (m/s^2, world); saturated (bool).
+    With faults or the pose angular-velocity source also: omega_measured (rad/s, body, the rate
+    the controller was given; nan where no pose sample came) and pose_missing (bool, no new pose
+    sample at that step: the command was held). Both are None on the fault-free imu path.
     """
 
     frame: str
@@ -65,6 +76,8 @@ class Trace:
     saturated: np.ndarray
     wall_time: float = 0.0
     diverged_at: float | None = None  # s; the run stopped there (non-finite state or (8) broken)
+    omega_measured: np.ndarray | None = None
+    pose_missing: np.ndarray | None = None
 
     def series(self) -> dict:
         """The arrays as a dict (the same keys the bag reader produces)."""
@@ -88,21 +101,47 @@ class Trace:
             np.savetxt(fh, data, delimiter=',', fmt='%.9g')
 
 
+def on_missing_pose(last: ControlOutput | None, t: float) -> tuple:
+    """The command (thrust N, tau N m paper body) when no new pose sample is available at t (s).
+
+    For now a zero-order hold of the last command (zero thrust and torque before the first one,
+    as a simulator that has not yet received a wrench). The one place to put the controller's
+    failsafe instead.
+    """
+    if last is None:
+        return 0.0, (0.0, 0.0, 0.0)
+    return last.thrust, last.tau
+
+
 def simulate(scenario, duration: float | None = None, control_rate: float | None = None,
              plant_rate: float | None = None, input_frame: str = 'ros', output_frame: str = 'ros',
              controller: VelocityFreeController | None = None, initial_state: PlantState | None = None,
-             progress: Callable[[float, float], None] | None = None, fast: bool = True) -> Trace:
+             progress: Callable[[float, float], None] | None = None, fast: bool = True,
+             faults: FaultConfig | FaultSources | None = None, angular_velocity_source: str = 'imu',
+             rate_estimator: AngularRateEstimator | None = None,
+             actuator: Callable | None = None) -> Trace:
     """Run the closed loop and return its Trace.
 
-    scenario : vtol_tracking.config.Scenario (vehicle, plant, gains, trajectory, initial)
+    scenario : vtol_tracking.config.Scenario (vehicle, plant, gains, trajectory, initial, faults)
     duration, control_rate, plant_rate : override the scenario's (s, Hz, Hz). The plant takes
         ceil(plant_rate / control_rate) RK4 sub-steps per control period (at least one).
     input_frame : 'ros' (scenario numbers in REP-103, as the YAML) or 'paper' (the paper's own)
     initial_state : plant state in paper frames (overrides scenario.initial)
     progress : called as progress(t, duration) about 100 times
+    faults : a FaultConfig (in the scenario's frame; default: ``scenario.faults``) or ready
+        FaultSources (paper frames, stepped at the control rate). A pose sample is stepped at
+        its own stamp with the reference of that stamp; the gyro reads the current rate (the
+        freshest, as a realtime controller takes it). With no new pose sample the command is
+        :func:`on_missing_pose`.
+    angular_velocity_source : 'imu' (the gyro, exact or faulted) or 'pose' (omega from the pose
+        samples by ``rate_estimator``, default AngularRateEstimator()).
+    actuator : optional hook, called as ``actuator(thrust, tau, h) -> (thrust, tau)`` once per
+        control period between the command and the plant (e.g. a motor lag).
     """
     if input_frame not in ('ros', 'paper') or output_frame not in ('ros', 'paper'):
         raise ValueError("input_frame and output_frame must be 'ros' or 'paper'")
+    if angular_velocity_source not in ('imu', 'pose'):
+        raise ValueError(f"angular_velocity_source must be 'imu' or 'pose', got {angular_velocity_source!r}")
     T_end = float(scenario.duration if duration is None else duration)
     rate = float(scenario.control_rate if control_rate is None else control_rate)
     prate = float(scenario.plant_rate if plant_rate is None else plant_rate)
@@ -127,6 +166,19 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
                                        tuple(ini.angular_velocity))
     plant = RigidBodyPlant(scenario.plant, initial_state)
     ctrl = controller or VelocityFreeController(scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast)
+
+    if faults is None:
+        faults = getattr(scenario, 'faults', None)
+    if isinstance(faults, FaultConfig):
+        faults = FaultSources.from_config(faults, rate, input_frame) if faults.enabled else None
+    if faults is not None and faults.pose is None and faults.gyro is None and faults.wind is None:
+        faults = None
+    if faults is not None or angular_velocity_source == 'pose' or actuator is not None:
+        est = None
+        if angular_velocity_source == 'pose':
+            est = rate_estimator or AngularRateEstimator()
+        return _simulate_faulty(scenario, plant, ctrl, faults or FaultSources(), est, actuator, n, h, substeps,
+                                ts, Pd, Vd, Ad, Jd, Sd, T_end, output_frame, progress)
 
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
@@ -154,7 +206,64 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(T_end, T_end)
+    return _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at)
 
+
+def _simulate_faulty(scenario, plant, ctrl, src: FaultSources, est, actuator, n, h, substeps, ts, Pd, Vd, Ad,
+                     Jd, Sd, T_end, output_frame, progress) -> Trace:
+    """The loop of :func:`simulate` with fault sources, the pose rate source or an actuator."""
+    pose, gyro, wind = src.pose, src.gyro, src.wind
+    rows_x, rows_u, rows_d, rows_w, missing = [], [], [], [], []
+    every = max(1, n // 100)
+    nan3 = (math.nan,) * 3
+    d_row = (math.nan,) * 16
+    last = None
+    wall0 = time.perf_counter()
+    diverged_at = None
+    for k in range(n):
+        t = k * h
+        s = plant._s
+        if not abs(sum(s)) < DIVERGENCE_LIMIT:  # also catches nan
+            diverged_at = t
+            break
+        meas = pose.measure(t, s[0:3], s[6:10]) if pose is not None else PoseSample(k, t, s[0:3], s[6:10])
+        gyro_now = gyro.measure(s[10:13]) if gyro is not None else s[10:13]
+        if meas is None:
+            thrust, tau = on_missing_pose(last, t)
+            omega = nan3
+        else:
+            omega = est.update(meas.t, meas.Q) if est is not None else gyro_now
+            km = meas.k
+            try:
+                last = ctrl.step(meas.t, meas.p, meas.Q, omega, _Ref(meas.t, Pd[km], Vd[km], Ad[km], Jd[km], Sd[km]))
+            except ValueError:  # condition (8) broken or attitude lost: the run has diverged
+                diverged_at = t
+                break
+            thrust, tau = last.thrust, last.tau
+            d = last.diag.raw_values()
+            d_row = (*d[3], *d[5][:3], *d[4], *d[15], *d[1])  # Q_d, q~, omega_d, v_hat, F
+        rows_x.append(s)
+        rows_u.append((thrust, *tau, plant.last_input[0] if k else thrust))
+        rows_d.append(d_row)
+        rows_w.append(omega)
+        missing.append(meas is None)
+        if actuator is not None:
+            thrust, tau = actuator(thrust, tau, h)
+        sat = plant.step(thrust, tau, h, substeps, wind.force() if wind is not None else None)
+        rows_u[-1] = (*rows_u[-1][:4], plant.last_input[0], sat)
+        if progress is not None and k % every == 0:
+            progress(t, T_end)
+    wall = time.perf_counter() - wall0
+    if progress is not None:
+        progress(T_end, T_end)
+    tr = _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at)
+    w = np.array(rows_w, dtype=float).reshape(len(rows_w), 3)
+    tr.omega_measured = frames.vec_paper_to_ros(w) if output_frame == 'ros' else w
+    tr.pose_missing = np.array(missing, dtype=bool)
+    return tr
+
+
+def _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at) -> Trace:
     n = len(rows_x)
     ts = ts[:n]
     Pd, Vd = Pd[:n], Vd[:n]

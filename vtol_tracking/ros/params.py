@@ -108,7 +108,7 @@ CHOICES: dict = {
 }
 
 #: Key prefixes where an unknown key is almost certainly a typo: reject it.
-STRICT_PREFIXES = ('gains.', 'vehicle.', 'plant.', 'initial.', 'trajectory.')
+STRICT_PREFIXES = ('gains.', 'vehicle.', 'plant.', 'initial.', 'trajectory.', 'faults.')
 #: Parameters rclpy declares itself, or that belong to the ROS tooling.
 _BUILTIN_PREFIXES = ('qos_overrides.',)
 _BUILTIN = {'use_sim_time', 'start_type_description_service', 'start_parameter_event_publisher'}

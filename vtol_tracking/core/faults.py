@@ -1,0 +1,458 @@
+"""The simulator's fault sources (issue 7 section 4): pose, gyro and wind faults, numpy only.
+
+* :class:`FaultConfig` - every fault's parameters, all off by default, validated (errors name
+  ``faults.<field>``). Vectors are in REP-103 frames like the rest of the YAML (world ENU,
+  body FLU); :meth:`FaultSources.from_config` maps them to the paper frames of the loop.
+* :class:`PoseSensor` - turns the true pose at each control step into the measurement available
+  at that step: rate decimation, latency (a delay line of whole control periods), dropouts in
+  bursts, outliers, position and attitude noise. ``None`` means no new sample at this step.
+* :class:`GyroSensor` - white noise, a constant bias and an optional random-walk bias.
+* :class:`Wind` - a constant world force plus a first-order Gauss-Markov gust.
+
+Plant-controller mismatch in mass and inertia needs no fault: give ``plant.*`` other values than
+``vehicle.*``. First-order motor lag is :class:`vtol_tracking.core.actuators.MotorLag` (separate
+module); :func:`vtol_tracking.core.simulate.simulate` takes it as ``actuator=``.
+
+Determinism: each source draws from its own ``numpy.random.Generator``, seeded from
+``FaultConfig.seed`` and the source's index (``SeedSequence(seed, spawn_key=(i,))``), and draws a
+fixed number of variates per sample whatever is enabled. A run with one seed therefore repeats bit
+for bit, and no source's realization depends on how often another one draws, nor on which other
+faults of the same source are on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, fields
+from typing import Mapping, NamedTuple
+
+import numpy as np
+
+from . import frames
+from .rotation import from_rotation_vector, multiply
+
+#: spawn_key index of each source's generator.
+SOURCE_INDEX = {'pose': 0, 'gyro': 1, 'wind': 2}
+_CHUNK = 256  # variates are drawn this many samples at a time (same stream either way)
+
+
+def source_rng(seed: int, source: str) -> np.random.Generator:
+    """The generator of one fault source ('pose', 'gyro', 'wind') for ``seed``."""
+    return np.random.default_rng(
+        np.random.SeedSequence(int(seed), spawn_key=(SOURCE_INDEX[source],))
+    )
+
+
+def _num(name, value, lo=0.0, hi=math.inf, lo_open=False, hi_open=False, unit='') -> float:
+    where = f'faults.{name}'
+    if isinstance(value, bool):
+        raise ValueError(f'{where}: expected a number, got {value!r}')
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{where}: expected a number, got {value!r}') from None
+    bad_lo = v <= lo if lo_open else v < lo
+    bad_hi = v >= hi if hi_open else v > hi
+    if not math.isfinite(v) or bad_lo or bad_hi:
+        rng = f'{"(" if lo_open else "["}{lo:g}, {hi:g}{")" if hi_open else "]"}'
+        raise ValueError(
+            f'{where}: must be a finite number in {rng}{" " + unit if unit else ""}, got {value!r}'
+        )
+    return v
+
+
+def _int(name, value, lo, hi) -> int:
+    where = f'faults.{name}'
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if not (isinstance(value, float) and value.is_integer()):
+            raise ValueError(f'{where}: expected an integer, got {value!r}')
+    v = int(value)
+    if not lo <= v <= hi:
+        raise ValueError(f'{where}: must be an integer in [{lo}, {hi}], got {value!r}')
+    return v
+
+
+def _vec3(name, value, unit) -> tuple:
+    where = f'faults.{name}'
+    try:
+        arr = [float(x) for x in value]
+    except (TypeError, ValueError):
+        raise ValueError(f'{where}: expected 3 numbers ({unit}), got {value!r}') from None
+    if len(arr) != 3 or not all(math.isfinite(x) for x in arr):
+        raise ValueError(f'{where}: expected 3 finite numbers ({unit}), got {value!r}')
+    return tuple(arr)
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """Fault parameters of one simulated run; every field off (zero) by default.
+
+    Pose (the mocap stream):
+      pose_position_noise : m, std of white noise per world axis.
+      pose_attitude_noise : rad, std per body axis of a small random rotation Q (.) exp(n / 2).
+      pose_latency : s, age of a sample when it becomes available; rounded (half up) to whole
+        control periods (:attr:`PoseSensor.delay_steps`).
+      pose_rate : Hz, capture rate (0 = every control step); captured on the control step at or
+        after each capture instant, so a non-integer ratio gives uneven gaps.
+      pose_dropout_probability : chance per captured sample that a dropout burst starts.
+      pose_dropout_burst : samples lost per burst (>= 1); a burst is never cut short.
+      pose_outlier_probability : chance per delivered sample of an outlier.
+      pose_outlier_position : m, size of an outlier's position jump (random direction).
+      pose_outlier_attitude : rad, angle of an outlier's attitude jump (random axis).
+    Gyro:
+      gyro_noise : rad/s, std of white noise per body axis per sample.
+      gyro_bias : rad/s, constant bias, body FLU (3).
+      gyro_bias_random_walk : rad/s/sqrt(s), bias random walk (Wiener) intensity per axis.
+    Wind (a world force on the plant, held over each control period):
+      wind_force : N, constant, world ENU (3).
+      wind_gust_sigma : N, stationary std per world axis of the gust.
+      wind_gust_time_constant : s, correlation time of the first-order Gauss-Markov gust
+        g' = -g / T + sigma sqrt(2 / T) w (autocorrelation sigma^2 exp(-|lag| / T)).
+    seed : int, seeds every source (see the module).
+    """
+
+    seed: int = 0
+    pose_position_noise: float = 0.0
+    pose_attitude_noise: float = 0.0
+    pose_latency: float = 0.0
+    pose_rate: float = 0.0
+    pose_dropout_probability: float = 0.0
+    pose_dropout_burst: int = 1
+    pose_outlier_probability: float = 0.0
+    pose_outlier_position: float = 0.0
+    pose_outlier_attitude: float = 0.0
+    gyro_noise: float = 0.0
+    gyro_bias: tuple = (0.0, 0.0, 0.0)
+    gyro_bias_random_walk: float = 0.0
+    wind_force: tuple = (0.0, 0.0, 0.0)
+    wind_gust_sigma: float = 0.0
+    wind_gust_time_constant: float = 1.0
+
+    #: Units for tables and messages.
+    UNITS = {
+        'seed': '',
+        'pose_position_noise': 'm',
+        'pose_attitude_noise': 'rad',
+        'pose_latency': 's',
+        'pose_rate': 'Hz',
+        'pose_dropout_probability': '',
+        'pose_dropout_burst': 'samples',
+        'pose_outlier_probability': '',
+        'pose_outlier_position': 'm',
+        'pose_outlier_attitude': 'rad',
+        'gyro_noise': 'rad/s',
+        'gyro_bias': 'rad/s',
+        'gyro_bias_random_walk': 'rad/s/sqrt(s)',
+        'wind_force': 'N',
+        'wind_gust_sigma': 'N',
+        'wind_gust_time_constant': 's',
+    }
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, 'seed', _int('seed', self.seed, 0, 2**63 - 1))
+        for name in (
+            'pose_position_noise',
+            'pose_attitude_noise',
+            'pose_latency',
+            'pose_rate',
+            'pose_outlier_position',
+            'gyro_noise',
+            'gyro_bias_random_walk',
+            'wind_gust_sigma',
+        ):
+            s(self, name, _num(name, getattr(self, name), unit=self.UNITS[name]))
+        s(
+            self,
+            'pose_outlier_attitude',
+            _num('pose_outlier_attitude', self.pose_outlier_attitude, 0.0, math.pi, unit='rad'),
+        )
+        for name in ('pose_dropout_probability', 'pose_outlier_probability'):
+            s(self, name, _num(name, getattr(self, name), 0.0, 1.0, hi_open=True))
+        s(
+            self,
+            'pose_dropout_burst',
+            _int('pose_dropout_burst', self.pose_dropout_burst, 1, 10**6),
+        )
+        s(
+            self,
+            'wind_gust_time_constant',
+            _num('wind_gust_time_constant', self.wind_gust_time_constant, lo_open=True, unit='s'),
+        )
+        s(self, 'gyro_bias', _vec3('gyro_bias', self.gyro_bias, 'rad/s'))
+        s(self, 'wind_force', _vec3('wind_force', self.wind_force, 'N'))
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> 'FaultConfig':
+        """From the YAML keys under ``faults.`` (the field names); unknown keys are errors."""
+        allowed = [f.name for f in fields(cls)]
+        unknown = sorted(set(d) - set(allowed))
+        if unknown:
+            raise ValueError(f'faults.{unknown[0]}: unknown key; expected one of {allowed}')
+        return cls(**dict(d))
+
+    def to_dict(self) -> dict:
+        return {
+            f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+            for f in fields(self)
+        }
+
+    @property
+    def pose_faulty(self) -> bool:
+        """True if any pose fault is on."""
+        return bool(
+            self.pose_position_noise
+            or self.pose_attitude_noise
+            or self.pose_latency
+            or self.pose_rate
+            or self.pose_dropout_probability
+            or self.pose_outlier_probability
+        )
+
+    @property
+    def gyro_faulty(self) -> bool:
+        return bool(self.gyro_noise or any(self.gyro_bias) or self.gyro_bias_random_walk)
+
+    @property
+    def windy(self) -> bool:
+        return bool(any(self.wind_force) or self.wind_gust_sigma)
+
+    @property
+    def enabled(self) -> bool:
+        """True if any fault is on."""
+        return self.pose_faulty or self.gyro_faulty or self.windy
+
+
+class PoseSample(NamedTuple):
+    """One delivered pose sample: capture step k, its stamp t (s), p (m, world), Q (q, eta)."""
+
+    k: int
+    t: float
+    p: tuple
+    Q: tuple
+    outlier: bool = False
+
+
+class PoseSensor:
+    """The pose stream as the controller sees it, one :meth:`measure` call per control step.
+
+    Parameters
+    ----------
+    config : FaultConfig
+    control_rate : float
+        Hz, the rate of the calls (the loop's control rate); latency and pose_rate refer to it.
+
+    Attributes: ``delay_steps`` (latency in control periods), ``counts`` (captured, dropped,
+    outliers, delivered), ``status`` of the last call: 'ok', 'dropped' (the sample due now was
+    lost) or 'none' (no sample due: between captures, or the latency line still filling).
+    """
+
+    def __init__(self, config: FaultConfig, control_rate: float):
+        c = config
+        rate = float(control_rate)
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f'control_rate: must be > 0 Hz, got {control_rate!r}')
+        if c.pose_rate > rate * (1.0 + 1e-9):
+            raise ValueError(
+                f'faults.pose_rate: {c.pose_rate:g} Hz is above the control rate {rate:g} Hz'
+            )
+        self.config = c
+        self.h = 1.0 / rate
+        self.delay_steps = int(math.floor(c.pose_latency * rate + 0.5 + 1e-9))  # half up
+        self._ratio = c.pose_rate / rate if c.pose_rate > 0.0 else 1.0  # captures per control step
+        self._rng = source_rng(c.seed, 'pose')
+        self._u = self._n = None
+        self._i = _CHUNK
+        self._k = 0
+        self._burst_left = 0
+        self._line = deque()  # (release step, PoseSample or None for a dropped one)
+        self.counts = {'captured': 0, 'dropped': 0, 'outliers': 0, 'delivered': 0}
+        self.status = 'none'
+
+    @property
+    def latency(self) -> float:
+        """s: the latency actually applied (whole control periods)."""
+        return self.delay_steps * self.h
+
+    def _draws(self):
+        # per capture: 2 uniforms (dropout, outlier), 12 normals (outlier direction, axis; noise)
+        if self._i == _CHUNK:
+            self._u = self._rng.random((_CHUNK, 2))
+            self._n = self._rng.standard_normal((_CHUNK, 12))
+            self._i = 0
+        i = self._i
+        self._i += 1
+        return self._u[i], self._n[i]
+
+    def _captures(self, k: int) -> bool:
+        if self._ratio == 1.0:
+            return True
+        # capture instants j / pose_rate, taken on the first control step at or after each
+        return k == 0 or math.floor(k * self._ratio + 1e-9) > math.floor(
+            (k - 1) * self._ratio + 1e-9
+        )
+
+    def _capture(self, k: int, t: float, p, Q):
+        c = self.config
+        u, n = self._draws()
+        self.counts['captured'] += 1
+        if self._burst_left > 0:
+            self._burst_left -= 1
+            return None
+        if u[0] < c.pose_dropout_probability:
+            self._burst_left = c.pose_dropout_burst - 1
+            return None
+        p = np.array(p[0:3], dtype=float)
+        Q = np.array(Q[0:4], dtype=float)
+        outlier = bool(u[1] < c.pose_outlier_probability)
+        if outlier:
+            if c.pose_outlier_position:
+                p = p + c.pose_outlier_position * n[0:3] / np.linalg.norm(n[0:3])
+            if c.pose_outlier_attitude:
+                Q = multiply(
+                    Q,
+                    from_rotation_vector(
+                        c.pose_outlier_attitude * n[3:6] / np.linalg.norm(n[3:6])
+                    ),
+                )
+        if c.pose_position_noise:
+            p = p + c.pose_position_noise * n[6:9]
+        if c.pose_attitude_noise:
+            Q = multiply(Q, from_rotation_vector(c.pose_attitude_noise * n[9:12]))
+        return PoseSample(k, t, tuple(p.tolist()), tuple(Q.tolist()), outlier)
+
+    def measure(self, t: float, p, Q) -> PoseSample | None:
+        """The true pose (p m world, Q (q, eta)) at this step's time t (s) -> the sample
+        available now (captured delay_steps earlier), or None."""
+        k = self._k
+        self._k += 1
+        if self._captures(k):
+            self._line.append((k + self.delay_steps, self._capture(k, t, p, Q)))
+        if self._line and self._line[0][0] <= k:
+            sample = self._line.popleft()[1]
+            if sample is None:
+                self.counts['dropped'] += 1
+                self.status = 'dropped'
+                return None
+            self.counts['delivered'] += 1
+            self.counts['outliers'] += sample.outlier
+            self.status = 'ok'
+            return sample
+        self.status = 'none'
+        return None
+
+
+class GyroSensor:
+    """Body-rate measurement omega + b + b_rw + n (rad/s), one :meth:`measure` call per sample.
+
+    Parameters
+    ----------
+    config : FaultConfig
+    rate : float
+        Hz, rate of the calls (sets the random walk's increment per sample).
+    bias : (3,) rad/s or None
+        The constant bias in the frame of the omegas passed in (default: config.gyro_bias as is).
+    """
+
+    def __init__(self, config: FaultConfig, rate: float, bias=None):
+        self.config = config
+        self.h = 1.0 / float(rate)
+        self.bias = tuple(float(b) for b in (config.gyro_bias if bias is None else bias))
+        self.walk = [0.0, 0.0, 0.0]  # rad/s, the random-walk part of the bias
+        self._rng = source_rng(config.seed, 'gyro')
+        self._n = None
+        self._i = _CHUNK
+        self._sw = config.gyro_bias_random_walk * math.sqrt(self.h)
+
+    def measure(self, omega) -> tuple:
+        """The true rate omega (rad/s, 3) -> the gyro's reading (rad/s, same frame)."""
+        if self._i == _CHUNK:
+            self._n = self._rng.standard_normal((_CHUNK, 6)).tolist()
+            self._i = 0
+        n = self._n[self._i]
+        self._i += 1
+        sig, w, b = self.config.gyro_noise, self.walk, self.bias
+        out = tuple(float(omega[i]) + b[i] + w[i] + sig * n[i] for i in range(3))
+        if self._sw:
+            for i in range(3):
+                w[i] += self._sw * n[3 + i]
+        return out
+
+
+class Wind:
+    """World force (N) on the plant: constant plus gust, one :meth:`force` call per control period.
+
+    The gust is the exact discretization of the Gauss-Markov process of :class:`FaultConfig`:
+    g_{k+1} = a g_k + sigma sqrt(1 - a^2) n_k with a = exp(-h / T), started from its stationary
+    law (g_0 ~ N(0, sigma^2)), so its std is sigma and its autocorrelation sigma^2 a^|lag|.
+
+    Parameters
+    ----------
+    config : FaultConfig
+    rate : float
+        Hz, rate of the calls.
+    force : (3,) N or None
+        The constant force in the loop's world frame (default: config.wind_force as is).
+    """
+
+    def __init__(self, config: FaultConfig, rate: float, force=None):
+        self.config = config
+        self.h = 1.0 / float(rate)
+        self.constant = tuple(float(f) for f in (config.wind_force if force is None else force))
+        sig = config.wind_gust_sigma
+        self._a = math.exp(-self.h / config.wind_gust_time_constant)
+        self._b = sig * math.sqrt(1.0 - self._a * self._a)
+        self._rng = source_rng(config.seed, 'wind')
+        self._n = None
+        self._i = _CHUNK
+        g0 = self._rng.standard_normal(3)
+        self.gust = [sig * float(x) for x in g0]
+
+    def force(self) -> tuple:
+        """The world force (N) to hold over the next control period; advances the gust."""
+        g = self.gust
+        out = (self.constant[0] + g[0], self.constant[1] + g[1], self.constant[2] + g[2])
+        if self._i == _CHUNK:
+            self._n = self._rng.standard_normal((_CHUNK, 3)).tolist()
+            self._i = 0
+        n = self._n[self._i]
+        self._i += 1
+        a, b = self._a, self._b
+        for i in range(3):
+            g[i] = a * g[i] + b * n[i]
+        return out
+
+
+@dataclass
+class FaultSources:
+    """The three sources of one run, built for the loop's frames (None where a source is off)."""
+
+    pose: PoseSensor | None = None
+    gyro: GyroSensor | None = None
+    wind: Wind | None = None
+
+    @classmethod
+    def from_config(
+        cls, config: FaultConfig, control_rate: float, input_frame: str = 'ros'
+    ) -> 'FaultSources':
+        """Sources for a loop in paper frames stepped at control_rate (Hz).
+
+        input_frame : the frame of the config's vectors: 'ros' (REP-103, as the YAML: gyro_bias
+            body FLU, wind_force world ENU; mapped through :mod:`vtol_tracking.core.frames`) or
+            'paper' (kept). Noise, gusts and outlier directions are isotropic.
+        """
+        if input_frame not in ('paper', 'ros'):
+            raise ValueError("input_frame must be 'ros' or 'paper'")
+        conv = (
+            frames.vec_ros_to_paper if input_frame == 'ros' else (lambda v: np.asarray(v, float))
+        )
+        return cls(
+            pose=PoseSensor(config, control_rate) if config.pose_faulty else None,
+            gyro=GyroSensor(config, control_rate, conv(config.gyro_bias).tolist())
+            if config.gyro_faulty
+            else None,
+            wind=Wind(config, control_rate, conv(config.wind_force).tolist())
+            if config.windy
+            else None,
+        )
