@@ -1,4 +1,5 @@
 """Shared fixtures. ROS tests get a DDS domain of their own and localhost-only discovery."""
+
 from __future__ import annotations
 
 import os
@@ -10,6 +11,35 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+#: In CI (CI=true) every dependency must be there: a skip is a failure (see the hooks below).
+IN_CI = bool(os.environ.get('CI'))
+CI_SKIP = 'skipped in CI, where every dependency must be present'
+
+
+def _skip_reason(report) -> str:
+    lr = report.longrepr
+    return lr[2] if isinstance(lr, tuple) and len(lr) == 3 else str(lr)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """In CI, a skipped test fails: a missing colcon, rclpy, scipy or mcap-ros2-support must
+    not pass silently."""
+    outcome = yield
+    rep = outcome.get_result()
+    if IN_CI and rep.skipped and not hasattr(rep, 'wasxfail'):
+        rep.outcome = 'failed'
+        rep.longrepr = f'{CI_SKIP}: {_skip_reason(rep)}'
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """The same for a whole module skipped at import (``pytest.importorskip``)."""
+    outcome = yield
+    rep = outcome.get_result()
+    if IN_CI and rep.skipped:
+        rep.outcome = 'failed'
+        rep.longrepr = f'{CI_SKIP}: {_skip_reason(rep)}'
 
 
 @pytest.fixture
@@ -17,6 +47,7 @@ def ros_domain():
     """A reserved ROS_DOMAIN_ID; yields the lease (``lease.env()`` gives an isolated environ,
     with the Fast DDS profile `vtol-tracking sim` uses)."""
     from vtol_tracking.ros.domain import reserve_domain
+
     with reserve_domain() as lease:
         yield lease
 
@@ -48,14 +79,42 @@ def colcon_install(tmp_path_factory):
     src.mkdir()
     # colcon wants a source tree: copy only what the package installs.
     dst = src / 'vtol_tracking'
-    shutil.copytree(REPO, dst, ignore=shutil.ignore_patterns(
-        '.venv', 'build', 'install', 'log', '.git', 'bags', '__pycache__', '*.egg-info', '.pytest_cache'))
+    shutil.copytree(
+        REPO,
+        dst,
+        ignore=shutil.ignore_patterns(
+            '.venv',
+            'build',
+            'install',
+            'log',
+            '.git',
+            'bags',
+            '__pycache__',
+            '*.egg-info',
+            '.pytest_cache',
+        ),
+    )
     env = dict(os.environ)
     env.setdefault('COLCON_HOME', str(work / '.colcon'))
     proc = subprocess.run(
-        [colcon, 'build', '--base-paths', str(src), '--build-base', str(work / 'build'),
-         '--install-base', str(work / 'install'), '--event-handlers', 'console_direct-'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=600)
+        [
+            colcon,
+            'build',
+            '--base-paths',
+            str(src),
+            '--build-base',
+            str(work / 'build'),
+            '--install-base',
+            str(work / 'install'),
+            '--event-handlers',
+            'console_direct-',
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f'colcon build failed:\n{proc.stdout}\n{proc.stderr}')
     return work / 'install'

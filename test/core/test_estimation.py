@@ -60,6 +60,9 @@ def test_a_sign_flipped_stream_gives_the_same_estimate():
     for k in range(0, len(ts), 2):
         wa = a.update(ts[k], Qs[k])
         wb = b.update(ts[k], flips[k] * Qs[k])
+        if k == 0:  # no estimate from one sample
+            assert wa is None and wb is None
+            continue
         np.testing.assert_allclose(wb, wa, atol=1e-12)
     assert np.linalg.norm(wa) > 0.5
 
@@ -108,7 +111,7 @@ def test_time_varying_rate_of_a_simulated_tumbling_body_is_tracked_with_the_stat
         s = plant._s
         ts.append(k * h)
         W.append(s[10:13])
-        E.append(est.update(k * h, s[6:10]))
+        E.append(est.update(k * h, s[6:10]) or (np.nan,) * 3)  # none from one sample
         plant.step(0.0, (0.0, 0.0, 0.0), h, substeps=4)
     ts, W, E = np.array(ts), np.array(W), np.array(E)
     assert np.ptp(W, axis=0).max() > 2.0  # the rate does vary
@@ -127,8 +130,8 @@ def test_attitude_noise_gives_the_closed_form_rate_noise(window):
     for k in range(4000):
         t = k * h
         Q = rot.multiply(
-            rot.multiply(Q0, rot.from_rotation_vector(w * t)),
-            rot.from_rotation_vector(sigma * rng.standard_normal(3)),
+            rot.multiply(Q0, rot.exp(w * t)),
+            rot.exp(sigma * rng.standard_normal(3)),
         )
         out = est.update(t, Q)
         if k >= window:
@@ -148,7 +151,7 @@ def test_a_gap_longer_than_max_gap_restarts_and_a_shorter_one_does_not():
     np.testing.assert_allclose(out, rate * axis, atol=1e-9)
     assert est.restarts == 0
     out = est.update(0.2, q(0.2))  # a 140 ms gap: restart
-    assert est.restarts == 1 and not est.ready and out == (0.0, 0.0, 0.0)
+    assert est.restarts == 1 and not est.ready and out is None and est.latest() is None
     out = est.update(0.21, q(0.21))
     assert est.ready
     np.testing.assert_allclose(out, rate * axis, atol=1e-9)
@@ -157,7 +160,7 @@ def test_a_gap_longer_than_max_gap_restarts_and_a_shorter_one_does_not():
 def test_repeated_stamps_are_ignored_and_backwards_stamps_rejected():
     est = AngularRateEstimator()
     est.update(0.0, Q0)
-    w1 = est.update(0.01, rot.multiply(Q0, rot.from_rotation_vector([0.01, 0.0, 0.0])))
+    w1 = est.update(0.01, rot.multiply(Q0, rot.exp([0.01, 0.0, 0.0])))
     assert est.update(0.01, rot.IDENTITY) == w1
     with pytest.raises(ValueError, match='before the previous'):
         est.update(0.005, Q0)

@@ -54,7 +54,7 @@ def test_position_and_attitude_noise_have_the_configured_std():
     cfg = FaultConfig(seed=1, pose_position_noise=0.002, pose_attitude_noise=math.radians(0.5))
     _, outs, _ = stream(cfg, 20000)
     dp = np.array([o.p for o in outs]) - P_TRUE
-    dphi = np.array([rot.relative_rotation_vector(Q_TRUE, o.Q) for o in outs])
+    dphi = np.array([rot.log(rot.multiply(rot.inverse(Q_TRUE), o.Q)) for o in outs])
     np.testing.assert_allclose(dp.std(axis=0), 0.002, rtol=0.03)
     np.testing.assert_allclose(dphi.std(axis=0), math.radians(0.5), rtol=0.03)
     assert np.all(np.abs(dp.mean(axis=0)) < 4 * 0.002 / math.sqrt(20000))
@@ -109,7 +109,9 @@ def test_outliers_have_the_configured_size_and_rate():
     )
     s, outs, _ = stream(cfg, 20000)
     jumps = np.array([np.linalg.norm(np.subtract(o.p, P_TRUE)) for o in outs])
-    angles = np.array([np.linalg.norm(rot.relative_rotation_vector(Q_TRUE, o.Q)) for o in outs])
+    angles = np.array(
+        [np.linalg.norm(rot.log(rot.multiply(rot.inverse(Q_TRUE), o.Q))) for o in outs]
+    )
     flagged = np.array([o.outlier for o in outs])
     np.testing.assert_allclose(jumps[flagged], 0.5, atol=1e-12)
     np.testing.assert_allclose(angles[flagged], 0.3, atol=1e-9)

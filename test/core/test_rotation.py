@@ -1,4 +1,5 @@
 """Quaternion algebra in the paper's convention: identities and kinematics."""
+
 import numpy as np
 import pytest
 
@@ -17,8 +18,9 @@ def rng():
 def test_rotation_of_product_is_reversed_product_of_rotations(rng):
     for _ in range(50):
         Q1, Q2 = random_quat(rng), random_quat(rng)
-        np.testing.assert_allclose(rot.rotation(rot.multiply(Q1, Q2)),
-                                   rot.rotation(Q2) @ rot.rotation(Q1), atol=1e-12)
+        np.testing.assert_allclose(
+            rot.rotation(rot.multiply(Q1, Q2)), rot.rotation(Q2) @ rot.rotation(Q1), atol=1e-12
+        )
 
 
 def test_inverse_gives_identity_and_transposed_rotation(rng):
@@ -41,7 +43,9 @@ def test_attitude_error_rotation_is_R_Q_times_R_Qd_transposed(rng):
     for _ in range(20):
         Q, Qd = random_quat(rng), random_quat(rng)
         Qt = rot.multiply(rot.inverse(Qd), Q)
-        np.testing.assert_allclose(rot.rotation(Qt), rot.rotation(Q) @ rot.rotation(Qd).T, atol=1e-12)
+        np.testing.assert_allclose(
+            rot.rotation(Qt), rot.rotation(Q) @ rot.rotation(Qd).T, atol=1e-12
+        )
 
 
 def test_kinematics_matches_finite_difference_of_integrated_attitude(rng):
@@ -65,23 +69,80 @@ def test_normalize_rejects_zero_quaternion():
         rot.normalize([0, 0, 0, 0])
 
 
-def test_relative_rotation_vector_inverts_the_exponential_and_ignores_signs(rng):
-    for _ in range(50):
-        Q = random_quat(rng)
-        phi = rng.normal(size=3)
-        phi *= rng.uniform(1e-9, 3.0) / np.linalg.norm(phi)   # |phi| < pi
-        Q2 = rot.multiply(Q, rot.from_rotation_vector(phi))
-        for a, b in ((Q, Q2), (-Q, Q2), (Q, -Q2)):
-            np.testing.assert_allclose(rot.relative_rotation_vector(a, b), phi, atol=1e-12, rtol=1e-10)
+# --- both forms against scipy (an independent implementation) ----------------------------------
+# scipy.spatial.transform.Rotation reads (x, y, z, w) (scalar last) as the active body-to-world
+# rotation; the paper's R(Q) (inertial -> body) is its transpose and the product is Hamilton's.
+Rotation = pytest.importorskip('scipy.spatial.transform').Rotation
 
 
-def test_from_rotation_vector_is_a_rotation_about_the_vector_by_its_norm():
-    phi = np.array([0.3, -0.4, 1.2])
-    np.testing.assert_allclose(rot.from_rotation_vector(phi), rot.from_axis_angle(phi, np.linalg.norm(phi)),
-                               atol=1e-15)
-    np.testing.assert_allclose(rot.from_rotation_vector([0.0, 0.0, 0.0]), rot.IDENTITY, atol=0)
-    # a constant body rate: Q' = 1/2 Q (.) (omega, 0), so Q(dt) = Q (.) exp(omega dt / 2)
-    Q, w = rot.normalize([0.1, 0.2, -0.3, 0.9]), np.array([1.0, -2.0, 0.5])
-    eps = 1e-6
-    numeric = (rot.multiply(Q, rot.from_rotation_vector(w * eps)) - rot.multiply(Q, rot.from_rotation_vector(-w * eps))) / (2 * eps)
-    np.testing.assert_allclose(numeric, rot.kinematics(Q, w), atol=1e-9)
+def _quats(rng, n):
+    return rot.normalize(rng.normal(size=(n, 4)))
+
+
+def test_vectorized_rotation_matrix_is_scipys_transpose(rng):
+    Q = _quats(rng, 64)
+    np.testing.assert_allclose(
+        rot.rotation(Q), np.transpose(Rotation.from_quat(Q).as_matrix(), (0, 2, 1)), atol=1e-12
+    )
+
+
+def test_vectorized_product_and_rotations_equal_scipy(rng):
+    A, B = _quats(rng, 64), _quats(rng, 64)
+    v = rng.normal(size=(64, 3))
+    ref = (Rotation.from_quat(A) * Rotation.from_quat(B)).as_quat()
+    got = rot.multiply(A, B)
+    # q and -q are one rotation: compare up to the sign scipy picks
+    sign = np.sign(np.einsum('ij,ij->i', got, ref))[:, None]
+    np.testing.assert_allclose(got, sign * ref, atol=1e-12)
+    np.testing.assert_allclose(rot.to_world(A, v), Rotation.from_quat(A).apply(v), atol=1e-12)
+    np.testing.assert_allclose(
+        rot.to_body(A, v), Rotation.from_quat(A).apply(v, inverse=True), atol=1e-12
+    )
+    phi = rng.normal(size=(64, 3))
+    e = rot.exp(phi)
+    ref = Rotation.from_rotvec(phi).as_quat()
+    np.testing.assert_allclose(
+        e, np.sign(np.einsum('ij,ij->i', e, ref))[:, None] * ref, atol=1e-12
+    )
+
+
+def test_scalar_forms_equal_scipy(rng):
+    for A, B, v, phi in zip(
+        _quats(rng, 32), _quats(rng, 32), rng.normal(size=(32, 3)), rng.normal(size=(32, 3))
+    ):
+        a, b = tuple(A.tolist()), tuple(B.tolist())
+        RA = Rotation.from_quat(A)
+        np.testing.assert_allclose(
+            np.reshape(rot.rotation_scalar(*a), (3, 3)), RA.as_matrix().T, atol=1e-12
+        )
+        prod = np.array(rot.multiply_scalar(a, b))
+        ref = (RA * Rotation.from_quat(B)).as_quat()
+        np.testing.assert_allclose(prod, np.sign(prod @ ref) * ref, atol=1e-12)
+        np.testing.assert_allclose(rot.to_world_scalar(a, tuple(v)), RA.apply(v), atol=1e-12)
+        np.testing.assert_allclose(
+            rot.to_body_scalar(a, tuple(v)), RA.apply(v, inverse=True), atol=1e-12
+        )
+        e = np.array(rot.exp_scalar(*phi))
+        ref = Rotation.from_rotvec(phi).as_quat()
+        np.testing.assert_allclose(e, np.sign(e @ ref) * ref, atol=1e-12)
+
+
+def test_exp_of_a_tiny_rotation_vector_is_first_order_exact():
+    np.testing.assert_allclose(rot.exp([1e-12, 0.0, 0.0]), [5e-13, 0.0, 0.0, 1.0], atol=1e-20)
+    assert rot.exp_scalar(0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 1.0)
+
+
+def test_log_inverts_exp_ignores_signs_and_equals_scipy(rng):
+    phi = rng.normal(size=(64, 3))
+    phi *= rng.uniform(1e-9, 3.1, size=(64, 1)) / np.linalg.norm(phi, axis=1, keepdims=True)
+    Q = rot.exp(phi)
+    np.testing.assert_allclose(rot.log(Q), phi, atol=1e-12)
+    np.testing.assert_allclose(rot.log(-Q), phi, atol=1e-12)
+    np.testing.assert_allclose(rot.log(Q), Rotation.from_quat(Q).as_rotvec(), atol=1e-12)
+    for A, p in zip(_quats(rng, 32), phi[:32]):
+        B = rot.multiply(A, rot.exp(p))  # B = A rotated by p in A's body frame
+        for a, b in ((A, B), (-A, B), (A, -B)):
+            got = rot.relative_rotation_vector_scalar(tuple(a.tolist()), tuple(b.tolist()))
+            np.testing.assert_allclose(got, p, atol=1e-12)
+        np.testing.assert_allclose(rot.log_scalar(*rot.exp(p)), p, atol=1e-12)
+    assert rot.log_scalar(0.0, 0.0, 0.0, 1.0) == (0.0, 0.0, 0.0)

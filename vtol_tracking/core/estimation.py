@@ -12,7 +12,7 @@ and
 
     phi_k = 2 log(Q_{k-1}^{-1} (.) Q_k) = omega dt      (exact for a constant rate)
 
-(:func:`~vtol_tracking.core.rotation.relative_rotation_vector`; for small angles this is the
+(:func:`~vtol_tracking.core.rotation.relative_rotation_vector_scalar`; for small angles this is the
 familiar omega ~ 2 Im(Q_{k-1}^{-1} (.) Q_k) / dt). The increments are summed into an unwrapped
 body angle Phi_k = Phi_{k-1} + phi_k, and the estimate is the slope of the least-squares line
 through the last ``window`` samples (t_i, Phi_i), per axis, on the samples' own stamps.
@@ -32,8 +32,10 @@ The filter (an FIR least-squares differentiator):
 * **sign**: each increment takes the shorter of Q and -Q, so sign flips of the pose stream do not
   disturb it.
 
-Until a window holds two samples (at start and after a restart) the estimate is zero and
-:attr:`AngularRateEstimator.ready` is False.
+Until a window holds two samples (at start and after a restart) there is no estimate:
+:meth:`AngularRateEstimator.update` returns None and :attr:`~AngularRateEstimator.ready` is False.
+The interface (``update(t, Q) -> omega or None``, ``latest()``, ``reset()``) is the one
+:class:`vtol_tracking.core.supervisor.Supervisor` takes as ``rate_estimator``.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from collections import deque
 
 import numpy as np
 
-from .rotation import relative_rotation_vector
+from .rotation import relative_rotation_vector_scalar
 
 #: Default least-squares window (samples) and restart gap (s).
 DEFAULT_WINDOW = 4
@@ -92,7 +94,7 @@ class AngularRateEstimator:
         s; a sample further than this after the previous one restarts the estimator.
 
     ``update(t, Q)`` takes the stamp (s, increasing) and the attitude (q, eta) of one sample and
-    returns the estimate as a tuple of 3 floats.
+    returns the estimate as a tuple of 3 floats (None until the window holds two samples).
     """
 
     def __init__(self, window: int = DEFAULT_WINDOW, max_gap: float = DEFAULT_MAX_GAP):
@@ -111,17 +113,16 @@ class AngularRateEstimator:
         self._t = deque(maxlen=self.window)
         self._Phi = deque(maxlen=self.window)
         self._Q_prev = None
-        self._omega = (0.0, 0.0, 0.0)
+        self._omega = None
         self._delay = 0.0
 
     @property
     def ready(self) -> bool:
-        """True once the window holds two samples (before that the estimate is zero)."""
+        """True once the window holds two samples (before that there is no estimate)."""
         return len(self._t) >= 2
 
-    @property
-    def omega(self) -> tuple:
-        """The latest estimate, rad/s, paper body."""
+    def latest(self) -> tuple | None:
+        """The latest estimate (rad/s, paper body), or None before the window holds two samples."""
         return self._omega
 
     @property
@@ -133,13 +134,15 @@ class AngularRateEstimator:
         """Delay (s) at a uniform period h (s) once the window is full: (window - 1) h / 2."""
         return estimator_delay(self.window, h)
 
-    def update(self, t: float, Q) -> tuple:
-        """Add the attitude sample Q = (q, eta) stamped t (s); return omega_hat (rad/s, body).
+    def update(self, t: float, Q) -> tuple | None:
+        """Add the attitude sample Q = (q, eta) stamped t (s); return omega_hat (rad/s, body)
+        or None while the window holds fewer than two samples.
 
         A repeated stamp is ignored (the previous estimate is returned); a stamp earlier than
         the previous one raises ValueError.
         """
         t = float(t)
+        Q = (float(Q[0]), float(Q[1]), float(Q[2]), float(Q[3]))
         ts = self._t
         if ts:
             dt = t - ts[-1]
@@ -156,20 +159,19 @@ class AngularRateEstimator:
         if not ts:
             self._t.append(t)
             self._Phi.append((0.0, 0.0, 0.0))
-            self._Q_prev = tuple(Q)
+            self._Q_prev = Q
             return self._omega
-        p1, p2, p3 = relative_rotation_vector(self._Q_prev, Q)
+        p1, p2, p3 = relative_rotation_vector_scalar(self._Q_prev, Q)
         P1, P2, P3 = self._Phi[-1]
-        if (
-            abs(P1) + abs(P2) + abs(P3) > 1e3
-        ):  # keep the unwrapped angle small (the slope ignores offsets)
+        # keep the unwrapped angle small (the slope ignores offsets)
+        if abs(P1) + abs(P2) + abs(P3) > 1e3:
             self._Phi = deque(
                 ((a - P1, b - P2, c - P3) for a, b, c in self._Phi), maxlen=self.window
             )
             P1 = P2 = P3 = 0.0
         self._t.append(t)
         self._Phi.append((P1 + p1, P2 + p2, P3 + p3))
-        self._Q_prev = tuple(Q)
+        self._Q_prev = Q
         # least-squares slope per axis on stamps relative to the newest (well conditioned)
         n = len(self._t)
         tm = sum(self._t) / n - t

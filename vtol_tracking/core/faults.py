@@ -30,7 +30,8 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from . import frames
-from .rotation import from_rotation_vector, multiply
+from .rotation import exp, multiply
+from .validate import finite_nonneg, finite_positive, require, vec3
 
 #: spawn_key index of each source's generator.
 SOURCE_INDEX = {'pose': 0, 'gyro': 1, 'wind': 2}
@@ -44,44 +45,30 @@ def source_rng(seed: int, source: str) -> np.random.Generator:
     )
 
 
-def _num(name, value, lo=0.0, hi=math.inf, lo_open=False, hi_open=False, unit='') -> float:
-    where = f'faults.{name}'
-    if isinstance(value, bool):
-        raise ValueError(f'{where}: expected a number, got {value!r}')
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}: expected a number, got {value!r}') from None
-    bad_lo = v <= lo if lo_open else v < lo
-    bad_hi = v >= hi if hi_open else v > hi
-    if not math.isfinite(v) or bad_lo or bad_hi:
-        rng = f'{"(" if lo_open else "["}{lo:g}, {hi:g}{")" if hi_open else "]"}'
-        raise ValueError(
-            f'{where}: must be a finite number in {rng}{" " + unit if unit else ""}, got {value!r}'
-        )
+def _nonneg(name, value, hi=math.inf, hi_open=False, unit='') -> float:
+    """faults.<name> as a finite float in [0, hi] (or [0, hi))."""
+    require(not isinstance(value, bool), f'faults.{name}', f'expected a number, got {value!r}')
+    v = finite_nonneg(name, value, 'faults')
+    ok = v < hi if hi_open else v <= hi
+    require(
+        ok, f'faults.{name}', f'must be {"<" if hi_open else "<="} {hi:g} {unit}, got {value!r}'
+    )
     return v
 
 
 def _int(name, value, lo, hi) -> int:
-    where = f'faults.{name}'
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        if not (isinstance(value, float) and value.is_integer()):
-            raise ValueError(f'{where}: expected an integer, got {value!r}')
+    """faults.<name> as an integer in [lo, hi] (an integral float is accepted)."""
+    integral = isinstance(value, (int, np.integer)) or (
+        isinstance(value, float) and value.is_integer()
+    )
+    require(
+        integral and not isinstance(value, bool),
+        f'faults.{name}',
+        f'expected an integer, got {value!r}',
+    )
     v = int(value)
-    if not lo <= v <= hi:
-        raise ValueError(f'{where}: must be an integer in [{lo}, {hi}], got {value!r}')
+    require(lo <= v <= hi, f'faults.{name}', f'must be an integer in [{lo}, {hi}], got {value!r}')
     return v
-
-
-def _vec3(name, value, unit) -> tuple:
-    where = f'faults.{name}'
-    try:
-        arr = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}: expected 3 numbers ({unit}), got {value!r}') from None
-    if len(arr) != 3 or not all(math.isfinite(x) for x in arr):
-        raise ValueError(f'{where}: expected 3 finite numbers ({unit}), got {value!r}')
-    return tuple(arr)
 
 
 @dataclass(frozen=True)
@@ -162,14 +149,14 @@ class FaultConfig:
             'gyro_bias_random_walk',
             'wind_gust_sigma',
         ):
-            s(self, name, _num(name, getattr(self, name), unit=self.UNITS[name]))
+            s(self, name, _nonneg(name, getattr(self, name)))
         s(
             self,
             'pose_outlier_attitude',
-            _num('pose_outlier_attitude', self.pose_outlier_attitude, 0.0, math.pi, unit='rad'),
+            _nonneg('pose_outlier_attitude', self.pose_outlier_attitude, math.pi, unit='rad'),
         )
         for name in ('pose_dropout_probability', 'pose_outlier_probability'):
-            s(self, name, _num(name, getattr(self, name), 0.0, 1.0, hi_open=True))
+            s(self, name, _nonneg(name, getattr(self, name), 1.0, hi_open=True))
         s(
             self,
             'pose_dropout_burst',
@@ -178,10 +165,10 @@ class FaultConfig:
         s(
             self,
             'wind_gust_time_constant',
-            _num('wind_gust_time_constant', self.wind_gust_time_constant, lo_open=True, unit='s'),
+            finite_positive('wind_gust_time_constant', self.wind_gust_time_constant, 'faults'),
         )
-        s(self, 'gyro_bias', _vec3('gyro_bias', self.gyro_bias, 'rad/s'))
-        s(self, 'wind_force', _vec3('wind_force', self.wind_force, 'N'))
+        s(self, 'gyro_bias', vec3('gyro_bias', self.gyro_bias, 'faults'))
+        s(self, 'wind_force', vec3('wind_force', self.wind_force, 'faults'))
 
     @classmethod
     def from_dict(cls, d: Mapping) -> 'FaultConfig':
@@ -312,14 +299,12 @@ class PoseSensor:
             if c.pose_outlier_attitude:
                 Q = multiply(
                     Q,
-                    from_rotation_vector(
-                        c.pose_outlier_attitude * n[3:6] / np.linalg.norm(n[3:6])
-                    ),
+                    exp(c.pose_outlier_attitude * n[3:6] / np.linalg.norm(n[3:6])),
                 )
         if c.pose_position_noise:
             p = p + c.pose_position_noise * n[6:9]
         if c.pose_attitude_noise:
-            Q = multiply(Q, from_rotation_vector(c.pose_attitude_noise * n[9:12]))
+            Q = multiply(Q, exp(c.pose_attitude_noise * n[9:12]))
         return PoseSample(k, t, tuple(p.tolist()), tuple(Q.tolist()), outlier)
 
     def measure(self, t: float, p, Q) -> PoseSample | None:

@@ -6,13 +6,14 @@ Checks (all numpy, no ROS):
   case makes condition (8) hold, so the extraction (6)-(7) never divides by zero.
 * :func:`check_condition36` - (36) with the bound Lambda of (24), searching sigma1, sigma2.
 * :func:`check_sampling` - the theorem is continuous-time; a zero-order-hold loop needs a
-  control period short against the loop's fastest time constant (PAPER_NOTES section 6).
+  control period short against the loop's fastest time constant (docs/derivation.md §6).
   With the body rate estimated from pose (``angular_velocity_source='pose'``) the estimate's
   delay is in the loop too: the check is then an exact discrete-time stability analysis of
   the linearized attitude loop with the estimator (:func:`attitude_gain_margins`).
 
 :func:`certificate` runs all three and renders a readable report.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,33 +22,7 @@ from typing import Mapping
 
 import numpy as np
 
-
-def _require(cond: bool, where: str, msg: str) -> None:
-    if not cond:
-        raise ValueError(f"{where}: {msg}")
-
-
-def _finite_positive(name: str, value, where: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}.{name}: expected a number, got {value!r}") from None
-    _require(math.isfinite(v) and v > 0.0, f"{where}.{name}", f"must be a finite number > 0, got {value!r}")
-    return v
-
-
-def _vec3(name: str, value, where: str, positive: bool = False, nonneg: bool = False) -> tuple:
-    try:
-        arr = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}.{name}: expected 3 numbers, got {value!r}") from None
-    _require(len(arr) == 3, f"{where}.{name}", f"expected 3 numbers, got {len(arr)}")
-    _require(all(math.isfinite(x) for x in arr), f"{where}.{name}", f"must be finite, got {arr}")
-    if positive:
-        _require(all(x > 0 for x in arr), f"{where}.{name}", f"every entry must be > 0, got {arr}")
-    if nonneg:
-        _require(all(x >= 0 for x in arr), f"{where}.{name}", f"every entry must be >= 0, got {arr}")
-    return tuple(arr)
+from .validate import finite_nonneg, finite_positive, require, vec3
 
 
 @dataclass(frozen=True)
@@ -70,22 +45,37 @@ class Gains:
     L_v: float = 0.8
 
     #: YAML / ROS parameter key (under ``gains.``) for each field.
-    PARAM_KEYS = {'k_p': 'k_p', 'k_d': 'k_d', 'lam': 'lambda', 'k_theta1': 'k_theta1',
-                  'k_theta2': 'k_theta2', 'k_beta': 'k_beta', 'k_q': 'k_q',
-                  'k_Omega': 'k_omega', 'L_p': 'l_p', 'L_v': 'l_v'}
+    PARAM_KEYS = {
+        'k_p': 'k_p',
+        'k_d': 'k_d',
+        'lam': 'lambda',
+        'k_theta1': 'k_theta1',
+        'k_theta2': 'k_theta2',
+        'k_beta': 'k_beta',
+        'k_q': 'k_q',
+        'k_Omega': 'k_omega',
+        'L_p': 'l_p',
+        'L_v': 'l_v',
+    }
 
     def __post_init__(self):
         for f in fields(self):
-            object.__setattr__(self, f.name,
-                               _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'))
+            object.__setattr__(
+                self,
+                f.name,
+                finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
+            )
 
     @classmethod
     def from_dict(cls, d: Mapping) -> 'Gains':
-        """Build from YAML keys (k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_omega, l_p, l_v)."""
+        """Build from YAML keys.
+
+        k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_omega, l_p, l_v.
+        """
         by_key = {v: k for k, v in cls.PARAM_KEYS.items()}
         unknown = sorted(set(d) - set(by_key))
         if unknown:
-            raise ValueError(f"gains.{unknown[0]}: unknown gain; expected one of {sorted(by_key)}")
+            raise ValueError(f'gains.{unknown[0]}: unknown gain; expected one of {sorted(by_key)}')
         return cls(**{by_key[k]: v for k, v in d.items()})
 
     def to_dict(self) -> dict:
@@ -94,23 +84,30 @@ class Gains:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """The controller's rigid-body model: mass m (kg), diagonal inertia J (kg m^2, body), gravity g (m/s^2)."""
+    """The controller's rigid-body model.
+
+    mass m (kg), diagonal inertia J (kg m^2, body), gravity g (m/s^2).
+    """
 
     mass: float = 3.0
     inertia: tuple = (0.13, 0.13, 0.04)
     gravity: float = 9.8
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'vehicle'))
-        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'vehicle'))
-        object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True))
+        object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'vehicle'))
+        object.__setattr__(self, 'gravity', finite_positive('gravity', self.gravity, 'vehicle'))
+        object.__setattr__(
+            self, 'inertia', vec3('inertia', self.inertia, 'vehicle', positive=True)
+        )
 
     @classmethod
     def from_dict(cls, d: Mapping, where: str = 'vehicle') -> 'Vehicle':
         allowed = {'mass', 'inertia', 'gravity'}
         unknown = sorted(set(d) - allowed)
         if unknown:
-            raise ValueError(f"{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}")
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
         return cls(**dict(d))
 
     @property
@@ -119,7 +116,68 @@ class Vehicle:
         return np.diag(self.inertia)
 
 
-# --- certificate checks ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Limits:
+    """What the vehicle's actuators can give; the controller clips its command to it.
+
+    min_thrust, max_thrust : N along the body thrust axis (paper -e3b, FLU +z); max_thrust = 0
+        means no upper limit. Thrust is never below min_thrust (>= 0: rotors cannot pull).
+    max_torque : N m per body axis, |tau_i| <= max_torque_i (the same magnitudes in paper and
+        FLU axes); 0 means no limit on that axis.
+
+    Theorem 1 assumes no saturation. The a-priori bound Lambda of (24) (:func:`lambda_bound`) is
+    the thrust the law can ask for, so max_thrust >= Lambda keeps thrust saturation away.
+    """
+
+    min_thrust: float = 0.0
+    max_thrust: float = 0.0
+    max_torque: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        lo = finite_nonneg('min_thrust', self.min_thrust, 'limits')
+        hi = finite_nonneg('max_thrust', self.max_thrust, 'limits')
+        if hi > 0.0 and lo > hi:
+            raise ValueError(f'limits.min_thrust: {lo:g} N is above limits.max_thrust = {hi:g} N')
+        object.__setattr__(self, 'min_thrust', lo)
+        object.__setattr__(self, 'max_thrust', hi)
+        object.__setattr__(
+            self, 'max_torque', vec3('max_torque', self.max_torque, 'limits', nonneg=True)
+        )
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = 'limits') -> 'Limits':
+        allowed = {'min_thrust', 'max_thrust', 'max_torque'}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
+        return cls(**dict(d))
+
+    @property
+    def unlimited(self) -> bool:
+        return self.min_thrust == 0.0 and self.max_thrust == 0.0 and not any(self.max_torque)
+
+    def saturate(self, thrust: float, tau) -> tuple:
+        """(thrust N, tau (3,) N m, saturated?) clipped to the limits (any body frame)."""
+        T = float(thrust)
+        sat = False
+        if T < self.min_thrust:
+            T, sat = self.min_thrust, True
+        if self.max_thrust > 0.0 and T > self.max_thrust:
+            T, sat = self.max_thrust, True
+        t0, t1, t2 = (float(x) for x in tau)
+        l0, l1, l2 = self.max_torque
+        if l0 > 0.0 and abs(t0) > l0:
+            t0, sat = math.copysign(l0, t0), True
+        if l1 > 0.0 and abs(t1) > l1:
+            t1, sat = math.copysign(l1, t1), True
+        if l2 > 0.0 and abs(t2) > l2:
+            t2, sat = math.copysign(l2, t2), True
+        return T, (t0, t1, t2), sat
+
+
+# --- certificate checks --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class CheckResult:
     """One check: ``ok``, a signed ``margin`` (>= 0 passes), and lines for the report."""
@@ -136,8 +194,9 @@ def _acceleration_samples(trajectory, horizon: float, dt: float) -> np.ndarray:
     return np.asarray(trajectory.sample_many(ts)['a'], dtype=float)
 
 
-def check_assumption1(gains: Gains, vehicle: Vehicle, trajectory, horizon: float = 200.0,
-                      dt: float = 0.01) -> CheckResult:
+def check_assumption1(
+    gains: Gains, vehicle: Vehicle, trajectory, horizon: float = 200.0, dt: float = 0.01
+) -> CheckResult:
     """Assumption 1 (a)-(d) on the sampled reference acceleration over [0, horizon] s.
 
     Uses |p_ddot_d| components, which are the same in the paper and REP-103 frames.
@@ -151,29 +210,55 @@ def check_assumption1(gains: Gains, vehicle: Vehicle, trajectory, horizon: float
     alpha = float(np.max(np.abs(a[:, 2])))
     delta = float(np.max(np.linalg.norm(a, axis=1)))
     cases = {
-        'a': (min_a1 - ksum, min_a1 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_1| = {min_a1:.4g}"),
-        'b': (min_a2 - ksum, min_a2 - ksum > 0, f"k_theta1+k_theta2 = {ksum:.4g} < min|a_2| = {min_a2:.4g}"),
+        'a': (
+            min_a1 - ksum,
+            min_a1 - ksum > 0,
+            f'k_theta1+k_theta2 = {ksum:.4g} < min|a_1| = {min_a1:.4g}',
+        ),
+        'b': (
+            min_a2 - ksum,
+            min_a2 - ksum > 0,
+            f'k_theta1+k_theta2 = {ksum:.4g} < min|a_2| = {min_a2:.4g}',
+        ),
         # alpha > 0 is required: with a_3 == 0, any small alpha works iff ksum < g.
-        'c': (g - alpha - ksum, (g - alpha - ksum > 0) if alpha == 0.0 else (g - alpha - ksum >= 0),
-              f"max|a_3| = alpha = {alpha:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= g - alpha = {g - alpha:.4g}"),
-        'd': ((g - delta) / math.sqrt(3.0) - ksum, delta < g and (g - delta) / math.sqrt(3.0) - ksum >= 0,
-              f"max||a|| = delta = {delta:.4g}, k_theta1+k_theta2 = {ksum:.4g} <= (g-delta)/sqrt3 = {(g - delta) / math.sqrt(3):.4g}"),
+        'c': (
+            g - alpha - ksum,
+            (g - alpha - ksum > 0) if alpha == 0.0 else (g - alpha - ksum >= 0),
+            f'max|a_3| = alpha = {alpha:.4g}, k_theta1+k_theta2 = {ksum:.4g} '
+            f'<= g - alpha = {g - alpha:.4g}',
+        ),
+        'd': (
+            (g - delta) / math.sqrt(3.0) - ksum,
+            delta < g and (g - delta) / math.sqrt(3.0) - ksum >= 0,
+            f'max||a|| = delta = {delta:.4g}, k_theta1+k_theta2 = {ksum:.4g} '
+            f'<= (g-delta)/sqrt3 = {(g - delta) / math.sqrt(3):.4g}',
+        ),
     }
     held = [k for k, (_, ok, _) in cases.items() if ok]
     best = max(cases, key=lambda k: cases[k][0])
-    lines = [f"case ({k}) {'holds' if ok else 'fails'}: {txt} (margin {m:+.4g} m/s^2)"
-             for k, (m, ok, txt) in cases.items()]
-    lines.append(f"sampled over [0, {horizon:g}] s every {dt:g} s")
-    return CheckResult('assumption1', bool(held), float(cases[held[0]][0] if held else cases[best][0]),
-                       tuple(lines))
+    lines = [
+        f'case ({k}) {"holds" if ok else "fails"}: {txt} (margin {m:+.4g} m/s^2)'
+        for k, (m, ok, txt) in cases.items()
+    ]
+    lines.append(f'sampled over [0, {horizon:g}] s every {dt:g} s')
+    return CheckResult(
+        'assumption1',
+        bool(held),
+        float(cases[held[0]][0] if held else cases[best][0]),
+        tuple(lines),
+    )
 
 
 def lambda_bound(gains: Gains, vehicle: Vehicle, delta_d: float) -> float:
     """Lambda of (24): m (g + delta_d + sqrt(3) (k_theta1 + k_theta2)), in N; T <= Lambda."""
-    return vehicle.mass * (vehicle.gravity + delta_d + math.sqrt(3.0) * (gains.k_theta1 + gains.k_theta2))
+    return vehicle.mass * (
+        vehicle.gravity + delta_d + math.sqrt(3.0) * (gains.k_theta1 + gains.k_theta2)
+    )
 
 
-def check_condition36(gains: Gains, vehicle: Vehicle, delta_d: float, grid: int = 200) -> CheckResult:
+def check_condition36(
+    gains: Gains, vehicle: Vehicle, delta_d: float, grid: int = 200
+) -> CheckResult:
     """Condition (36), searching sigma1 in (0, L_p - L_v) and sigma2 in (0, L_v^3).
 
     The margin is k_q k_beta - (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) at the best pair found
@@ -181,22 +266,30 @@ def check_condition36(gains: Gains, vehicle: Vehicle, delta_d: float, grid: int 
     upper ends). delta_d = sup ||p_ddot_d|| (m/s^2).
     """
     Lam_m = lambda_bound(gains, vehicle, delta_d) / vehicle.mass
-    s1_max, s2_max = gains.L_p - gains.L_v, gains.L_v ** 3
+    s1_max, s2_max = gains.L_p - gains.L_v, gains.L_v**3
     kqkb = gains.k_q * gains.k_beta
     if s1_max <= 0:
-        return CheckResult('condition36', False, -math.inf,
-                           (f"L_p - L_v = {s1_max:.4g} must be > 0 for any sigma1 > 0",))
-    frac = (np.arange(1, grid + 1) / (grid + 1.0))
+        return CheckResult(
+            'condition36',
+            False,
+            -math.inf,
+            (f'L_p - L_v = {s1_max:.4g} must be > 0 for any sigma1 > 0',),
+        )
+    frac = np.arange(1, grid + 1) / (grid + 1.0)
     s1, s2 = np.meshgrid(frac * s1_max, frac * s2_max, indexing='ij')
-    need = Lam_m ** 2 * (1.0 / s1 + gains.L_p ** 2 / s2)
+    need = Lam_m**2 * (1.0 / s1 + gains.L_p**2 / s2)
     i, j = np.unravel_index(int(np.argmin(need)), need.shape)
     best_need = float(need[i, j])
     margin = kqkb - best_need
-    sup_need = Lam_m ** 2 * (1.0 / s1_max + gains.L_p ** 2 / s2_max)
-    lines = (f"Lambda/m = g + delta_d + sqrt3 (k_theta1+k_theta2) = {Lam_m:.4f} m/s^2 (delta_d = {delta_d:.4g})",
-             f"L_p - L_v = {s1_max:.4g} > sigma1 = {s1[i, j]:.4g};  L_v^3 = {s2_max:.4g} > sigma2 = {s2[i, j]:.4g}",
-             f"k_q k_beta = {kqkb:.6g} > (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) = {best_need:.6g} "
-             f"(margin {margin:+.6g}; infimum {sup_need:.6g})")
+    sup_need = Lam_m**2 * (1.0 / s1_max + gains.L_p**2 / s2_max)
+    lines = (
+        f'Lambda/m = g + delta_d + sqrt3 (k_theta1+k_theta2) = {Lam_m:.4f} m/s^2 '
+        f'(delta_d = {delta_d:.4g})',
+        f'L_p - L_v = {s1_max:.4g} > sigma1 = {s1[i, j]:.4g};  '
+        f'L_v^3 = {s2_max:.4g} > sigma2 = {s2[i, j]:.4g}',
+        f'k_q k_beta = {kqkb:.6g} > (Lambda/m)^2 (1/sigma1 + L_p^2/sigma2) = {best_need:.6g} '
+        f'(margin {margin:+.6g}; infimum {sup_need:.6g})',
+    )
     return CheckResult('condition36', margin > 0, float(margin), lines)
 
 
@@ -214,8 +307,15 @@ def attitude_loop_rates(gains: Gains, vehicle: Vehicle) -> np.ndarray:
     """
     rates = []
     for Ji in vehicle.inertia:
-        A = np.array([[0.0, 0.5],
-                      [-(gains.k_q + gains.k_Omega * gains.k_beta) / Ji, -(0.5 * Ji * gains.k_beta + gains.k_Omega) / Ji]])
+        A = np.array(
+            [
+                [0.0, 0.5],
+                [
+                    -(gains.k_q + gains.k_Omega * gains.k_beta) / Ji,
+                    -(0.5 * Ji * gains.k_beta + gains.k_Omega) / Ji,
+                ],
+            ]
+        )
         rates.append(np.sort(np.abs(np.linalg.eigvals(A).real)))
     return np.array(rates)
 
@@ -228,9 +328,15 @@ ANGULAR_VELOCITY_SOURCES = ('imu', 'pose')
 SAMPLING_GAIN_MARGIN = 2.0 / SAMPLING_LIMIT
 
 
-def attitude_loop_discrete(gains: Gains, vehicle: Vehicle, control_rate: float,
-                           angular_velocity_source: str = 'imu', rate_window: int | None = None,
-                           latency_steps: int = 0, scale: float = 1.0) -> list:
+def attitude_loop_discrete(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    latency_steps: int = 0,
+    scale: float = 1.0,
+) -> list:
     """Closed-loop matrices A (one per body axis) of the sampled, linearized attitude loop.
 
     Per axis, near Q_tilde = identity (as :func:`attitude_loop_rates`): q~' = omega~ / 2,
@@ -244,32 +350,39 @@ def attitude_loop_discrete(gains: Gains, vehicle: Vehicle, control_rate: float,
     of every A has modulus < 1.
     """
     from .estimation import DEFAULT_WINDOW, lsq_slope_weights
+
     if angular_velocity_source not in ANGULAR_VELOCITY_SOURCES:
-        raise ValueError(f"angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, "
-                         f"got {angular_velocity_source!r}")
-    h = 1.0 / _finite_positive('control_rate', control_rate, 'sampling')
+        raise ValueError(
+            f'angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, '
+            f'got {angular_velocity_source!r}'
+        )
+    h = 1.0 / finite_positive('control_rate', control_rate, 'sampling')
     L = int(latency_steps)
     pose = angular_velocity_source == 'pose'
-    c = lsq_slope_weights(DEFAULT_WINDOW if rate_window is None else rate_window, h) if pose else None
+    c = (
+        lsq_slope_weights(DEFAULT_WINDOW if rate_window is None else rate_window, h)
+        if pose
+        else None
+    )
     M = L + (len(c) - 1 if pose else 0)
     out = []
     for Ji in vehicle.inertia:
         Kq = scale * (gains.k_q + gains.k_Omega * gains.k_beta)
         Kw = scale * (0.5 * Ji * gains.k_beta + gains.k_Omega)
-        tau = np.zeros(2 + M)           # tau_k as a row on the state
+        tau = np.zeros(2 + M)  # tau_k as a row on the state
         tau[1 + L] -= Kq
         if pose:
-            tau[1 + L:1 + L + len(c)] -= Kw * 2.0 * c
+            tau[1 + L : 1 + L + len(c)] -= Kw * 2.0 * c
         else:
             tau[0] -= Kw
         A = np.zeros((2 + M, 2 + M))
         A[0, 0] = 1.0
-        A[0] += (h / Ji) * tau                          # omega~_{k+1} = omega~_k + h tau / J
+        A[0] += (h / Ji) * tau  # omega~_{k+1} = omega~_k + h tau / J
         A[1, 0] += 0.5 * h
         A[1, 1] += 1.0
-        A[1] += (h * h / (4.0 * Ji)) * tau              # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
+        A[1] += (h * h / (4.0 * Ji)) * tau  # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
         for i in range(M):
-            A[2 + i, 1 + i] = 1.0                       # shift register of past q~
+            A[2 + i, 1 + i] = 1.0  # shift register of past q~
         out.append(A)
     return out
 
@@ -278,18 +391,35 @@ def _spectral_radius(A) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-def attitude_gain_margins(gains: Gains, vehicle: Vehicle, control_rate: float,
-                          angular_velocity_source: str = 'imu', rate_window: int | None = None,
-                          latency_steps: int = 0, upper: float = 100.0) -> np.ndarray:
+def attitude_gain_margins(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    latency_steps: int = 0,
+    upper: float = 100.0,
+) -> np.ndarray:
     """Per-axis gain margin of the sampled attitude loop of :func:`attitude_loop_discrete`.
 
     The factor by which (K_q, K_w) can grow together before an eigenvalue reaches |z| = 1
     (bisection to 1e-4; ``upper`` if none does below it; 0 if the loop is unstable as it is).
     With the imu source and no latency this is close to 2 / (h lambda_max) for fast modes.
     """
+
     def rho(axis, s):
-        return _spectral_radius(attitude_loop_discrete(gains, vehicle, control_rate, angular_velocity_source,
-                                                       rate_window, latency_steps, s)[axis])
+        return _spectral_radius(
+            attitude_loop_discrete(
+                gains,
+                vehicle,
+                control_rate,
+                angular_velocity_source,
+                rate_window,
+                latency_steps,
+                s,
+            )[axis]
+        )
+
     out = []
     for axis in range(3):
         if rho(axis, 1.0) >= 1.0:
@@ -308,9 +438,14 @@ def attitude_gain_margins(gains: Gains, vehicle: Vehicle, control_rate: float,
     return np.array(out)
 
 
-def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float,
-                   angular_velocity_source: str = 'imu', rate_window: int | None = None,
-                   pose_latency: float = 0.0) -> CheckResult:
+def check_sampling(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
+) -> CheckResult:
     """Warn when the control period h = 1/control_rate is long against the fastest time constant.
 
     Rule for the imu source: h * lambda_max <= SAMPLING_LIMIT, lambda_max from
@@ -326,17 +461,22 @@ def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float,
     if angular_velocity_source == 'pose':
         return _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency)
     if angular_velocity_source != 'imu':
-        raise ValueError(f"angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, "
-                         f"got {angular_velocity_source!r}")
-    rate = _finite_positive('control_rate', control_rate, 'sampling')
+        raise ValueError(
+            f'angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, '
+            f'got {angular_velocity_source!r}'
+        )
+    rate = finite_positive('control_rate', control_rate, 'sampling')
     h = 1.0 / rate
     lam_max = float(attitude_loop_rates(gains, vehicle).max())
     ratio = h * lam_max
     min_rate = lam_max / SAMPLING_LIMIT
     ok = ratio <= SAMPLING_LIMIT
-    lines = (f"fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s (time constant {1e3 / lam_max:.3f} ms)",
-             f"control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} "
-             f"({'<=' if ok else '>'} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz",)
+    lines = (
+        f'fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s '
+        f'(time constant {1e3 / lam_max:.3f} ms)',
+        f'control period h = {1e3 * h:.3f} ms: h*lambda_max = {ratio:.3f} '
+        f'({"<=" if ok else ">"} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz',
+    )
     return CheckResult('sampling', ok, float(SAMPLING_LIMIT - ratio), lines, warning=True)
 
 
@@ -347,10 +487,15 @@ def latency_in_periods(latency: float, control_rate: float) -> int:
 
 def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency) -> CheckResult:
     from .estimation import DEFAULT_WINDOW, estimator_delay
-    rate = _finite_positive('control_rate', control_rate, 'sampling')
+
+    rate = finite_positive('control_rate', control_rate, 'sampling')
     window = DEFAULT_WINDOW if rate_window is None else rate_window
     lat = float(pose_latency)
-    _require(math.isfinite(lat) and lat >= 0.0, 'sampling.pose_latency', f'must be >= 0 s, got {pose_latency!r}')
+    require(
+        math.isfinite(lat) and lat >= 0.0,
+        'sampling.pose_latency',
+        f'must be >= 0 s, got {pose_latency!r}',
+    )
     h = 1.0 / rate
     L = latency_in_periods(lat, rate)
     gm = attitude_gain_margins(gains, vehicle, rate, 'pose', window, L)
@@ -360,8 +505,21 @@ def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency
     delay = estimator_delay(window, h)
 
     def passes(r):
-        return bool(np.min(attitude_gain_margins(gains, vehicle, r, 'pose', window, latency_in_periods(lat, r),
-                                                 upper=2.0 * SAMPLING_GAIN_MARGIN)) >= SAMPLING_GAIN_MARGIN)
+        return bool(
+            np.min(
+                attitude_gain_margins(
+                    gains,
+                    vehicle,
+                    r,
+                    'pose',
+                    window,
+                    latency_in_periods(lat, r),
+                    upper=2.0 * SAMPLING_GAIN_MARGIN,
+                )
+            )
+            >= SAMPLING_GAIN_MARGIN
+        )
+
     need = ''
     if not ok:  # the lowest rate up to 10x that passes with this window (the delay shrinks with h)
         r_max = 10.0 * rate
@@ -371,23 +529,33 @@ def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency
         for _ in range(12 if r <= r_max else 0):  # refine to ~0.01 %
             mid = 0.5 * (lo + r)
             lo, r = (lo, mid) if passes(mid) else (mid, r)
-        need = (f'; needs control_rate >= {r:.0f} Hz with this window' if r <= r_max else
-                f'; no control rate up to {r_max:g} Hz passes with this window'
-                + (' (the pose latency alone may be too long for these gains)' if L else ''))
+        need = (
+            f'; needs control_rate >= {r:.0f} Hz with this window'
+            if r <= r_max
+            else f'; no control rate up to {r_max:g} Hz passes with this window'
+            + (' (the pose latency alone may be too long for these gains)' if L else '')
+        )
     axes = ', '.join(f'{g:.4g}' for g in gm)
-    lines = (f"angular velocity from pose (Theorem 1 assumes it measured): "
-             f"least-squares window {window}, delay {1e3 * delay:.3f} ms"
-             + (f", pose latency {L} period(s) = {1e3 * L * h:.3f} ms" if L else ''),
-             f"fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s "
-             f"(h*lambda_max = {h * lam_max:.3f} at {1e3 * h:.3f} ms)",
-             f"gain margin of the sampled loop with the estimator, per axis: {axes} "
-             f"({'>=' if ok else '<'} {SAMPLING_GAIN_MARGIN:g} on axis {worst + 1})" + need)
-    return CheckResult('sampling', ok, float(gm[worst] - SAMPLING_GAIN_MARGIN), lines, warning=True)
+    lines = (
+        f'angular velocity from pose (Theorem 1 assumes it measured): '
+        f'least-squares window {window}, delay {1e3 * delay:.3f} ms'
+        + (f', pose latency {L} period(s) = {1e3 * L * h:.3f} ms' if L else ''),
+        f'fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s '
+        f'(h*lambda_max = {h * lam_max:.3f} at {1e3 * h:.3f} ms)',
+        f'gain margin of the sampled loop with the estimator, per axis: {axes} '
+        f'({">=" if ok else "<"} {SAMPLING_GAIN_MARGIN:g} on axis {worst + 1})' + need,
+    )
+    return CheckResult(
+        'sampling', ok, float(gm[worst] - SAMPLING_GAIN_MARGIN), lines, warning=True
+    )
 
 
 @dataclass(frozen=True)
 class Certificate:
-    """The three checks together. ``ok`` is False if (36) or Assumption 1 fails, or sampling is flagged."""
+    """The three checks together.
+
+    ``ok`` is False if (36) or Assumption 1 fails, or sampling is flagged.
+    """
 
     checks: tuple = field(default_factory=tuple)
 
@@ -409,23 +577,39 @@ class Certificate:
 
     def text(self) -> str:
         out = []
-        titles = {'assumption1': 'Assumption 1 (condition (8) holds, (6)-(7) well defined)',
-                  'condition36': 'Condition (36) (Theorem 1 gain condition)',
-                  'sampling': 'Sampled-data check (zero-order-hold control)'}
+        titles = {
+            'assumption1': 'Assumption 1 (condition (8) holds, (6)-(7) well defined)',
+            'condition36': 'Condition (36) (Theorem 1 gain condition)',
+            'sampling': 'Sampled-data check (zero-order-hold control)',
+        }
         for c in self.checks:
             verdict = 'PASS' if c.ok else ('WARN' if c.warning else 'FAIL')
-            out.append(f"[{verdict}] {titles.get(c.name, c.name)}: margin {c.margin:+.4g}")
+            out.append(f'[{verdict}] {titles.get(c.name, c.name)}: margin {c.margin:+.4g}')
             out.extend('       ' + ln for ln in c.lines)
-        out.append('certificate: ' + ('valid' if self.ok else
-                   'NOT valid (' + ', '.join(self.errors + self.warnings) + ')'))
+        out.append(
+            'certificate: '
+            + (
+                'valid'
+                if self.ok
+                else 'NOT valid (' + ', '.join(self.errors + self.warnings) + ')'
+            )
+        )
         return '\n'.join(out)
 
 
-def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: float | None = None,
-                horizon: float = 200.0, dt: float = 0.01, delta_d: float | None = None,
-                angular_velocity_source: str = 'imu', rate_window: int | None = None,
-                pose_latency: float = 0.0) -> Certificate:
-    """Run Assumption 1 (if a trajectory is given), (36) and the sampling check (if a rate is given).
+def certificate(
+    gains: Gains,
+    vehicle: Vehicle,
+    trajectory=None,
+    control_rate: float | None = None,
+    horizon: float = 200.0,
+    dt: float = 0.01,
+    delta_d: float | None = None,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
+) -> Certificate:
+    """Run Assumption 1 (given a trajectory), (36) and the sampling check (given a rate).
 
     delta_d defaults to the sampled sup ||p_ddot_d|| of the trajectory (0 without one).
     angular_velocity_source, rate_window, pose_latency: passed to :func:`check_sampling`.
@@ -434,9 +618,14 @@ def certificate(gains: Gains, vehicle: Vehicle, trajectory=None, control_rate: f
     if trajectory is not None:
         checks.append(check_assumption1(gains, vehicle, trajectory, horizon, dt))
         if delta_d is None:
-            delta_d = float(np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1)))
+            delta_d = float(
+                np.max(np.linalg.norm(_acceleration_samples(trajectory, horizon, dt), axis=1))
+            )
     checks.append(check_condition36(gains, vehicle, 0.0 if delta_d is None else delta_d))
     if control_rate is not None:
-        checks.append(check_sampling(gains, vehicle, control_rate, angular_velocity_source, rate_window,
-                                     pose_latency))
+        checks.append(
+            check_sampling(
+                gains, vehicle, control_rate, angular_velocity_source, rate_window, pose_latency
+            )
+        )
     return Certificate(tuple(checks))

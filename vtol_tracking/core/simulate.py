@@ -11,6 +11,7 @@ the pose and gyro sensors deliver and the plant feels the wind; with
 ``angular_velocity_source='pose'`` the body rate comes from
 :class:`~vtol_tracking.core.estimation.AngularRateEstimator` on the pose samples.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,11 +23,11 @@ from typing import Callable
 import numpy as np
 
 from . import frames
-from .controller import ControlOutput, ControllerState, VelocityFreeController
+from .controller import ControllerState, VelocityFreeController
 from .estimation import AngularRateEstimator
 from .faults import FaultConfig, FaultSources, PoseSample
+from .law_types import ControlOutput
 from .plant import PlantState, RigidBodyPlant
-
 
 #: A state whose components sum beyond this (or to nan) counts as diverged.
 DIVERGENCE_LIMIT = 1e9
@@ -81,21 +82,71 @@ class Trace:
 
     def series(self) -> dict:
         """The arrays as a dict (the same keys the bag reader produces)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        }
 
     def at(self, t_query: float) -> int:
         """Index of the sample nearest to t_query."""
         return int(np.argmin(np.abs(self.t - t_query)))
 
-    CSV_COLUMNS = ('t', 'e_x', 'e_y', 'e_z', 'ev_x', 'ev_y', 'ev_z', 'qe_x', 'qe_y', 'qe_z', 'thrust',
-                   'tau_x', 'tau_y', 'tau_z', 'vhat_x', 'vhat_y', 'vhat_z', 'p_x', 'p_y', 'p_z',
-                   'pd_x', 'pd_y', 'pd_z', 'omega_x', 'omega_y', 'omega_z', 'omegad_x', 'omegad_y', 'omegad_z',
-                   'q_x', 'q_y', 'q_z', 'q_w')
+    CSV_COLUMNS = (
+        't',
+        'e_x',
+        'e_y',
+        'e_z',
+        'ev_x',
+        'ev_y',
+        'ev_z',
+        'qe_x',
+        'qe_y',
+        'qe_z',
+        'thrust',
+        'tau_x',
+        'tau_y',
+        'tau_z',
+        'vhat_x',
+        'vhat_y',
+        'vhat_z',
+        'p_x',
+        'p_y',
+        'p_z',
+        'pd_x',
+        'pd_y',
+        'pd_z',
+        'omega_x',
+        'omega_y',
+        'omega_z',
+        'omegad_x',
+        'omegad_y',
+        'omegad_z',
+        'q_x',
+        'q_y',
+        'q_z',
+        'q_w',
+    )
 
     def to_csv(self, path) -> None:
-        """Write the CSV: one header line (CSV_COLUMNS), then a row per control step, in ``self.frame``."""
-        data = np.column_stack((self.t, self.e, self.ev, self.qe, self.thrust, self.tau, self.vhat,
-                                self.p, self.p_d, self.omega, self.omega_d, self.q))
+        """Write the CSV in ``self.frame``: one header line (CSV_COLUMNS), then a row per
+        control step."""
+        data = np.column_stack(
+            (
+                self.t,
+                self.e,
+                self.ev,
+                self.qe,
+                self.thrust,
+                self.tau,
+                self.vhat,
+                self.p,
+                self.p_d,
+                self.omega,
+                self.omega_d,
+                self.q,
+            )
+        )
         with open(path, 'w') as fh:
             fh.write(','.join(self.CSV_COLUMNS) + '\n')
             np.savetxt(fh, data, delimiter=',', fmt='%.9g')
@@ -113,13 +164,22 @@ def on_missing_pose(last: ControlOutput | None, t: float) -> tuple:
     return last.thrust, last.tau
 
 
-def simulate(scenario, duration: float | None = None, control_rate: float | None = None,
-             plant_rate: float | None = None, input_frame: str = 'ros', output_frame: str = 'ros',
-             controller: VelocityFreeController | None = None, initial_state: PlantState | None = None,
-             progress: Callable[[float, float], None] | None = None, fast: bool = True,
-             faults: FaultConfig | FaultSources | None = None, angular_velocity_source: str = 'imu',
-             rate_estimator: AngularRateEstimator | None = None,
-             actuator: Callable | None = None) -> Trace:
+def simulate(
+    scenario,
+    duration: float | None = None,
+    control_rate: float | None = None,
+    plant_rate: float | None = None,
+    input_frame: str = 'ros',
+    output_frame: str = 'ros',
+    controller: VelocityFreeController | None = None,
+    initial_state: PlantState | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    fast: bool = True,
+    faults: FaultConfig | FaultSources | None = None,
+    angular_velocity_source: str = 'imu',
+    rate_estimator: AngularRateEstimator | None = None,
+    actuator: Callable | None = None,
+) -> Trace:
     """Run the closed loop and return its Trace.
 
     scenario : vtol_tracking.config.Scenario (vehicle, plant, gains, trajectory, initial, faults)
@@ -134,14 +194,16 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
         freshest, as a realtime controller takes it). With no new pose sample the command is
         :func:`on_missing_pose`.
     angular_velocity_source : 'imu' (the gyro, exact or faulted) or 'pose' (omega from the pose
-        samples by ``rate_estimator``, default AngularRateEstimator()).
+        samples by ``rate_estimator``, default AngularRateEstimator(); zero until it has two).
     actuator : optional hook, called as ``actuator(thrust, tau, h) -> (thrust, tau)`` once per
         control period between the command and the plant (e.g. a motor lag).
     """
     if input_frame not in ('ros', 'paper') or output_frame not in ('ros', 'paper'):
         raise ValueError("input_frame and output_frame must be 'ros' or 'paper'")
     if angular_velocity_source not in ('imu', 'pose'):
-        raise ValueError(f"angular_velocity_source must be 'imu' or 'pose', got {angular_velocity_source!r}")
+        raise ValueError(
+            f"angular_velocity_source must be 'imu' or 'pose', got {angular_velocity_source!r}"
+        )
     T_end = float(scenario.duration if duration is None else duration)
     rate = float(scenario.control_rate if control_rate is None else control_rate)
     prate = float(scenario.plant_rate if plant_rate is None else plant_rate)
@@ -162,10 +224,16 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
         if input_frame == 'ros':
             initial_state = ini.plant_state()
         else:
-            initial_state = PlantState(tuple(ini.position), tuple(ini.velocity), tuple(ini.orientation),
-                                       tuple(ini.angular_velocity))
+            initial_state = PlantState(
+                tuple(ini.position),
+                tuple(ini.velocity),
+                tuple(ini.orientation),
+                tuple(ini.angular_velocity),
+            )
     plant = RigidBodyPlant(scenario.plant, initial_state)
-    ctrl = controller or VelocityFreeController(scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast)
+    ctrl = controller or VelocityFreeController(
+        scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast
+    )
 
     if faults is None:
         faults = getattr(scenario, 'faults', None)
@@ -177,8 +245,26 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
         est = None
         if angular_velocity_source == 'pose':
             est = rate_estimator or AngularRateEstimator()
-        return _simulate_faulty(scenario, plant, ctrl, faults or FaultSources(), est, actuator, n, h, substeps,
-                                ts, Pd, Vd, Ad, Jd, Sd, T_end, output_frame, progress)
+        return _simulate_faulty(
+            scenario,
+            plant,
+            ctrl,
+            faults or FaultSources(),
+            est,
+            actuator,
+            n,
+            h,
+            substeps,
+            ts,
+            Pd,
+            Vd,
+            Ad,
+            Jd,
+            Sd,
+            T_end,
+            output_frame,
+            progress,
+        )
 
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
@@ -191,7 +277,9 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
             diverged_at = t
             break
         try:
-            out = ctrl.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]))
+            out = ctrl.step(
+                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k])
+            )
         except ValueError:  # condition (8) broken or attitude lost: the run has diverged
             diverged_at = t
             break
@@ -209,13 +297,31 @@ def simulate(scenario, duration: float | None = None, control_rate: float | None
     return _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at)
 
 
-def _simulate_faulty(scenario, plant, ctrl, src: FaultSources, est, actuator, n, h, substeps, ts, Pd, Vd, Ad,
-                     Jd, Sd, T_end, output_frame, progress) -> Trace:
+def _simulate_faulty(
+    scenario,
+    plant,
+    ctrl,
+    src: FaultSources,
+    est,
+    actuator,
+    n,
+    h,
+    substeps,
+    ts,
+    Pd,
+    Vd,
+    Ad,
+    Jd,
+    Sd,
+    T_end,
+    output_frame,
+    progress,
+) -> Trace:
     """The loop of :func:`simulate` with fault sources, the pose rate source or an actuator."""
     pose, gyro, wind = src.pose, src.gyro, src.wind
     rows_x, rows_u, rows_d, rows_w, missing = [], [], [], [], []
     every = max(1, n // 100)
-    nan3 = (math.nan,) * 3
+    nan3, zero3 = (math.nan,) * 3, (0.0, 0.0, 0.0)
     d_row = (math.nan,) * 16
     last = None
     wall0 = time.perf_counter()
@@ -226,16 +332,29 @@ def _simulate_faulty(scenario, plant, ctrl, src: FaultSources, est, actuator, n,
         if not abs(sum(s)) < DIVERGENCE_LIMIT:  # also catches nan
             diverged_at = t
             break
-        meas = pose.measure(t, s[0:3], s[6:10]) if pose is not None else PoseSample(k, t, s[0:3], s[6:10])
+        meas = (
+            pose.measure(t, s[0:3], s[6:10])
+            if pose is not None
+            else PoseSample(k, t, s[0:3], s[6:10])
+        )
         gyro_now = gyro.measure(s[10:13]) if gyro is not None else s[10:13]
         if meas is None:
             thrust, tau = on_missing_pose(last, t)
             omega = nan3
         else:
-            omega = est.update(meas.t, meas.Q) if est is not None else gyro_now
+            if est is not None:  # no estimate yet (first sample, restart): zero rate
+                omega = est.update(meas.t, meas.Q) or zero3
+            else:
+                omega = gyro_now
             km = meas.k
             try:
-                last = ctrl.step(meas.t, meas.p, meas.Q, omega, _Ref(meas.t, Pd[km], Vd[km], Ad[km], Jd[km], Sd[km]))
+                last = ctrl.step(
+                    meas.t,
+                    meas.p,
+                    meas.Q,
+                    omega,
+                    _Ref(meas.t, Pd[km], Vd[km], Ad[km], Jd[km], Sd[km]),
+                )
             except ValueError:  # condition (8) broken or attitude lost: the run has diverged
                 diverged_at = t
                 break
@@ -278,15 +397,36 @@ def _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at) 
     else:
         vec, quat = (lambda x: x), (lambda x: x)
         qe = qt
-    return Trace(frame=output_frame, t=ts, p=vec(p), p_d=vec(p_d), v=vec(v), v_d=vec(v_d),
-                 e=vec(p - p_d), ev=vec(v - v_d), q=quat(Q), q_d=quat(Q_d), qe=qe, omega=vec(w),
-                 omega_d=vec(w_d), thrust=U[:, 0], thrust_applied=U[:, 4], tau=vec(tau), vhat=vec(vhat),
-                 F=vec(F), saturated=U[:, 5].astype(bool), wall_time=wall, diverged_at=diverged_at)
+    return Trace(
+        frame=output_frame,
+        t=ts,
+        p=vec(p),
+        p_d=vec(p_d),
+        v=vec(v),
+        v_d=vec(v_d),
+        e=vec(p - p_d),
+        ev=vec(v - v_d),
+        q=quat(Q),
+        q_d=quat(Q_d),
+        qe=qe,
+        omega=vec(w),
+        omega_d=vec(w_d),
+        thrust=U[:, 0],
+        thrust_applied=U[:, 4],
+        tau=vec(tau),
+        vhat=vec(vhat),
+        F=vec(F),
+        saturated=U[:, 5].astype(bool),
+        wall_time=wall,
+        diverged_at=diverged_at,
+    )
 
 
 def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
-    """Settle time of |e| (m), final |e|, |ev|, |qe|, peak thrust (N) and |tau| (N m), sim speed."""
+    """Settle time of |e| (m), final |e|, |ev|, |qe|, peak thrust (N) and |tau| (N m),
+    sim speed."""
     from .metrics import norms, settle_time
+
     ts = settle_time(trace.t, trace.e, settle_tol)
     dur = float(trace.t[-1] - trace.t[0]) if trace.t.size else 0.0
     return {
