@@ -294,6 +294,7 @@ STRICT_PREFIXES = (
     'limits.',
     'checks.',
     'failsafe.',
+    'faults.',
 )
 #: Parameters rclpy declares itself, or that belong to the ROS tooling.
 _BUILTIN_PREFIXES = ('qos_overrides.',)
