@@ -19,6 +19,7 @@ def test_the_contract_is_every_topic_of_a_run_but_the_recorders_own_status():
         'reference/snap',
         'reference/path',
         'cmd/wrench',
+        'cmd/attitude_target',
         'controller/velocity_estimate',
         'controller/attitude_setpoint',
         'controller/angular_velocity_setpoint',

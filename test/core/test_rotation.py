@@ -130,3 +130,19 @@ def test_scalar_forms_equal_scipy(rng):
 def test_exp_of_a_tiny_rotation_vector_is_first_order_exact():
     np.testing.assert_allclose(rot.exp([1e-12, 0.0, 0.0]), [5e-13, 0.0, 0.0, 1.0], atol=1e-20)
     assert rot.exp_scalar(0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 1.0)
+
+
+def test_log_inverts_exp_ignores_signs_and_equals_scipy(rng):
+    phi = rng.normal(size=(64, 3))
+    phi *= rng.uniform(1e-9, 3.1, size=(64, 1)) / np.linalg.norm(phi, axis=1, keepdims=True)
+    Q = rot.exp(phi)
+    np.testing.assert_allclose(rot.log(Q), phi, atol=1e-12)
+    np.testing.assert_allclose(rot.log(-Q), phi, atol=1e-12)
+    np.testing.assert_allclose(rot.log(Q), Rotation.from_quat(Q).as_rotvec(), atol=1e-12)
+    for A, p in zip(_quats(rng, 32), phi[:32]):
+        B = rot.multiply(A, rot.exp(p))  # B = A rotated by p in A's body frame
+        for a, b in ((A, B), (-A, B), (A, -B)):
+            got = rot.relative_rotation_vector_scalar(tuple(a.tolist()), tuple(b.tolist()))
+            np.testing.assert_allclose(got, p, atol=1e-12)
+        np.testing.assert_allclose(rot.log_scalar(*rot.exp(p)), p, atol=1e-12)
+    assert rot.log_scalar(0.0, 0.0, 0.0, 1.0) == (0.0, 0.0, 0.0)

@@ -136,6 +136,27 @@ def exp(phi) -> np.ndarray:
     return np.concatenate((k * phi, np.cos(half)), axis=-1)
 
 
+def log(Q) -> np.ndarray:
+    """The rotation vector phi (rad, |phi| <= pi) of a unit quaternion: the inverse of :func:`exp`.
+
+    Q and -Q give the same phi (the shorter rotation). With Q = Q_prev^{-1} (.) Q_next it is
+    the body-frame increment from Q_prev to Q_next: omega dt for a constant rate.
+    (..., 4) -> (..., 3).
+    """
+    Q = np.asarray(Q, dtype=float)
+    sign = np.where(Q[..., 3:4] < 0.0, -1.0, 1.0)
+    v, s = sign * Q[..., :3], sign * Q[..., 3:4]
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    # 2 atan2(n, s) / n -> 2/s (1 - n^2 / (3 s^2)) as n -> 0
+    with np.errstate(invalid='ignore', divide='ignore'):
+        k = np.where(
+            n > 1e-6,
+            2.0 * np.arctan2(n, s) / np.where(n > 0, n, 1.0),
+            2.0 / s * (1.0 - n * n / (3.0 * s * s)),
+        )
+    return k * v
+
+
 def from_axis_angle(axis, angle: float) -> np.ndarray:
     """Q = (k sin(angle/2), cos(angle/2)): the body rotated by angle (rad) about axis k."""
     k = np.asarray(axis, dtype=float)
@@ -201,3 +222,21 @@ def exp_scalar(p1: float, p2: float, p3: float) -> tuple:
     a = math.sqrt(p1 * p1 + p2 * p2 + p3 * p3)
     k = math.sin(0.5 * a) / a if a > 1e-8 else 0.5 - a * a / 48.0
     return (k * p1, k * p2, k * p3, math.cos(0.5 * a))
+
+
+def log_scalar(q1: float, q2: float, q3: float, eta: float) -> tuple:
+    """:func:`log` on floats: the rotation vector (rad) of (q1, q2, q3, eta), sign-invariant."""
+    if eta < 0.0:  # the other sign: the same rotation, the shorter way
+        q1, q2, q3, eta = -q1, -q2, -q3, -eta
+    n = math.sqrt(q1 * q1 + q2 * q2 + q3 * q3)
+    k = 2.0 * math.atan2(n, eta) / n if n > 1e-6 else 2.0 / eta * (1.0 - n * n / (3.0 * eta * eta))
+    return (k * q1, k * q2, k * q3)
+
+
+def relative_rotation_vector_scalar(Q_prev, Q) -> tuple:
+    """log(Q_prev^{-1} (.) Q) on floats: the body-frame rotation vector (rad) from Q_prev to Q.
+
+    Unchanged when either argument changes sign; omega dt for a constant body rate omega.
+    """
+    a1, a2, a3, ae = Q_prev
+    return log_scalar(*multiply_scalar((-a1, -a2, -a3, ae), Q))
