@@ -25,6 +25,10 @@
       k_omega: 30.0
       l_p: 1.5
       l_v: 0.8
+    limits:                           # what the vehicle's actuators give; the controller clips to it
+      min_thrust: 1.0                 # N, rotors at idle
+      max_thrust: 60.0                # N, 2x weight; >= Lambda of (24) = 45.3 N: never binds
+      max_torque: [5.0, 5.0, 1.0]     # N m per body axis (a 3 kg quadrotor, 0.25 m arms)
 
     trajectory:
       type: hover

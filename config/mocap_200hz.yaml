@@ -59,6 +59,10 @@
       k_omega: 0.5                    # Table 1: 30 (see the derivation above)
       l_p: 1.5
       l_v: 0.8
+    limits:                           # what the vehicle's actuators give; the controller clips to it
+      min_thrust: 0.5                 # N, rotors at idle
+      max_thrust: 30.0                # N, 2x weight; >= Lambda of (24) = 22.7 N: never binds
+      max_torque: [1.0, 1.0, 0.5]     # N m per body axis: measure them (README)
 
     trajectory:
       type: figure_eight

@@ -70,6 +70,7 @@ def test_simulate_reports_divergence_with_a_nonzero_exit(tmp_path):
             '--rate',
             '200',
             '--quiet',
+            '--bare',
         ],
         capture_output=True,
         text=True,

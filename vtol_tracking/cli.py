@@ -59,6 +59,7 @@ def cmd_simulate(args) -> int:
         control_rate=rate,
         plant_rate=prate,
         progress=None if args.quiet else print_progress,
+        supervisor=False if args.bare else None,
     )
     summary = summarize(trace, settle_tol=args.settle_tol)
     if args.out:
@@ -102,6 +103,15 @@ def format_summary(s: dict) -> str:
             f'saturated steps {s["saturated_steps"]}',
             f'speed     : {s["realtime_factor"]:.1f}x real time ({s["duration_s"]:g} s simulated)',
         ]
+        + (
+            [
+                f'controller: limits clipped {s["controller_saturated_steps"]} steps, '
+                f'{s["failsafe_steps"]} failsafe steps, measured-rate check {s["rate_check"]}'
+                + (' (this rate voids the certificate)' if s['rate_check'] != 'OK' else '')
+            ]
+            if s.get('rate_check') is not None
+            else []
+        )
     )
 
 
@@ -162,6 +172,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--frame', choices=('ros', 'paper'), default='ros', help='frame of the figure')
     s.add_argument('--settle-tol', type=float, default=0.05, help='settle tolerance on |e| in m')
     s.add_argument('--json', action='store_true', help='print the summary as JSON')
+    s.add_argument(
+        '--bare',
+        action='store_true',
+        help="the law alone, as the paper's theorem has it: no limits, no failsafe (default: "
+        "the controller node's supervisor with the config's limits.*)",
+    )
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     s.set_defaults(func=cmd_simulate)
 

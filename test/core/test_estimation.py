@@ -108,7 +108,7 @@ def test_time_varying_rate_of_a_simulated_tumbling_body_is_tracked_with_the_stat
     h, est, D = 1 / 500, AngularRateEstimator(window=4), 1.5 / 500
     ts, W, E = [], [], []
     for k in range(1000):
-        s = plant._s
+        s = plant.flat
         ts.append(k * h)
         W.append(s[10:13])
         E.append(est.update(k * h, s[6:10]) or (np.nan,) * 3)  # none from one sample

@@ -184,7 +184,9 @@ def test_a_run_with_every_fault_repeats_bit_for_bit_and_another_seed_differs():
     c = simulate(scen, duration=2.0, control_rate=500.0, faults=dataclasses.replace(ALL, seed=12))
     assert a.diverged_at is None and a.pose_missing.any()
     for key, va in a.series().items():
-        assert np.array_equal(va, b.series()[key], equal_nan=True), key
+        nan_ok = va.dtype.kind == 'f'
+        assert np.array_equal(va, b.series()[key], equal_nan=nan_ok), key
+    assert a.mode is not None and (a.mode == b.mode).all()  # supervised: mocap_200hz has limits
     assert not np.array_equal(a.e, c.e)
 
 

@@ -188,6 +188,7 @@ def test_pose_check_passes_where_the_pose_loop_converges_and_fails_where_it_dive
         control_rate=500.0,
         angular_velocity_source='pose',
         rate_estimator=AngularRateEstimator(window=3),
+        supervisor=False,  # the law alone: with limits the yaw mode saturates instead
     )
     assert div.diverged_at is not None and div.diverged_at < 1.0
     # Table 1 with a gyro at 500 Hz passes; from pose it is flagged with the default window

@@ -106,5 +106,5 @@ def test_no_force_and_a_zero_force_give_the_same_bits():
     for _ in range(50):
         a.step(25.0, (0.01, 0.02, -0.01), 0.002, 2)
         b.step(25.0, (0.01, 0.02, -0.01), 0.002, 2, force=(0.0, 0.0, 0.0))
-    assert a._s == b._s
+    assert a.flat == b.flat
     assert a.specific_force_body() == b.specific_force_body()

@@ -60,6 +60,7 @@ def test_paper_to_ros_map_is_an_exact_symmetry():
             'climb_rate': 1.0,
         },
         initial=InitialState(position=(-2.0, 5.0, -1.0)),
+        supervisor=ros.supervisor,  # the same limits: per-axis clipping commutes with D
     )
     a = simulate(ros, duration=10.0, control_rate=500.0)
     b = simulate(
@@ -80,8 +81,21 @@ def test_500hz_stays_within_one_percent_of_1khz_and_200hz_diverges(paper_trace):
     for t in (2.0, 5.0, 10.0):
         a, b = norms(t500.e)[t500.at(t)], norms(paper_trace.e)[paper_trace.at(t)]
         assert abs(a - b) <= 0.01 * b
-    t200 = simulate(scen, duration=1.0, control_rate=200.0, plant_rate=1000.0)
-    assert t200.diverged_at is not None and t200.diverged_at < 0.5  # derivation §6: at t ~ 0.085 s
+    # the law alone (no limits): derivation §6, the sampled loop blows up at t ~ 0.085 s
+    t200 = simulate(scen, duration=1.0, control_rate=200.0, plant_rate=1000.0, supervisor=False)
+    assert t200.diverged_at is not None and t200.diverged_at < 0.5
+
+
+def test_at_200hz_the_torque_limits_turn_the_divergence_into_a_yaw_limit_cycle():
+    """With paper.yaml's limits the unstable yaw mode saturates instead of blowing up; the
+    supervisor's measured-rate check flags it (the node goes to HOLD with require_certificate)."""
+    scen = load_scenario(PAPER)
+    tr = simulate(scen, duration=2.0, control_rate=200.0, plant_rate=1000.0)
+    assert tr.diverged_at is None and tr.supervisor['rate_check'] == 'ERROR'
+    yaw = tr.tau[tr.t > 1.0, 2]
+    lim = scen.supervisor.limits.max_torque[2]
+    assert np.mean(np.abs(yaw) >= lim - 1e-9) > 0.5  # at the limit most of the time
+    assert np.any(yaw > 0) and np.any(yaw < 0)
 
 
 def test_summary_reports_settle_time_final_errors_and_peaks(paper_trace):

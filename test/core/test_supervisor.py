@@ -59,7 +59,7 @@ class Loop:
         for k in range(k0, k0 + int(round(duration * RATE))):
             t = k * h + (jitter(k) if jitter else 0.0)
             t_next = (k + 1) * h + (jitter(k + 1) if jitter else 0.0)
-            s = self.plant._s
+            s = self.plant.flat
             p, Q, w = s[0:3], s[6:10], s[10:13]
             if gyro:
                 self.sup.imu(t, t, w)
@@ -73,7 +73,7 @@ class Loop:
             assert c is not None
             assert all(math.isfinite(x) for x in (c.thrust, *c.tau)), c
             self.cmd = (c.thrust, c.tau)
-            e = math.dist(self.plant._s[0:3], hover_ref(t).p)
+            e = math.dist(self.plant.flat[0:3], hover_ref(t).p)
             self.log.append((t, c.mode, c.thrust, c.tau, e))
             self.plant.step(c.thrust, c.tau, t_next - t, 2)
         return self
@@ -194,7 +194,7 @@ def test_hold_levels_a_tilted_vehicle_with_the_gyro_while_pose_is_lost():
     tilt = (math.sin(0.25), 0.0, 0.0, math.cos(0.25))  # 28.6 deg roll
     # a few TRACKING steps, then the poses stop: HOLD has only the gyro-propagated attitude
     loop = Loop(sup, state=PlantState(p=HOVER_PAPER, Q=tilt)).run(3.0, skip=lambda k, t: k > 3)
-    q = loop.plant._s[6:10]
+    q = loop.plant.flat[6:10]
     tilt_after = 2.0 * math.degrees(math.asin(min(1.0, math.hypot(q[0], q[1]))))
     assert loop.log[-1][1] == fs.HOLD
     assert tilt_after < 1.0, f'still {tilt_after:.2f} deg from level'
@@ -303,9 +303,9 @@ def test_recovery_reinitializes_the_states_from_the_current_pose():
     loop = Loop(sup).run(1.0).run(0.3, skip=lambda k, t: True)
     assert sup.mode == fs.HOLD
     t = 1.3 + 1 / RATE
-    p = tuple(loop.plant._s[0:3])
+    p = tuple(loop.plant.flat[0:3])
     sup.imu(t, t, (0.0, 0.0, 0.0))
-    sup.pose(t, t, p, loop.plant._s[6:10], (0, 0, 0), hover_ref(t))
+    sup.pose(t, t, p, loop.plant.flat[6:10], (0, 0, 0), hover_ref(t))
     e = [p[i] - hover_ref(t).p[i] for i in range(3)]
     x = sup.law._x
     assert x[0:6] == [0.0] * 6 and x[12:15] == [0.0] * 3

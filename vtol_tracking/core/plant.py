@@ -143,6 +143,11 @@ class RigidBodyPlant:
         self.saturation_count = 0
 
     @property
+    def flat(self) -> tuple:
+        """The state as one tuple of 13 floats: p (0:3), v (3:6), Q (6:10), omega (10:13)."""
+        return self._s
+
+    @property
     def state(self) -> PlantState:
         s = self._s
         return PlantState(s[0:3], s[3:6], s[6:10], s[10:13])

@@ -14,6 +14,7 @@ the pose and gyro sensors deliver and the plant feels the wind; with
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -28,6 +29,7 @@ from .estimation import AngularRateEstimator
 from .faults import FaultConfig, FaultSources, PoseSample
 from .law_types import ControlOutput
 from .plant import PlantState, RigidBodyPlant
+from .supervisor import Supervisor, SupervisorConfig
 
 #: A state whose components sum beyond this (or to nan) counts as diverged.
 DIVERGENCE_LIMIT = 1e9
@@ -36,10 +38,10 @@ DIVERGENCE_LIMIT = 1e9
 class _Ref:
     """Minimal reference sample for the hot loop (attributes as Reference; paper frame)."""
 
-    __slots__ = ('t', 'p', 'v', 'a', 'j', 's')
+    __slots__ = ('t', 'p', 'v', 'a', 'j', 's', 'yaw')
 
-    def __init__(self, t, p, v, a, j, s):
-        self.t, self.p, self.v, self.a, self.j, self.s = t, p, v, a, j, s
+    def __init__(self, t, p, v, a, j, s, yaw=0.0):
+        self.t, self.p, self.v, self.a, self.j, self.s, self.yaw = t, p, v, a, j, s, yaw
 
 
 @dataclass
@@ -79,6 +81,8 @@ class Trace:
     diverged_at: float | None = None  # s; the run stopped there (non-finite state or (8) broken)
     omega_measured: np.ndarray | None = None
     pose_missing: np.ndarray | None = None
+    mode: np.ndarray | None = None  # failsafe mode per step (supervised runs)
+    supervisor: dict | None = None  # the supervisor's final status and counters
 
     def series(self) -> dict:
         """The arrays as a dict (the same keys the bag reader produces)."""
@@ -179,6 +183,7 @@ def simulate(
     angular_velocity_source: str = 'imu',
     rate_estimator: AngularRateEstimator | None = None,
     actuator: Callable | None = None,
+    supervisor: SupervisorConfig | bool | None = None,
 ) -> Trace:
     """Run the closed loop and return its Trace.
 
@@ -197,6 +202,11 @@ def simulate(
         samples by ``rate_estimator``, default AngularRateEstimator(); zero until it has two).
     actuator : optional hook, called as ``actuator(thrust, tau, h) -> (thrust, tau)`` once per
         control period between the command and the plant (e.g. a motor lag).
+    supervisor : the safety layer of the controller node (:mod:`vtol_tracking.core.supervisor`:
+        input checks, failsafe modes, limits) between the law and the plant: a SupervisorConfig,
+        True (``scenario.supervisor``), False (the bare law), or None (default: the scenario's
+        when it sets limits, so configs with actuator limits fly offline as through the node).
+        The Trace then has ``mode`` (the failsafe mode of every step).
     """
     if input_frame not in ('ros', 'paper') or output_frame not in ('ros', 'paper'):
         raise ValueError("input_frame and output_frame must be 'ros' or 'paper'")
@@ -235,20 +245,42 @@ def simulate(
         scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast
     )
 
+    if supervisor is None:
+        sc = getattr(scenario, 'supervisor', None)
+        supervisor = sc if sc is not None and not sc.limits.unlimited else None
+    elif supervisor is True:
+        supervisor = scenario.supervisor
+    elif supervisor is False:
+        supervisor = None
     if faults is None:
         faults = getattr(scenario, 'faults', None)
     if isinstance(faults, FaultConfig):
         faults = FaultSources.from_config(faults, rate, input_frame) if faults.enabled else None
     if faults is not None and faults.pose is None and faults.gyro is None and faults.wind is None:
         faults = None
-    if faults is not None or angular_velocity_source == 'pose' or actuator is not None:
+    if (
+        faults is not None
+        or angular_velocity_source == 'pose'
+        or actuator is not None
+        or supervisor is not None
+    ):
         est = None
         if angular_velocity_source == 'pose':
             est = rate_estimator or AngularRateEstimator()
+        sup = None
+        if supervisor is not None:
+            sup = Supervisor(
+                ctrl,
+                scenario.vehicle,
+                dataclasses.replace(
+                    supervisor, control_rate=rate, angular_velocity_source=angular_velocity_source
+                ),
+                rate_estimator=est,
+            )
         return _simulate_faulty(
             scenario,
             plant,
-            ctrl,
+            sup or ctrl,
             faults or FaultSources(),
             est,
             actuator,
@@ -272,7 +304,7 @@ def simulate(
     diverged_at = None
     for k in range(n):
         t = k * h
-        s = plant._s  # flat (p, v, Q, omega): the measurement is exact pose + gyro
+        s = plant.flat  # flat (p, v, Q, omega): the measurement is exact pose + gyro
         if not abs(sum(s)) < DIVERGENCE_LIMIT:  # also catches nan
             diverged_at = t
             break
@@ -317,8 +349,11 @@ def _simulate_faulty(
     output_frame,
     progress,
 ) -> Trace:
-    """The loop of :func:`simulate` with fault sources, the pose rate source or an actuator."""
+    """The loop of :func:`simulate` with fault sources, the pose rate source, an actuator or the
+    supervisor (``ctrl`` is then a Supervisor around the law)."""
     pose, gyro, wind = src.pose, src.gyro, src.wind
+    sup = ctrl if isinstance(ctrl, Supervisor) else None
+    modes = []
     rows_x, rows_u, rows_d, rows_w, missing = [], [], [], [], []
     every = max(1, n // 100)
     nan3, zero3 = (math.nan,) * 3, (0.0, 0.0, 0.0)
@@ -328,7 +363,7 @@ def _simulate_faulty(
     diverged_at = None
     for k in range(n):
         t = k * h
-        s = plant._s
+        s = plant.flat
         if not abs(sum(s)) < DIVERGENCE_LIMIT:  # also catches nan
             diverged_at = t
             break
@@ -338,7 +373,33 @@ def _simulate_faulty(
             else PoseSample(k, t, s[0:3], s[6:10])
         )
         gyro_now = gyro.measure(s[10:13]) if gyro is not None else s[10:13]
-        if meas is None:
+        if sup is not None:
+            # the node's path: every input through the supervisor, the timer path on a dropout
+            sup.imu(t, t, gyro_now)
+            if meas is None:
+                cmd = sup.tick(t)
+                omega = nan3
+            else:
+                km = meas.k
+                omega = gyro_now
+                cmd = sup.pose(
+                    meas.t,
+                    t,
+                    meas.p,
+                    meas.Q,
+                    gyro_now,
+                    _Ref(meas.t, Pd[km], Vd[km], Ad[km], Jd[km], Sd[km]),
+                    ref_t=meas.t,
+                    answer=True,
+                )
+            thrust, tau = cmd.thrust, cmd.tau
+            modes.append(cmd.mode)
+            if cmd.out is not None:
+                d = cmd.out.diag.raw_values()
+                d_row = (*d[3], *d[5][:3], *d[4], *d[15], *d[1])
+            if est is not None and cmd.out is not None:
+                omega = sup.rate_estimator.latest() or zero3
+        elif meas is None:
             thrust, tau = on_missing_pose(last, t)
             omega = nan3
         else:
@@ -379,6 +440,9 @@ def _simulate_faulty(
     w = np.array(rows_w, dtype=float).reshape(len(rows_w), 3)
     tr.omega_measured = frames.vec_paper_to_ros(w) if output_frame == 'ros' else w
     tr.pose_missing = np.array(missing, dtype=bool)
+    if sup is not None:
+        tr.mode = np.array(modes[: len(rows_x)])
+        tr.supervisor = sup.status()
     return tr
 
 
@@ -429,6 +493,7 @@ def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
 
     ts = settle_time(trace.t, trace.e, settle_tol)
     dur = float(trace.t[-1] - trace.t[0]) if trace.t.size else 0.0
+    sup = trace.supervisor
     return {
         'duration_s': dur,
         'settle_tol_m': settle_tol,
@@ -442,6 +507,10 @@ def summarize(trace: Trace, settle_tol: float = 0.05) -> dict:
         'saturated_steps': int(np.count_nonzero(trace.saturated)),
         'diverged_at_s': trace.diverged_at,
         'realtime_factor': dur / trace.wall_time if trace.wall_time > 0 else math.inf,
+        # supervised runs: what the controller's own limits and checks did
+        'controller_saturated_steps': sup['saturated'] if sup else None,
+        'rate_check': sup['rate_check'] if sup else None,
+        'failsafe_steps': sup['failsafe_steps'] if sup else None,
     }
 
 

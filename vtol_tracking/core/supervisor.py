@@ -102,6 +102,17 @@ class SupervisorConfig:
         return self.max_dt if self.max_dt > 0.0 else 3.0 / self.control_rate
 
 
+def _distance_to_taylor(p, ref, d: float) -> float:
+    """|p - p_d(t)| with p_d(t) the 4th-order Taylor expansion of ``ref`` by d s (floats)."""
+    d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d**4 / 24.0
+    rp, rv, ra, rj, rs = ref.p, ref.v, ref.a, ref.j, ref.s
+    acc = 0.0
+    for i in range(3):
+        e = float(p[i]) - (rp[i] + d * rv[i] + d2 * ra[i] + d3 * rj[i] + d4 * rs[i])
+        acc += e * e
+    return math.sqrt(acc)
+
+
 class Command(NamedTuple):
     """One command: stamp t (s), thrust (N, after limits), tau (N m, paper body, after limits),
     mode, saturated (the limits clipped it), out (the law's ControlOutput in TRACKING, else
@@ -359,8 +370,7 @@ class Supervisor:
         if ref is not None:
             fresh = ref_t is None or t - ref_t <= cfg.failsafe.reference_timeout
             if good is not None and fresh:
-                pred = extrapolate(good, t) if good.t != t else good
-                d = math.sqrt(sum((a - b) ** 2 for a, b in zip(ref.p, pred.p)))
+                d = _distance_to_taylor(ref.p, good, t - good.t)
                 if d > cfg.reference_jump:
                     self._reject(
                         'rejected_reference',
