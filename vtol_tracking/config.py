@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from .core.estimation import DEFAULT_MAX_GAP, DEFAULT_WINDOW
 from .core.failsafe import FailsafeConfig
 from .core.faults import FaultConfig
 from .core.gains import Gains, Limits, Vehicle
@@ -47,6 +48,7 @@ _P = PlantParams()
 _L = Limits()
 _S = SupervisorConfig()
 _F = FailsafeConfig()
+_EST_WINDOW, _EST_GAP = DEFAULT_WINDOW, DEFAULT_MAX_GAP
 
 
 def _fault(key, default, description, unit, lo, hi) -> ParamSpec:
@@ -314,6 +316,25 @@ PARAMETERS: tuple = (
             '',
             None,
             None,
+            True,
+        ),
+        (
+            'angular_velocity.window',
+            _EST_WINDOW,
+            "angular_velocity_source 'pose': samples in the least-squares rate fit (its delay is "
+            '(window - 1) / 2 pose periods)',
+            '',
+            2,
+            64,
+            True,
+        ),
+        (
+            'angular_velocity.max_gap',
+            _EST_GAP,
+            "angular_velocity_source 'pose': a longer pose gap restarts the rate estimate",
+            's',
+            1e-3,
+            10.0,
             True,
         ),
         (

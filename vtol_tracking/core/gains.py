@@ -550,6 +550,57 @@ def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency
     )
 
 
+def sampling_periods(
+    gains: Gains,
+    vehicle: Vehicle,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
+) -> tuple:
+    """(certified, divergent) control periods in s: the longest period the sampling check
+    passes, and the period beyond which the linearized sampled loop is unstable.
+
+    imu: SAMPLING_LIMIT / lambda_max and 2 / lambda_max. pose: where the smallest gain margin of
+    :func:`attitude_gain_margins` with the estimator falls below SAMPLING_GAIN_MARGIN and below
+    1, found by bisection in the rate (1 Hz .. 100 kHz). The measured-rate check of the
+    supervisor compares the measured pose period with these.
+    """
+    lam_max = float(attitude_loop_rates(gains, vehicle).max())
+    if angular_velocity_source == 'imu':
+        return SAMPLING_LIMIT / lam_max, 2.0 / lam_max
+    from .estimation import DEFAULT_WINDOW
+
+    window = DEFAULT_WINDOW if rate_window is None else rate_window
+
+    def margin(rate):
+        return float(
+            np.min(
+                attitude_gain_margins(
+                    gains,
+                    vehicle,
+                    rate,
+                    'pose',
+                    window,
+                    latency_in_periods(pose_latency, rate),
+                    upper=2.0 * SAMPLING_GAIN_MARGIN,
+                )
+            )
+        )
+
+    def lowest_rate(need):
+        lo, hi = 1.0, 1e5
+        if margin(hi) < need:
+            return hi
+        if margin(lo) >= need:
+            return lo
+        for _ in range(30):  # geometric bisection: ~1e-4 relative
+            mid = math.sqrt(lo * hi)
+            lo, hi = (lo, mid) if margin(mid) >= need else (mid, hi)
+        return hi
+
+    return 1.0 / lowest_rate(SAMPLING_GAIN_MARGIN), 1.0 / lowest_rate(1.0 + 1e-6)
+
+
 @dataclass(frozen=True)
 class Certificate:
     """The three checks together.

@@ -9,9 +9,10 @@ control step:
    set), a position jump beyond ``position_jump + max_speed dt`` (rejected while the track is
    fresh: a 10 m mocap glitch); the reference: a jump of p_d beyond ``reference_jump`` from the
    last good reference extrapolated to t (rejected; the last good reference is held);
-2. **the measured rate**: the median pose period h against the certificate: h lambda_max
-   over the certificate's bound -> WARN; over 2 (the zero-order-hold loop diverges) or WARN for
-   ``rate_error_after`` s -> ERROR, and with ``require_certificate`` the controller goes to HOLD;
+2. **the measured rate**: the median pose period against the certificate
+   (:func:`vtol_tracking.core.gains.sampling_periods`): longer than the certified period ->
+   WARN; longer than where the sampled loop is unstable, or WARN for ``rate_error_after`` s ->
+   ERROR, and with ``require_certificate`` the controller goes to HOLD;
 3. **the mode** (:class:`vtol_tracking.core.failsafe.Failsafe`): WAITING / TRACKING / HOLD /
    LAND / CUT from the inputs' age (``now`` minus the time each last arrived);
 4. **the command**: the law in TRACKING (re-initialized from the current pose when TRACKING
@@ -29,15 +30,13 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from . import failsafe as fs
-from .gains import SAMPLING_LIMIT, Limits, Vehicle, attitude_loop_rates
+from .gains import Limits, Vehicle, sampling_periods
 from .law_types import ControlOutput
 from .rotation import exp_scalar, multiply_scalar
 from .trajectory import Reference, extrapolate
 from .validate import finite_nonneg, finite_positive, require
 
 ANGULAR_VELOCITY_SOURCES = ('imu', 'pose')
-#: h * lambda_max at which a zero-order-hold first-order mode diverges.
-DIVERGENCE_LIMIT = 2.0
 
 
 @dataclass(frozen=True)
@@ -150,22 +149,24 @@ class RateMonitor:
 
     The period is the median of the last ``window`` pose intervals: a dropout (one long interval)
     does not move it, a lower pose rate does. Intervals longer than ``gap`` (the pose timeout)
-    are outages, not the rate. level: 'OK', 'WARN' (h lambda_max above ``bound``) or 'ERROR'
-    (above 2, where the zero-order-hold loop diverges, or WARN for ``error_after`` s).
+    are outages, not the rate. level: 'OK', 'WARN' (longer than ``certified_period``, the
+    longest the sampling check passes) or 'ERROR' (longer than ``divergent_period``, where the
+    linearized zero-order-hold loop is unstable, or WARN for ``error_after`` s). See
+    :func:`vtol_tracking.core.gains.sampling_periods`.
     """
 
     def __init__(
         self,
-        lambda_max: float,
+        certified_period: float,
+        divergent_period: float,
         window: int = 32,
         error_after: float = 1.0,
-        bound: float = SAMPLING_LIMIT,
         every: int = 8,
     ):
-        self.lambda_max = float(lambda_max)
+        self.certified_period = float(certified_period)
+        self.divergent_period = float(divergent_period)
         self.window = int(window)
         self.error_after = error_after
-        self.bound = bound
         self.every = every
         self.reset()
 
@@ -178,13 +179,14 @@ class RateMonitor:
         self._t_prev = None
 
     @property
-    def h_lambda(self) -> float | None:
-        return None if self.period is None else self.period * self.lambda_max
-
-    @property
     def rate(self) -> float | None:
         """Measured pose rate (Hz)."""
         return None if not self.period else 1.0 / self.period
+
+    @property
+    def certified_rate(self) -> float:
+        """The lowest pose rate the certificate accepts (Hz)."""
+        return 1.0 / self.certified_period
 
     def sample(self, t: float, gap: float) -> str:
         """A pose stamp (s)."""
@@ -196,11 +198,10 @@ class RateMonitor:
         if self._n < self.window // 2 or (self.period is not None and self._n % self.every):
             return self.level  # no verdict from a handful of intervals
         d = sorted(self._dts)
-        self.period = d[len(d) // 2]
-        hl = self.period * self.lambda_max
-        if hl > DIVERGENCE_LIMIT:
+        self.period = h = d[len(d) // 2]
+        if h > self.divergent_period:
             self.level = 'ERROR'
-        elif hl > self.bound:
+        elif h > self.certified_period:
             if self._warn_since is None:
                 self._warn_since = t
             self.level = 'ERROR' if t - self._warn_since >= self.error_after else 'WARN'
@@ -217,8 +218,8 @@ class Supervisor:
         ref)`` and ``reset()`` (VelocityFreeController, or a baseline).
     vehicle : the controller's model (mass and inertia for hover thrust and the level loop).
     config : :class:`SupervisorConfig`.
-    lambda_max : 1/s, fastest rate of the linearized attitude loop (default: from the law's
-        gains, :func:`vtol_tracking.core.gains.attitude_loop_rates`).
+    periods : (certified, divergent) pose periods in s for the measured-rate check (default:
+        :func:`vtol_tracking.core.gains.sampling_periods` of the law's gains and the source).
     rate_estimator : with angular_velocity_source 'pose', an object with ``update(t, Q) ->
         omega or None`` and ``reset()``.
     """
@@ -228,21 +229,21 @@ class Supervisor:
         law,
         vehicle: Vehicle,
         config: SupervisorConfig | None = None,
-        lambda_max: float | None = None,
+        periods: tuple | None = None,
         rate_estimator=None,
     ):
         self.law = law
         self.vehicle = vehicle
         self.config = cfg = config or SupervisorConfig()
         law.max_dt = cfg.gap  # a longer pose interval is not integrated (counted by the law)
-        if lambda_max is None:
-            lambda_max = float(attitude_loop_rates(law.gains, vehicle).max())
-        self.rate = RateMonitor(lambda_max, cfg.rate_window, cfg.rate_error_after)
+        self.rate_estimator = rate_estimator
+        if periods is None:
+            periods = self._periods(law.gains)
+        self.rate = RateMonitor(*periods, cfg.rate_window, cfg.rate_error_after)
         self.failsafe = fs.Failsafe(cfg.failsafe)
         self.pose_source = cfg.angular_velocity_source == 'pose'
         if self.pose_source and rate_estimator is None:
             raise ValueError("angular_velocity_source 'pose' needs a rate_estimator")
-        self.rate_estimator = rate_estimator
         self.k_R, self.k_w = fs.level_gains(vehicle.inertia, cfg.failsafe)
         self.hover = vehicle.mass * vehicle.gravity
         self.counts = dict.fromkeys(COUNTERS, 0)
@@ -280,11 +281,21 @@ class Supervisor:
     def mode(self) -> str:
         return self.failsafe.mode
 
+    def _periods(self, gains) -> tuple:
+        est = self.rate_estimator
+        return sampling_periods(
+            gains,
+            self.vehicle,
+            self.config.angular_velocity_source,
+            getattr(est, 'window', None),
+        )
+
     def set_gains(self, gains) -> None:
         """New gains for the law between two steps (checked by the caller) and for the rate
         check."""
         self.law.set_gains(gains)
-        self.rate.lambda_max = float(attitude_loop_rates(gains, self.vehicle).max())
+        r = self.rate
+        r.certified_period, r.divergent_period = self._periods(gains)
 
     def safe_attitude(self) -> tuple:
         """Q_d of the safe loops (level, with the heading of the attitude they use), paper
@@ -412,7 +423,7 @@ class Supervisor:
         if self.config.require_certificate and self.rate.level == 'ERROR':
             return (
                 f'pose rate {self.rate.rate:.1f} Hz voids the certificate '
-                f'(h lambda_max = {self.rate.h_lambda:.2f})'
+                f'(needs {self.rate.certified_rate:.0f} Hz)'
             )
         return None
 
@@ -551,7 +562,7 @@ class Supervisor:
             'mode': self.mode,
             'mode_reason': self.failsafe.reason,
             'measured_pose_rate_hz': r.rate,
-            'h_lambda_max': r.h_lambda,
+            'certified_pose_rate_hz': r.certified_rate,
             'rate_check': r.level,
             'peak_thrust_N': self.peak_thrust,
             'peak_torque_Nm': self.peak_torque,

@@ -43,6 +43,7 @@ from std_srvs.srv import Trigger
 from ..config import supervisor_from_parameters
 from ..core import failsafe as fs
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
+from ..core.estimation import AngularRateEstimator
 from ..core.frames import reference_ros_to_paper
 from ..core.gains import Gains, Vehicle, certificate
 from ..core.supervisor import Supervisor
@@ -115,6 +116,7 @@ class ControllerNode(ManagedNode):
             name, _, msg = str(exc).partition(':')
             raise ParameterError(name, msg.strip()) from None
         self.pose_source = sup_cfg.angular_velocity_source == 'pose'
+        self.rate_window = int(v['angular_velocity.window'])
         self.trajectory = None
         if 'trajectory.type' in v:
             self.trajectory = from_spec(params.trajectory_from_values(v))
@@ -135,12 +137,14 @@ class ControllerNode(ManagedNode):
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
+        estimator = None
         if self.pose_source:
-            raise ParameterError(
-                'angular_velocity_source', "'pose' is not available in this build"
+            # Theorem 1 assumes a measured omega: this estimate and its delay are outside it
+            estimator = AngularRateEstimator(
+                int(v['angular_velocity.window']), float(v['angular_velocity.max_gap'])
             )
         law = VelocityFreeController(gains, self.vehicle)
-        self.sup = Supervisor(law, self.vehicle, sup_cfg)
+        self.sup = Supervisor(law, self.vehicle, sup_cfg, rate_estimator=estimator)
         self.limits = sup_cfg.limits
         if self.limits.unlimited:
             self.get_logger().warning(
@@ -276,7 +280,14 @@ class ControllerNode(ManagedNode):
         )
 
     def _certificate(self, gains: Gains):
-        return certificate(gains, self.vehicle, self.trajectory, control_rate=self.control_rate)
+        return certificate(
+            gains,
+            self.vehicle,
+            self.trajectory,
+            control_rate=self.control_rate,
+            angular_velocity_source='pose' if self.pose_source else 'imu',
+            rate_window=self.rate_window,
+        )
 
     def _qos_events(self, topic, qos=None):
         from rclpy.event_handler import SubscriptionEventCallbacks
@@ -689,14 +700,14 @@ class ControllerNode(ManagedNode):
         )
         if rl != 'OK':
             cmsg += (
-                f'; measured pose rate {st["measured_pose_rate_hz"]:.1f} Hz: h lambda_max = '
-                f'{st["h_lambda_max"]:.2f} ({rl})'
+                f'; measured pose rate {st["measured_pose_rate_hz"]:.1f} Hz, the certificate '
+                f'needs {st["certified_pose_rate_hz"]:.0f} Hz ({rl})'
             )
         cvals = {f'certificate_margin_{k}': m for k, m in self.cert.margins.items()}
         cvals.update(
             certificate_valid=self.cert.ok,
             measured_pose_rate_hz=st['measured_pose_rate_hz'],
-            h_lambda_max=st['h_lambda_max'],
+            certified_pose_rate_hz=st['certified_pose_rate_hz'],
             rate_check=rl,
         )
         tasks.append(status.Task('certificate', clevel, cmsg, cvals))

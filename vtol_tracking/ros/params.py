@@ -295,6 +295,7 @@ STRICT_PREFIXES = (
     'checks.',
     'failsafe.',
     'faults.',
+    'angular_velocity.',
 )
 #: Parameters rclpy declares itself, or that belong to the ROS tooling.
 _BUILTIN_PREFIXES = ('qos_overrides.',)
