@@ -197,6 +197,14 @@ PARAMETERS: tuple = (
     ParamSpec('reference_rate', 500.0, 'reference publish rate', 'Hz', 0.1, 1e5, True, (_TRAJ,)),
     ParamSpec('imu_rate', 500.0, 'IMU publish rate', 'Hz', 1.0, 1e5, True, (_SIM,)),
     # faults (vtol_tracking.core.faults.FaultConfig): all off by default
+    _fault(
+        'motor_time_constant',
+        0.0,
+        'first-order lag of the applied thrust and torque behind the command, 0 = none',
+        's',
+        0.0,
+        10.0,
+    ),
     _fault('seed', 0, 'seed of every fault source (one generator per source)', '', 0, 2**31 - 1),
     _fault('pose_position_noise', 0.0, 'pose position noise std per axis', 'm', 0.0, 100.0),
     _fault(

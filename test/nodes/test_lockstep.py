@@ -39,19 +39,51 @@ def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tm
     assert np.allclose([tx, ty, tz], trace.tau[k], rtol=1e-5, atol=1e-9)
 
 
-def test_lockstep_is_deterministic(ros_env, in_process_ros, tmp_path):
-    """Two lockstep runs of one config publish the identical cmd/wrench sequence (bit-exact)."""
-    runs = []
+#: every fault source on (one seed): pose noise, latency, dropout bursts, outliers, gyro noise
+#: and bias, gusting wind, motor lag
+FAULTS = {
+    'faults.seed': 7,
+    'faults.pose_position_noise': 0.001,
+    'faults.pose_attitude_noise': 0.0035,
+    'faults.pose_latency': 0.004,
+    'faults.pose_dropout_probability': 0.01,
+    'faults.pose_dropout_burst': 3,
+    'faults.pose_outlier_probability': 0.005,
+    'faults.pose_outlier_position': 10.0,
+    'faults.gyro_noise': 0.005,
+    'faults.gyro_bias': [0.002, -0.002, 0.001],
+    'faults.wind_force': [0.5, 0.0, 0.0],
+    'faults.wind_gust_sigma': 0.3,
+    'faults.motor_time_constant': 0.02,
+}
+
+
+def test_lockstep_with_every_fault_on_repeats_bit_for_bit(ros_env, in_process_ros, tmp_path):
+    """Two lockstep runs of one config and one fault seed publish the identical cmd/wrench
+    sequence (bit-exact); dropped poses (NaN in lockstep) and 10 m outliers were rejected and
+    still answered."""
+    runs, statuses = [], []
     for i in range(2):
         c = Collector()
         try:
-            rc, _ = run_lockstep(CONFIG / 'paper.yaml', ros_env, tmp_path / f'run{i}', 2.5, c)
+            rc, _ = run_lockstep(
+                CONFIG / 'paper.yaml',
+                ros_env,
+                tmp_path / f'run{i}',
+                2.5,
+                c,
+                extra={'simulator': FAULTS},
+            )
             assert rc == 0
             runs.append(c.wrenches())
+            assert c.spin_until(lambda: c.status().get('sim_time_s', '').startswith('2.4'), 10.0)
+            statuses.append(c.status())
         finally:
             c.close()
+    for st in statuses:
+        assert int(st['rejected_nonfinite']) > 0 and int(st['rejected_jump']) > 0, st
     a, b = runs
-    grid = set(range(0, 2_500_000_001, 2_000_000))
+    grid = set(range(0, 2_490_000_001, 2_000_000))
     for run in runs:
         # the test's own subscriber may match the controller's writer a few samples late under
         # load (DDS discovery); after that nothing may be missing
@@ -61,7 +93,7 @@ def test_lockstep_is_deterministic(ros_env, in_process_ros, tmp_path):
         )
     common = sorted(set(a) & set(b))
     assert len(common) >= 1200, len(common)  # 2.5 s at 500 Hz = 1251 steps
-    assert common[-1] == 2_500_000_000
+    assert common[-1] >= 2_490_000_000  # the pose latency shifts the last answered stamp
     diff = [t for t in common if a[t] != b[t]]
     assert not diff, f'{len(diff)} wrenches differ, first at t = {diff[0] * 1e-9} s'
 

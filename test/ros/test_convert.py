@@ -77,3 +77,11 @@ def test_grid_is_exact_for_wall_clock_stamps():
     assert convert.grid_index_at_or_after(0, 500.0) == 0
     assert convert.grid_index_at_or_after(2_000_000, 500.0) == 1
     assert convert.grid_index_at_or_after(2_000_001, 500.0) == 2
+
+
+def test_a_grid_is_due_once_per_point_at_the_first_stamp_at_or_after_it():
+    g = convert.Grid(200.0)  # a point every 5 ms, polled by a 1 kHz loop
+    due = [k for k in range(0, 21) if g.due(k * 1_000_000)]
+    assert due == [0, 5, 10, 15, 20]
+    g = convert.Grid(300.0)  # 3.333 ms: at 0, 4, 7, 10 ms of the 1 kHz loop
+    assert [k for k in range(0, 11) if g.due(k * 1_000_000)] == [0, 4, 7, 10]

@@ -91,6 +91,9 @@ class FaultConfig:
       gyro_noise : rad/s, std of white noise per body axis per sample.
       gyro_bias : rad/s, constant bias, body FLU (3).
       gyro_bias_random_walk : rad/s/sqrt(s), bias random walk (Wiener) intensity per axis.
+    Actuators:
+      motor_time_constant : s, first-order lag of the applied thrust and torque behind the
+        command (:class:`vtol_tracking.core.actuators.MotorLag`); 0 = none.
     Wind (a world force on the plant, held over each control period):
       wind_force : N, constant, world ENU (3).
       wind_gust_sigma : N, stationary std per world axis of the gust.
@@ -115,6 +118,7 @@ class FaultConfig:
     wind_force: tuple = (0.0, 0.0, 0.0)
     wind_gust_sigma: float = 0.0
     wind_gust_time_constant: float = 1.0
+    motor_time_constant: float = 0.0
 
     #: Units for tables and messages.
     UNITS = {
@@ -134,6 +138,7 @@ class FaultConfig:
         'wind_force': 'N',
         'wind_gust_sigma': 'N',
         'wind_gust_time_constant': 's',
+        'motor_time_constant': 's',
     }
 
     def __post_init__(self):
@@ -148,6 +153,7 @@ class FaultConfig:
             'gyro_noise',
             'gyro_bias_random_walk',
             'wind_gust_sigma',
+            'motor_time_constant',
         ):
             s(self, name, _nonneg(name, getattr(self, name)))
         s(
@@ -206,9 +212,13 @@ class FaultConfig:
         return bool(any(self.wind_force) or self.wind_gust_sigma)
 
     @property
+    def lagged(self) -> bool:
+        return bool(self.motor_time_constant)
+
+    @property
     def enabled(self) -> bool:
         """True if any fault is on."""
-        return self.pose_faulty or self.gyro_faulty or self.windy
+        return self.pose_faulty or self.gyro_faulty or self.windy or self.lagged
 
 
 class PoseSample(NamedTuple):

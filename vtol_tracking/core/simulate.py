@@ -24,6 +24,7 @@ from typing import Callable
 import numpy as np
 
 from . import frames
+from .actuators import MotorLag
 from .controller import ControllerState, VelocityFreeController
 from .estimation import AngularRateEstimator
 from .faults import FaultConfig, FaultSources, PoseSample
@@ -254,6 +255,15 @@ def simulate(
         supervisor = None
     if faults is None:
         faults = getattr(scenario, 'faults', None)
+    if isinstance(faults, FaultConfig) and faults.lagged and actuator is None:
+        # the vehicle starts in the air: the motors start at the hover thrust of the truth
+        hover = scenario.plant.mass * scenario.plant.gravity
+        lag = MotorLag(faults.motor_time_constant, faults.motor_time_constant, thrust0=hover)
+
+        def actuator(thrust, tau, dt, lag=lag):
+            T, q = lag.step(thrust, tau, dt)
+            return T, tuple(q.tolist())
+
     if isinstance(faults, FaultConfig):
         faults = FaultSources.from_config(faults, rate, input_frame) if faults.enabled else None
     if faults is not None and faults.pose is None and faults.gyro is None and faults.wind is None:

@@ -1,23 +1,30 @@
 """simulator: the rigid-body plant (1), integrated with RK4; it owns simulated time.
 
-Subscribes cmd/wrench (WrenchStamped, body FLU: force.z = thrust, torque). Publishes
-  pose               geometry_msgs/PoseStamped at control_rate (world frame)
-  imu                sensor_msgs/Imu at imu_rate: orientation, angular_velocity (body FLU) and
-                     linear_acceleration = specific force (body FLU; +T/m along z in flight)
-  ground_truth/odom  nav_msgs/Odometry at ground_truth_rate: pose in world_frame, twist in the
-                     child frame body_frame (nav_msgs/Odometry convention: linear = body-frame
-                     velocity R^T v, angular = body rate)
-  /clock             rosgraph_msgs/Clock (every clock_decimation control steps)
-  simulator/status   diagnostic_msgs/DiagnosticArray every status_period wall seconds
-The vehicle parameters are its own (plant.*, defaulting to vehicle.* when not given), so the
-truth may differ from the controller's model.
+Interfaces (entries of :mod:`vtol_tracking.ros.topics`):
+
+* subscribes ``cmd/wrench`` (WrenchStamped, body FLU: force.z = thrust, torque);
+* publishes ``pose`` (PoseStamped at control_rate, world frame), ``imu`` (sensor_msgs/Imu at
+  imu_rate: orientation, angular_velocity and linear_acceleration = specific force, body FLU),
+  ``ground_truth/odom`` (nav_msgs/Odometry at ground_truth_rate: pose in world_frame, twist in
+  the child frame body_frame as Odometry specifies), ``/clock`` (every clock_decimation control
+  steps), ``simulator/status`` and ``/diagnostics``.
+
+The vehicle parameters are its own (``plant.*``, defaulting to ``vehicle.*``), so the truth may
+differ from the controller's model. ``faults.*`` (all off by default; vtol_tracking.core.faults)
+add pose noise, latency, rate, dropouts and outliers, gyro noise and bias, wind and motor lag,
+from one seed: a lockstep run with faults repeats bit for bit.
 
 Modes (``mode``):
-  lockstep  the plant advances one control period only after it received the wrench whose
-            stamp answers the latest pose; deterministic; as fast as DDS allows. Without an
-            answer for wrench_timeout wall seconds it reports it and stops (exit code 3).
-  realtime  paced by the wall clock; the latest wrench is held (ZOH). Latency pose -> wrench
-            and the fraction of late periods (no answer before the next step) are measured.
+  lockstep  the plant advances one control period only after it received the wrench whose stamp
+            answers the pose it published (with pose latency: that pose's own, older, stamp).
+            A dropped pose is published as a NaN pose with its stamp (what mocap drivers send on
+            lost tracking), so every published stamp gets one answer; between pose captures
+            (faults.pose_rate) nothing is published and the wrench is held. Deterministic; as
+            fast as DDS allows. Without an answer for wrench_timeout wall seconds it reports it
+            and stops (exit code 3).
+  realtime  paced by the wall clock; the latest wrench is held (zero-order hold); a dropped pose
+            is not published. Latency pose -> wrench and the fraction of late periods (no
+            answer before the next step) are measured.
 At start it waits (start_timeout) until the controller has matched pose, imu and cmd/wrench
 (and, with wait_for_reference, a reference/snap publisher exists). With stop_time > 0 it exits
 (code 0) when simulated time reaches it.
@@ -30,19 +37,20 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu
 
+from ..core.actuators import MotorLag
+from ..core.faults import FaultConfig, FaultSources, PoseSample
 from ..core.plant import PlantParams, PlantState, RigidBodyPlant
-from ..ros import cdr, convert, params, qos
+from ..errors import ParameterError
+from ..ros import cdr, convert, io, params, status, topics
 from ..ros.runtime import RuntimeNode, run
 
 EXIT_TIMEOUT = 3
+_NAN_POSE = (math.nan,) * 3, (math.nan,) * 4
 
 
 class SimulatorNode(RuntimeNode):
@@ -63,6 +71,7 @@ class SimulatorNode(RuntimeNode):
         self.mode = v['mode']
         self.lockstep = self.mode == 'lockstep'
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
+        rate = self.control_rate = float(v['control_rate'])
         try:
             self.plant_params = PlantParams.from_dict(params.section(v, 'plant'))
             init = PlantState.from_ros(
@@ -71,17 +80,28 @@ class SimulatorNode(RuntimeNode):
                 v['initial.orientation'],
                 v['initial.angular_velocity'],
             )
+            self.faults = FaultConfig.from_dict(params.section(v, 'faults'))
+            self.sources = FaultSources.from_config(self.faults, rate, 'ros')
         except ValueError as exc:
             name, _, msg = str(exc).partition(':')
-            raise params.ParameterError(name, msg.strip()) from None
+            raise ParameterError(name, msg.strip()) from None
         self.plant = RigidBodyPlant(self.plant_params, init)
-        rate = self.control_rate = float(v['control_rate'])
+        P = self.plant_params
+        self.lag = (
+            MotorLag(
+                self.faults.motor_time_constant,
+                self.faults.motor_time_constant,
+                thrust0=P.mass * P.gravity,
+            )
+            if self.faults.lagged
+            else None
+        )
         self.h = 1.0 / rate
         self.substeps = max(1, int(math.ceil(float(v['plant_rate']) / rate - 1e-9)))
         self.h_sub = self.h / self.substeps
         self.imu_rate = float(v['imu_rate'])
         if self.imu_rate > rate * self.substeps * (1 + 1e-9):
-            raise params.ParameterError(
+            raise ParameterError(
                 'imu_rate',
                 f'{self.imu_rate:g} Hz is above the plant step rate '
                 f'{rate * self.substeps:g} Hz (raise plant_rate)',
@@ -89,12 +109,14 @@ class SimulatorNode(RuntimeNode):
         if self.lockstep:
             n = self.imu_rate / rate
             if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-9:
-                raise params.ParameterError(
+                raise ParameterError(
                     'imu_rate',
                     f'{self.imu_rate:g} Hz: lockstep needs an imu sample at every control step '
                     f'(imu_rate = n x control_rate = n x {rate:g} Hz, n = 1, 2, ...)',
                 )
         self.gt_rate = float(v['ground_truth_rate'])
+        self.imu_grid = convert.Grid(self.imu_rate)
+        self.gt_grid = convert.Grid(self.gt_rate) if self.gt_rate > 0.0 else None
         self.clock_every = int(v['clock_decimation'])
         self.stop_ns = int(round(float(v['stop_time']) * 1e9))
         self.wrench_timeout = float(v['wrench_timeout'])
@@ -109,7 +131,7 @@ class SimulatorNode(RuntimeNode):
             try:
                 self.wait_for.append((topic.strip(), int(n) if n else 1))
             except ValueError:
-                raise params.ParameterError(
+                raise ParameterError(
                     'wait_for', f"entry {entry!r} is not 'topic' or 'topic=N'"
                 ) from None
 
@@ -117,42 +139,39 @@ class SimulatorNode(RuntimeNode):
         if self.get_parameter('use_sim_time').value:
             self.set_parameters([Parameter('use_sim_time', value=False)])
 
-        self.m_pose = PoseStamped()
-        self.m_pose.header.frame_id = self.world_frame
-        self.m_imu = Imu()
-        self.m_imu.header.frame_id = self.body_frame
+        self.raw = r = bool(v['raw_io'])
+        wf, bf = self.world_frame, self.body_frame
+        self.o_pose = io.Output(self, topics.POSE, wf, r)
+        self.o_imu = io.Output(self, topics.IMU, bf, r)
         self.m_odom = Odometry()
-        self.m_odom.header.frame_id = self.world_frame
-        self.m_odom.child_frame_id = self.body_frame
-        self.m_clock = ClockMsg()
-        self.p_pose = self.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
-        self.p_imu = self.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
-        self.p_odom = self.create_publisher(Odometry, 'ground_truth/odom', qos.RELIABLE)
-        self.p_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
-        self.p_status = self.create_publisher(DiagnosticArray, 'simulator/status', qos.RELIABLE)
-        self.raw = bool(v['raw_io'])
-        self.s_wrench = self.create_subscription(
-            WrenchStamped,
-            'cmd/wrench',
-            self._on_wrench_raw if self.raw else self._on_wrench_msg,
-            qos.RELIABLE,
-            raw=self.raw,
+        self.m_odom.header.frame_id = wf
+        self.m_odom.child_frame_id = bf
+        self.p_odom = self.create_publisher(
+            Odometry, topics.GROUND_TRUTH_ODOM.name, topics.GROUND_TRUTH_ODOM.qos.profile()
         )
-        self.k_pose = cdr.StampedPacker(self.world_frame, 7)
-        self.k_imu = cdr.ImuPacker(self.body_frame)
-        self.k_clock = cdr.ClockPacker()
-        self._last_pose = None
+        self.p_clock = self.create_publisher(
+            ClockMsg, topics.CLOCK.name, topics.CLOCK.qos.profile()
+        )
+        self.k_clock = cdr.ClockPacker() if r else None
+        self.m_clock = ClockMsg()
+        self.i_wrench = io.Input(self, topics.CMD_WRENCH, self._on_wrench, r)
 
         # state of the loop
         self.k = 0  # control step index; the plant is at t_k
         self.t_ns = 0  # = grid_ns(k, control_rate)
-        self.imu_j = 0  # next imu grid index
-        self.gt_j = 0  # next ground-truth grid index
+        self.await_ns = None  # lockstep: the stamp of the published pose the loop waits for
         self.wrench = (0.0, (0.0, 0.0, 0.0))
         self.wrench_ns = -1  # stamp of the latest applied/received wrench
         self.state = 'waiting'
         self.counts = dict(
-            wrenches=0, rejected_nonfinite=0, stale=0, resends=0, late=0, overruns=0
+            wrenches=0,
+            rejected_nonfinite=0,
+            stale=0,
+            resends=0,
+            late=0,
+            overruns=0,
+            poses_dropped=0,
+            poses_between=0,
         )
         self.last_error = ''
         self.t_wait0 = time.monotonic()
@@ -163,97 +182,141 @@ class SimulatorNode(RuntimeNode):
         self._lock = threading.Lock()
         self._thread = None
         self._last_send = 0.0
+        self._last_pose = None  # (ns, p, Q) published last (for resends)
+        self._last_imu = None  # (ns, q, w, a) published last
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.02, self._watchdog, clock=steady)
-        self.create_timer(float(v['status_period']), self._publish_status, clock=steady)
+        ns = self.get_namespace().strip('/')
+        self.status = status.StatusPublisher(
+            self,
+            topics.SIMULATOR_STATUS,
+            self._tasks,
+            hardware_id=ns or 'vtol_tracking',
+            status_period=float(v['status_period']),
+            diagnostics_period=float(v['diagnostics_period']),
+        )
+        on = [
+            k
+            for k, x in self.faults.to_dict().items()
+            if k != 'seed' and x and any((x if isinstance(x, list) else [x]))
+        ]
         self.get_logger().info(
-            f'{self.mode} at {rate:g} Hz (plant RK4 {rate * self.substeps:g} Hz, '
-            f'imu {self.imu_rate:g} Hz, ground truth {self.gt_rate:g} Hz), '
-            f'executor {self.executor_kind}; waiting for the controller'
+            f'{self.mode} at {rate:g} Hz (plant RK4 {rate * self.substeps:g} Hz, imu '
+            f'{self.imu_rate:g} Hz, ground truth {self.gt_rate:g} Hz), executor '
+            f'{self.executor_kind}; faults: {", ".join(on) or "none"}; waiting for the controller'
         )
 
     # --- publishing ------------------------------------------------------------------------------
     def _publish_imu(self, ns: int) -> None:
-        s = self.plant._s
-        if self.raw:
-            self.p_imu.publish(
-                self.k_imu.pack(
-                    ns,
-                    convert.quat_p2r(s[6:10]),
-                    convert.vec_p2r(s[10:13]),
-                    convert.vec_p2r(self.plant.specific_force_body()),
-                )
-            )
-            return
-        m = self.m_imu
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        o = m.orientation
-        o.x, o.y, o.z, o.w = convert._quat_p2r(s[6], s[7], s[8], s[9])
-        convert.set_vector3_paper(m.angular_velocity, s[10:13])
-        convert.set_vector3_paper(m.linear_acceleration, self.plant.specific_force_body())
-        self.p_imu.publish(m)
+        s = self.plant.flat
+        w = s[10:13]
+        if self.sources.gyro is not None:
+            w = self.sources.gyro.measure(w)
+        self._last_imu = (
+            ns,
+            convert.quat_p2r(s[6:10]),
+            convert.vec_p2r(w),
+            convert.vec_p2r(self.plant.specific_force_body()),
+        )
+        self.o_imu.publish_imu(*self._last_imu)
 
-    def _publish_tick(self) -> None:
-        """Publish what belongs to the current stamp t_k: imu (on its grid), pose, clock, odom."""
-        ns = self.t_ns
-        s = self.plant._s
-        if ns >= convert.grid_ns(self.imu_j, self.imu_rate):
-            self._publish_imu(ns)
-            self.imu_j = int(math.floor(ns * 1e-9 * self.imu_rate + 1e-6)) + 1
-        if self.raw:
-            m = self.k_pose.pack(ns, *convert.vec_p2r(s[0:3]), *convert.quat_p2r(s[6:10]))
-        else:
-            m = self.m_pose
-            convert.set_stamp(m.header.stamp, ns)
-            convert.set_pose_paper(m.pose, s[0:3], s[6:10])
-        self.p_pose.publish(m)
-        self._last_pose = m
+    def _publish_pose(self, ns: int, p, Q) -> None:
+        self.o_pose.publish(ns, *convert.vec_p2r(p), *convert.quat_p2r(Q))
+        self._last_pose = (ns, p, Q)
         self._last_send = time.monotonic()
         if not self.lockstep:
             self._pub_wall[ns] = self._last_send
+
+    def _measure(self):
+        """The pose sample of this step: (stamp ns, p, Q) to publish, or None (nothing is due,
+        or realtime and the sample was dropped)."""
+        ns, s = self.t_ns, self.plant.flat
+        sensor = self.sources.pose
+        if sensor is None:
+            return ns, s[0:3], s[6:10]
+        m: PoseSample | None = sensor.measure(ns * 1e-9, s[0:3], s[6:10])
+        if m is not None:
+            return convert.grid_ns(m.k, self.control_rate), m.p, m.Q
+        if sensor.status == 'dropped':
+            self.counts['poses_dropped'] += 1
+            if self.lockstep:  # one answer per published stamp: a NaN pose says 'lost'
+                return convert.grid_ns(self.k - sensor.delay_steps, self.control_rate), *_NAN_POSE
+            return None
+        self.counts['poses_between'] += 1
+        return None
+
+    def _publish_tick(self) -> None:
+        """Publish what belongs to the current stamp t_k: imu (if on its grid), pose (per the
+        faults), clock, odom. Sets await_ns: the stamp lockstep waits for (None: none)."""
+        ns = self.t_ns
+        if self.imu_grid.due(ns):
+            self._publish_imu(ns)
+        sample = self._measure()
+        self.await_ns = None
+        if sample is not None:
+            self._publish_pose(*sample)
+            self.await_ns = sample[0]
         if self.k % self.clock_every == 0:
-            if self.raw:
+            if self.k_clock is not None:
                 self.p_clock.publish(self.k_clock.pack(ns))
             else:
                 convert.set_stamp(self.m_clock.clock, ns)
                 self.p_clock.publish(self.m_clock)
-        if self.gt_rate > 0.0 and ns >= convert.grid_ns(self.gt_j, self.gt_rate):
+        if self.gt_grid is not None and self.gt_grid.due(ns):
+            s = self.plant.flat
             o = self.m_odom
             convert.set_stamp(o.header.stamp, ns)
             convert.set_odometry_paper(o, s[0:3], s[3:6], s[6:10], s[10:13])
             self.p_odom.publish(o)
-            self.gt_j = int(math.floor(ns * 1e-9 * self.gt_rate + 1e-6)) + 1
 
     def _advance(self, thrust: float, tau) -> None:
         """Hold (thrust, tau) for one control period; publish intermediate imu samples."""
         plant = self.plant
+        if self.lag is not None:
+            thrust, q = self.lag.step(thrust, tau, self.h)
+            tau = tuple(q.tolist())
+        wind = self.sources.wind.force() if self.sources.wind is not None else None
         t0 = self.t_ns
         t1 = convert.grid_ns(self.k + 1, self.control_rate)
-        next_imu = convert.grid_ns(self.imu_j, self.imu_rate)
-        if self.substeps == 1 or next_imu >= t1:
-            plant.step(thrust, tau, self.h, self.substeps)
+        if self.substeps == 1 or self.imu_grid.next_ns >= t1:
+            plant.step(thrust, tau, self.h, self.substeps, wind)
         else:  # imu samples fall between control steps: step sub-step by sub-step
             for i in range(1, self.substeps + 1):
-                plant.step(thrust, tau, self.h_sub, 1)
+                plant.step(thrust, tau, self.h_sub, 1, wind)
                 ns = t0 + int(round(i * (t1 - t0) / self.substeps))
-                if i < self.substeps and ns >= next_imu:
+                if i < self.substeps and self.imu_grid.due(ns):
                     self._publish_imu(ns)
-                    self.imu_j = int(math.floor(ns * 1e-9 * self.imu_rate + 1e-6)) + 1
-                    next_imu = convert.grid_ns(self.imu_j, self.imu_rate)
         self.k += 1
         self.t_ns = t1
 
+    def _step_lockstep(self, u) -> None:
+        """Apply u for one period and publish the next tick; periods without a published pose
+        (between captures) follow at once with u held."""
+        while True:
+            if self.stop_ns and self.t_ns >= self.stop_ns:
+                self._finish(0, self._summary())
+                return
+            self._advance(u[0], u[1])
+            self._publish_tick()
+            if self.await_ns is not None:
+                return
+
     # --- start -----------------------------------------------------------------------------------
-    def _controller_ready(self) -> bool:
-        ok = (
-            self.p_pose.get_subscription_count() >= 1
-            and self.p_imu.get_subscription_count() >= 1
-            and self.s_wrench.get_publisher_count() >= 1
-        )
-        if ok and self.wait_for_reference:
-            ok = self.count_publishers('reference/snap') >= 1
-        return ok and all(self.count_subscribers(t) >= n for t, n in self.wait_for)
+    def _missing(self) -> list:
+        missing = []
+        if self.o_pose.subscription_count() < 1:
+            missing.append('a pose subscriber')
+        if self.o_imu.subscription_count() < 1:
+            missing.append('an imu subscriber')
+        if self.i_wrench.publisher_count() < 1:
+            missing.append('a cmd/wrench publisher')
+        if self.wait_for_reference and self.count_publishers('reference/snap') < 1:
+            missing.append('a reference/snap publisher')
+        missing += [
+            f'{n} subscribers of {t}' for t, n in self.wait_for if self.count_subscribers(t) < n
+        ]
+        return missing
 
     def _start(self) -> None:
         self.t_run0 = self.t_progress = time.monotonic()
@@ -268,6 +331,8 @@ class SimulatorNode(RuntimeNode):
                 'controller matched: waiting for the answer to the pose at t = 0'
             )
         self._publish_tick()
+        if self.lockstep and self.await_ns is None:
+            self._step_lockstep(self.wrench)
 
     def _run_realtime(self) -> None:
         self.state = 'running'
@@ -281,31 +346,20 @@ class SimulatorNode(RuntimeNode):
             return
         self.state = 'done'
         self.exit_code = code
-        (self.get_logger().info if code == 0 else self.get_logger().error)(message)
-        if code != 0:
+        if code == 0:
+            self.get_logger().info(message)
+        else:
+            self.get_logger().error(message)
             print(f'[simulator] error: {message}', file=sys.stderr, flush=True)
         self.done = True
 
     def _watchdog(self) -> None:
         now = time.monotonic()
         if self.state == 'waiting':
-            if self._controller_ready():
+            missing = self._missing()
+            if not missing:
                 self._start()
             elif self.start_timeout > 0 and now - self.t_wait0 > self.start_timeout:
-                missing = []
-                if self.p_pose.get_subscription_count() < 1:
-                    missing.append('a pose subscriber')
-                if self.p_imu.get_subscription_count() < 1:
-                    missing.append('an imu subscriber')
-                if self.s_wrench.get_publisher_count() < 1:
-                    missing.append('a cmd/wrench publisher')
-                if self.wait_for_reference and self.count_publishers('reference/snap') < 1:
-                    missing.append('a reference/snap publisher')
-                missing += [
-                    f'{n} subscribers of {t}'
-                    for t, n in self.wait_for
-                    if self.count_subscribers(t) < n
-                ]
                 self._finish(
                     EXIT_TIMEOUT,
                     f'no controller after start_timeout = {self.start_timeout:g} s '
@@ -328,21 +382,15 @@ class SimulatorNode(RuntimeNode):
         """Lockstep: publish the current imu and pose again (same stamps; the controller answers
         a stamp once, so this only recovers a best-effort sample that was lost)."""
         self.counts['resends'] += 1
-        self._publish_imu(self.t_ns)
+        if self._last_imu is not None:
+            self.o_imu.publish_imu(*self._last_imu)
         if self._last_pose is not None:
-            self.p_pose.publish(self._last_pose)
+            ns, p, Q = self._last_pose
+            self.o_pose.publish(ns, *convert.vec_p2r(p), *convert.quat_p2r(Q))
         self._last_send = time.monotonic()
 
-    # --- lockstep -------------------------------------------------------------------------------
-    def _on_wrench_raw(self, buf) -> None:
-        ns, vals = cdr.unpack_wrench_stamped(buf)
-        self._on_wrench(ns, vals)
-
-    def _on_wrench_msg(self, msg: WrenchStamped) -> None:
-        f, t = msg.wrench.force, msg.wrench.torque
-        self._on_wrench(convert.stamp_ns(msg.header.stamp), (f.x, f.y, f.z, t.x, t.y, t.z))
-
-    def _on_wrench(self, ns: int, vals) -> None:
+    # --- commands --------------------------------------------------------------------------------
+    def _on_wrench(self, ns: int, vals, _frame) -> None:
         u = convert.wrench_values_to_paper(vals)
         now = time.monotonic()
         if u is None:
@@ -351,7 +399,7 @@ class SimulatorNode(RuntimeNode):
                 f'rejected a non-finite wrench at stamp {ns * 1e-9:.6f} s (holding the last one)'
             )
             self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
-            if not self.lockstep or ns != self.t_ns:
+            if not self.lockstep or ns != self.await_ns:
                 return
             u = self.wrench  # lockstep: the answer is there but unusable; hold the last input
         self.counts['wrenches'] += 1
@@ -369,16 +417,12 @@ class SimulatorNode(RuntimeNode):
             if t_pub is not None:
                 self.lat.append(now - t_pub)
             return
-        if self.state != 'running' or ns != self.t_ns:
+        if self.state != 'running' or ns != self.await_ns:
             self.counts['stale'] += 1
             return
         self.wrench, self.wrench_ns = u, ns
         self.t_progress = now
-        if self.stop_ns and self.t_ns >= self.stop_ns:
-            self._finish(0, self._summary())
-            return
-        self._advance(u[0], u[1])
-        self._publish_tick()
+        self._step_lockstep(u)
 
     # --- realtime -------------------------------------------------------------------------------
     def _realtime_loop(self) -> None:
@@ -397,7 +441,7 @@ class SimulatorNode(RuntimeNode):
                 t_next += period
                 with self._lock:
                     u, uns = self.wrench, self.wrench_ns
-                if uns != self.t_ns:
+                if self.await_ns is not None and uns != self.await_ns:
                     self.counts['late'] += 1
                 if self.stop_ns and self.t_ns >= self.stop_ns:
                     self._finish(0, self._summary())
@@ -420,18 +464,35 @@ class SimulatorNode(RuntimeNode):
             'executor': self.executor_kind,
             'sim_time_s': f'{t:.6f}',
             'steps': str(self.k),
-            'realtime_factor': f'{t / wall:.3f}' if wall > 0 else 'nan',
-            'steps_per_wall_s': f'{self.k / wall:.1f}' if wall > 0 else 'nan',
+            'realtime_factor': f'{t / wall:.3f}' if wall > 0 else None,
+            'steps_per_wall_s': f'{self.k / wall:.1f}' if wall > 0 else None,
         }
         if not self.lockstep and self.k:
             lat = sorted(self.lat)
             n = len(lat)
-            out['latency_p50_ms'] = f'{1e3 * lat[n // 2]:.3f}' if n else 'nan'
-            out['latency_p99_ms'] = f'{1e3 * lat[min(n - 1, int(0.99 * n))]:.3f}' if n else 'nan'
-            out['latency_max_ms'] = f'{1e3 * lat[-1]:.3f}' if n else 'nan'
+            if n:
+                out['latency_p50_ms'] = f'{1e3 * lat[n // 2]:.3f}'
+                out['latency_p99_ms'] = f'{1e3 * lat[min(n - 1, int(0.99 * n))]:.3f}'
+                out['latency_max_ms'] = f'{1e3 * lat[-1]:.3f}'
             out['late_fraction'] = f'{self.counts["late"] / max(1, self.k):.5f}'
         out.update({k: str(n) for k, n in self.counts.items()})
+        if self.sources.pose is not None:
+            out.update({f'pose_{k}': str(n) for k, n in self.sources.pose.counts.items()})
+        out['plant_saturated'] = str(self.plant.saturation_count)
         return out
+
+    def _tasks(self) -> list:
+        st = self.stats()
+        if self.state == 'waiting':
+            level, msg = (
+                status.WARN,
+                'waiting for the controller: missing ' + ', '.join(self._missing()),
+            )
+        elif self.counts['rejected_nonfinite'] or self.exit_code:
+            level, msg = status.WARN, self.last_error or f'exit code {self.exit_code}'
+        else:
+            level, msg = status.OK, f'{self.mode}: {self.state}'
+        return [status.Task('plant', level, msg, st)]
 
     def _summary(self) -> str:
         s = self.stats()
@@ -446,20 +507,6 @@ class SimulatorNode(RuntimeNode):
             f'{s["realtime_factor"]}x real time{extra}'
         )
 
-    def _publish_status(self) -> None:
-        st = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id='vtol_tracking')
-        st.level = DiagnosticStatus.OK
-        if self.state == 'waiting':
-            st.level, st.message = DiagnosticStatus.WARN, 'waiting for the controller'
-        elif self.counts['rejected_nonfinite'] or self.exit_code:
-            st.level, st.message = DiagnosticStatus.WARN, self.last_error
-        else:
-            st.message = f'{self.mode}: {self.state}'
-        st.values = [KeyValue(key=k, value=v) for k, v in self.stats().items()]
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(self.t_ns, 1_000_000_000)
-        self.p_status.publish(arr)
-
     def finish(self) -> None:
         if not hasattr(self, 'state'):
             return
@@ -469,7 +516,7 @@ class SimulatorNode(RuntimeNode):
             self._thread.join(timeout=1.0)
         if getattr(self, 'k', 0):
             try:
-                self._publish_status()
+                self.status.publish_both()
             except Exception:
                 pass
 

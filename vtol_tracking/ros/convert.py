@@ -64,6 +64,26 @@ def grid_index_at_or_after(ns: int, rate: float) -> int:
     return k
 
 
+class Grid:
+    """The stamps k / rate (exact ns) of a stream decimated from a faster loop.
+
+    ``due(ns)`` is True once per grid point: at the first loop stamp at or after it (the imu and
+    ground-truth streams of the simulator, which run at their own rates).
+    """
+
+    def __init__(self, rate: float):
+        self.rate = float(rate)
+        self.j = 0
+        self.next_ns = 0
+
+    def due(self, ns: int) -> bool:
+        if ns < self.next_ns:
+            return False
+        self.j = grid_index_at_or_after(ns + 1, self.rate)
+        self.next_ns = grid_ns(self.j, self.rate)
+        return True
+
+
 def period_ns(rate: float) -> int:
     return int(round(1e9 / rate))
 
