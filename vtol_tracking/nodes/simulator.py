@@ -195,6 +195,7 @@ class SimulatorNode(RuntimeNode):
             hardware_id=ns or 'vtol_tracking',
             status_period=float(v['status_period']),
             diagnostics_period=float(v['diagnostics_period']),
+            stamp_ns=lambda: self.t_ns,  # sim time, as every topic of the run (not the wall)
         )
         on = [
             k

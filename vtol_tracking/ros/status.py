@@ -60,7 +60,9 @@ class StatusPublisher:
 
     node : the rclpy node; topic : its :class:`~vtol_tracking.ros.topics.Topic` status entry;
     build : ``() -> list[Task]``; hardware_id : e.g. the vehicle's namespace; periods in s of
-    the steady clock (statuses keep coming when sim time stands still).
+    the steady clock (statuses keep coming when sim time stands still); stamp_ns : ``() -> int``,
+    the header stamp in ns (default: the node's clock; the simulator, which owns the clock and
+    does not listen to it, gives its sim time so its status is stamped like every other topic).
     """
 
     def __init__(
@@ -71,12 +73,14 @@ class StatusPublisher:
         hardware_id: str = 'vtol_tracking',
         status_period: float = 0.5,
         diagnostics_period: float = 1.0,
+        stamp_ns=None,
     ):
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.clock import Clock, ClockType
 
         self.node = node
         self.build = build
+        self.stamp_ns = stamp_ns  # () -> ns of the header stamp; None: the node's clock
         self.hardware_id = hardware_id
         self.name = node.get_fully_qualified_name().lstrip('/')
         self.p_status = node.create_publisher(DiagnosticArray, topic.name, topic.qos.profile())
@@ -102,7 +106,10 @@ class StatusPublisher:
         from diagnostic_msgs.msg import DiagnosticArray
 
         arr = DiagnosticArray(status=statuses)
-        arr.header.stamp = self.node.get_clock().now().to_msg()
+        if self.stamp_ns is None:
+            arr.header.stamp = self.node.get_clock().now().to_msg()
+        else:
+            arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(int(self.stamp_ns()), 10**9)
         return arr
 
     def publish_status(self) -> None:
