@@ -12,37 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-
-
-def _resolve_config(path: str) -> Path:
-    """A config path as given, or a bare name looked up in ./config and the installed share dir."""
-    p = Path(path)
-    if p.exists():
-        return p
-    candidates = [Path('config') / p, Path('config') / (p.name + '.yaml')]
-    here = Path(__file__).resolve().parent.parent / 'config'
-    candidates += [here / p.name, here / (p.name + '.yaml')]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory('vtol_tracking')) / 'config'
-        candidates += [share / p.name, share / (p.name + '.yaml')]
-    except Exception:  # no ament index (pip install): the repo's config/ is enough
-        pass
-    for c in candidates:
-        if c.exists():
-            return c
-    raise FileNotFoundError(
-        f"config '{path}' not found (looked in ., ./config and the package share)"
-    )
 
 
 def cmd_simulate(args) -> int:
-    from .config import load_scenario
+    from .config import load_scenario, resolve_config
     from .core.simulate import print_progress, simulate, summarize
 
-    cfg = _resolve_config(args.config)
+    cfg = resolve_config(args.config)
     scen = load_scenario(cfg)
     duration = scen.duration if args.duration is None else args.duration
     rate = scen.control_rate if args.rate is None else args.rate
@@ -127,10 +103,10 @@ def _warn_certificate(scen, rate) -> None:
 
 
 def cmd_check_gains(args) -> int:
-    from .config import load_scenario
+    from .config import load_scenario, resolve_config
     from .core.gains import certificate
 
-    cfg = _resolve_config(args.config)
+    cfg = resolve_config(args.config)
     scen = load_scenario(cfg)
     rate = scen.control_rate if args.rate is None else args.rate
     cert = certificate(

@@ -695,6 +695,36 @@ def supervisor_from_parameters(
     )
 
 
+def resolve_config(name) -> Path:
+    """A params file as given, or a bare name (``paper``, ``mocap.yaml``) looked up in the
+    installed share/vtol_tracking/config, the package's source config/ and ./config (in that
+    order: an installed package answers for itself).
+
+    The one resolver of the command line and the launch files. FileNotFoundError lists where it
+    looked and what is there.
+    """
+    p = Path(name)
+    if p.is_file():
+        return p.resolve()
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        dirs.append(Path(get_package_share_directory('vtol_tracking')) / 'config')
+    except Exception:  # no ament index (a pip install): the other places are enough
+        pass
+    dirs += [Path(__file__).resolve().parent.parent / 'config', Path('config')]
+    for d in dirs:
+        for c in (d / p.name, d / (p.name + '.yaml')):
+            if c.is_file():
+                return c.resolve()
+    known = sorted({f.name for d in dirs if d.is_dir() for f in d.glob('*.yaml')})
+    raise FileNotFoundError(
+        f"config '{name}' is neither a file nor one of {known} "
+        f'(looked in {", ".join(str(d) for d in dirs)})'
+    )
+
+
 def load_scenario(path) -> Scenario:
     """Read a ``/**: ros__parameters:`` YAML file into a Scenario.
 

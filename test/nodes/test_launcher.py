@@ -1,16 +1,19 @@
-"""`vtol-tracking sim`: nodes as processes, progress, summary, clean Ctrl-C."""
+"""`vtol-tracking sim`: nodes as processes, progress, summary, clean Ctrl-C, exit codes."""
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
-import time
+from pathlib import Path
 
 import pytest
 
 from .harness import CONFIG, REPO
+
+NUMBER = r'[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?'
 
 
 def _sim(args, tmp_path, **kw):
@@ -43,68 +46,107 @@ def _no_tracebacks(tmp_path):
         assert 'Traceback' not in text, f'{log.name}:\n{text[-2000:]}'
 
 
-def test_sim_runs_the_nodes_and_prints_a_summary(tmp_path):
+def _orphans(tag: str) -> list:
+    """Node processes still alive whose command line carries ``tag`` (e.g. the log dir)."""
+    out = []
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            cmd = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            continue
+        if 'vtol_tracking.nodes.' in cmd and tag in cmd:
+            out.append(cmd)
+    return out
+
+
+def _figure(pattern: str, text: str) -> float:
+    m = re.search(pattern, text)
+    assert m, f'{pattern!r} not in:\n{text}'
+    return float(m.group(1))
+
+
+def test_sim_runs_the_nodes_and_prints_a_summary_with_every_figure(tmp_path):
     p = _sim(
         ['--config', str(CONFIG / 'hover.yaml'), '--duration', '2', '--namespace', 'uav3'],
         tmp_path,
     )
     out, err = p.communicate(timeout=180)
     assert p.returncode == 0, err
-    assert (
-        'summary' in out and 'final     : |e| =' in out and '|v - v_d|' in out and 'peaks' in out
-    ), out
-    assert '|v_hat - v| = ' in out, out
-    assert 'real time' in out
+    assert 'nan' not in out and 'unknown' not in out, out
+    assert 'exited with code' not in err and 'Traceback' not in err, err
+    assert _figure(rf'simulated : ({NUMBER}) s of 2 s', out) == pytest.approx(2.0, abs=1e-3)
+    assert _figure(rf'({NUMBER})x real time', out) > 0.0
+    e = _figure(rf'final     : \|e\| = ({NUMBER}) m', out)
+    assert 0.0 < e < 3.0  # hover.yaml starts 1.7 m away
+    assert _figure(rf'\|v - v_d\| = ({NUMBER}) m/s', out) >= 0.0
+    assert _figure(rf'\|v_hat - v\| = ({NUMBER}) m/s at t = ({NUMBER}) s', out) >= 0.0
+    assert _figure(rf'thrust ({NUMBER}) N', out) > 20.0  # about m g = 29.4 N
+    assert 'mode      : TRACKING' in out
     assert 'namespace /uav3' in err
-    assert 'Traceback' not in err
     assert {f.name for f in (tmp_path / 'logs').glob('*.log')} >= {
         'uav3.controller.log',
         'uav3.simulator.log',
         'uav3.trajectory_generator.log',
     }
     _no_tracebacks(tmp_path)
+    assert not _orphans(str(tmp_path / 'logs')), _orphans(str(tmp_path / 'logs'))
 
 
-def test_ctrl_c_stops_everything_cleanly(tmp_path):
+def test_ctrl_c_stops_everything_cleanly_and_exits_0(tmp_path):
     p = _sim(['--config', str(CONFIG / 'paper.yaml'), '--duration', '600'], tmp_path)
     try:
-        deadline = time.monotonic() + 60
-        ctrl_log = tmp_path / 'logs' / 'controller.log'
-        while time.monotonic() < deadline:
-            if ctrl_log.exists() and 'certificate valid' in ctrl_log.read_text():
+        # the progress line shows |e| once the loop is flying: then interrupt
+        for line in p.stderr:
+            if re.search(rf'\|e\| = {NUMBER} m', line):
                 break
-            time.sleep(0.2)
-        time.sleep(1.5)  # let it fly a little
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
     assert p.returncode == 0, err
-    assert 'interrupted' in err and 'Traceback' not in err, err
-    assert 'summary' in out
+    assert 'interrupted' in err and 'Traceback' not in err and 'exited with code' not in err, err
+    assert 'summary' in out and _figure(rf'simulated : ({NUMBER}) s', out) > 0.0
     _no_tracebacks(tmp_path)
+    assert not _orphans(str(tmp_path / 'logs')), _orphans(str(tmp_path / 'logs'))
+    ctrl = (tmp_path / 'logs' / 'controller.log').read_text()
+    assert 'final command thrust 0 N' in ctrl  # the controller's last safe command
 
 
-def test_record_starts_the_recorder(tmp_path):
-    import importlib.util
+def test_a_missing_config_exits_2_naming_it(tmp_path):
+    p = _sim(['--config', 'no_such_config', '--duration', '1'], tmp_path)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 2, (out, err)
+    assert "config 'no_such_config' is neither a file nor one of" in err
+    assert 'paper.yaml' in err  # it lists what there is
 
-    if importlib.util.find_spec('vtol_tracking.nodes.recorder') is None:
-        pytest.skip('vtol_tracking.nodes.recorder is not there yet')
+
+def test_record_starts_the_recorder_and_writes_the_bag(tmp_path):
     bag = tmp_path / 'bag'
     p = _sim(
-        ['--config', str(CONFIG / 'hover.yaml'), '--duration', '1', '--record', str(bag)], tmp_path
+        [
+            '--config',
+            str(CONFIG / 'hover.yaml'),
+            '--duration',
+            '1',
+            '--record',
+            str(bag),
+            '--no-report',
+        ],
+        tmp_path,
     )
     out, err = p.communicate(timeout=180)
     assert p.returncode == 0, err
     assert f'bag       : {bag}' in out, out
-    assert bag.exists()
+    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
 
 
 def test_the_drain_waits_for_every_stream_topic_to_reach_the_end():
     """The end of the run is in the bag once every stream's latest stamp is within 0.1 s of it;
     status topics and the latched path do not count."""
-    from vtol_tracking.launcher import streams_behind
+    from vtol_tracking.launcher.monitor import streams_behind
 
     end = 39_900_000_000
     status = {

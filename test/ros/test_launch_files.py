@@ -145,7 +145,7 @@ def test_sim_launch_resolves_bare_config_names_in_the_share(monkeypatch, tmp_pat
     monkeypatch.setitem(sys.modules, 'ament_index_python.packages', ament)
     assert mod.resolve_config('hover') == str(share / 'config' / 'hover.yaml')
     assert mod.resolve_config('hover.yaml') == str(share / 'config' / 'hover.yaml')
-    with pytest.raises(RuntimeError, match='nope'):
+    with pytest.raises(FileNotFoundError, match="config 'nope' is neither a file nor one of"):
         mod.resolve_config('nope')
 
 

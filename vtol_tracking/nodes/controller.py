@@ -360,8 +360,11 @@ class ControllerNode(ManagedNode):
             )
 
     def _final_command(self, why: str) -> None:
+        # 'zero' is zero (motors off; min_thrust is for flight); 'hover' is m g, within max_thrust
         T = self.vehicle.mass * self.vehicle.gravity if self.final_hover else 0.0
-        T, tau, _ = self.limits.saturate(T, (0.0, 0.0, 0.0))
+        if self.limits.max_thrust > 0.0:
+            T = min(T, self.limits.max_thrust)
+        tau = (0.0, 0.0, 0.0)
         ns = self._now_ns()
         self.o_wrench.publish(ns, *convert.wrench_values(T, tau))
         try:

@@ -14,8 +14,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-#: Fast DDS accepts domain ids 0..232; stay clear of 0 (the default everyone uses).
-DOMAIN_MIN, DOMAIN_MAX = 1, 232
+#: Fast DDS accepts domain ids 0..232, but on Linux ids above 101 put the participants' ports
+#: (7400 + 250 x id + ...) into the ephemeral range (32768..60999), where they can collide with
+#: any outgoing connection: the safe range is 0..101. Stay clear of 0 (everyone's default).
+DOMAIN_MIN, DOMAIN_MAX = 1, 101
 
 
 def isolated_env(
