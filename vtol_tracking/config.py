@@ -182,7 +182,7 @@ PARAMETERS: tuple = (
         1.0,
         1e5,
         True,
-        (_CTRL, _SIM),
+        _ALL,
     ),
     ParamSpec(
         'plant_rate',

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from vtol_tracking.launcher import start_vehicle, stop_processes
 from vtol_tracking.ros import cdr
+from vtol_tracking.ros import topics as vtol_topics
 from vtol_tracking.ros.private import PrivateNode
 
 REPO = Path(__file__).resolve().parents[2]
@@ -23,21 +24,14 @@ CONFIG = REPO / 'config'
 class Collector(PrivateNode):
     """Raw subscriptions to a vehicle's outputs, keyed by (namespace, topic)."""
 
-    TOPICS = {
-        'cmd/wrench': ('geometry_msgs.msg', 'WrenchStamped', 'RELIABLE'),
-        'controller/position_error': ('geometry_msgs.msg', 'Vector3Stamped', 'RELIABLE'),
-        'controller/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
-        'simulator/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
-        'ground_truth/odom': ('nav_msgs.msg', 'Odometry', 'RELIABLE'),
-    }
+    #: stream topics kept as raw CDR bytes (their stamps are read with cdr.header)
+    RAW = ('cmd/wrench', 'controller/position_error')
 
     def __init__(
         self,
         namespaces=('',),
         topics=('cmd/wrench', 'controller/position_error', 'controller/status'),
     ):
-        import importlib
-
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         super().__init__('test_collector')
@@ -49,12 +43,11 @@ class Collector(PrivateNode):
         deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         for ns in namespaces:
             for topic in topics:
-                mod, name, _ = self.TOPICS[topic]
-                typ = getattr(importlib.import_module(mod), name)
+                typ = vtol_topics.BY_NAME[topic].msg_class()  # the one topic table
                 full = (ns.rstrip('/') + '/' + topic) if ns else topic
                 key = (ns, topic)
                 self.data[key] = []
-                raw = topic in ('cmd/wrench', 'controller/position_error')
+                raw = topic in self.RAW
                 self.subs[key] = self.node.create_subscription(
                     typ, full, (lambda m, k=key: self.data[k].append(m)), deep, raw=raw
                 )
@@ -107,6 +100,22 @@ class Collector(PrivateNode):
             assert idempotent and time.monotonic() < end, (
                 f'no reply from {client.srv_name} within {timeout} s'
             )
+
+    def wait_for_end(
+        self, end_ns: int, namespace: str = '', slack_ns: int = 20_000_000, timeout: float = 10.0
+    ) -> bool:
+        """Spin until every stream topic of ``namespace`` (cmd/wrench, controller/*) has a
+        message stamped within ``slack_ns`` of ``end_ns`` (decimated topics) - the run's tail."""
+        keys = [k for k in self.data if k[0] == namespace and k[1] in self.RAW]
+
+        def done():
+            return all(
+                self.data[k]
+                and max(cdr.header(b)[0] for b in self.data[k][-5:]) >= end_ns - slack_ns
+                for k in keys
+            )
+
+        return self.spin_until(done, timeout)
 
     def wrenches(self, ns: str = '') -> dict:
         """stamp ns -> raw CDR bytes of the cmd/wrench answering it."""
@@ -173,7 +182,6 @@ def start_matched(
         ),
         timeout,
     )
-    collector.spin(0.2)
     if not ok or any(p.poll() is not None for p in procs.values()):
         stop_processes(procs)
         raise AssertionError('controller did not come up:\n' + procs['controller'].log_tail(30))
@@ -215,8 +223,9 @@ def run_lockstep(
     try:
         sim = procs['simulator']
         collector.spin_until(lambda: sim.poll() is not None, timeout)
-        collector.spin(0.3)  # the last messages in flight
         rc = sim.poll()
+        if rc == 0 and duration > 0:  # the last messages in flight
+            collector.wait_for_end(int(round(duration * 1e9)), namespace)
     finally:
         codes = stop_processes(procs)
     for name, code in codes.items():

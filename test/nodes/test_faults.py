@@ -7,7 +7,7 @@ import math
 import pytest
 
 from vtol_tracking.launcher import node_command, start_node, stop_processes
-from vtol_tracking.ros import cdr, qos
+from vtol_tracking.ros import cdr, topics
 
 from .harness import CONFIG, Collector
 
@@ -21,11 +21,11 @@ class FakeSensors:
 
         self.c = collector
         n = collector.node
-        self.p_pose = n.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
-        self.p_imu = n.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
+        self.p_pose = n.create_publisher(PoseStamped, 'pose', topics.POSE.qos.profile())
+        self.p_imu = n.create_publisher(Imu, 'imu', topics.POSE.qos.profile())
         from rosgraph_msgs.msg import Clock
 
-        self.p_clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
+        self.p_clock = n.create_publisher(Clock, '/clock', topics.CLOCK.qos.profile())
         self.k_clock = cdr.ClockPacker()
         self.k_pose = cdr.StampedPacker('world', 7)
         self.k_imu = cdr.ImuPacker('base_link')
@@ -34,7 +34,7 @@ class FakeSensors:
             WrenchStamped,
             'cmd/wrench',
             lambda b: self.wrench.__setitem__(*cdr.unpack_wrench_stamped(b)),
-            qos.RELIABLE,
+            topics.STREAM.profile(),
             raw=True,
         )
 
@@ -103,7 +103,7 @@ def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
     fake.send(7 * ms)  # backwards: ignored
     fake.send(10 * ms)
     assert fake.answered(10 * ms)
-    fake.c.spin(0.3)
+    fake.c.spin_until(lambda: len(fake.wrench) >= 6, 5.0)
     # lockstep answers every new stamp: 2 ms (NaN) and 4 ms (degenerate) got the held command
     # of 0; 6 ms waited for an imu sample at or after its stamp (its own was dropped) and was
     # computed with the last good gyro (4 ms); 7 ms (backwards) got nothing
@@ -126,9 +126,9 @@ def test_simulator_stops_when_no_wrench_answers_in_lockstep(ros_env, in_process_
 
     c = Collector(topics=())
     n = c.node
-    n.create_subscription(PoseStamped, 'pose', lambda m: None, qos.SENSOR_IN)
-    n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
-    mute = n.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
+    n.create_subscription(PoseStamped, 'pose', lambda m: None, topics.SENSOR_IN.profile())
+    n.create_subscription(Imu, 'imu', lambda m: None, topics.SENSOR_IN.profile())
+    mute = n.create_publisher(WrenchStamped, 'cmd/wrench', topics.STREAM.profile())
     argv = node_command(
         'simulator',
         CONFIG / 'paper.yaml',
@@ -157,7 +157,7 @@ def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(
     c = Collector(topics=())
     n = c.node
     k_w = cdr.StampedPacker('base_link', 6)
-    pub = n.create_publisher(WrenchStamped, 'cmd/wrench', qos.RELIABLE)
+    pub = n.create_publisher(WrenchStamped, 'cmd/wrench', topics.STREAM.profile())
     poses = []
 
     def on_pose(buf):
@@ -168,8 +168,8 @@ def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(
         T = float('nan') if len(poses) == 3 else 29.4
         pub.publish(k_w.pack(ns, 0.0, 0.0, T, 0.0, 0.0, 0.0))
 
-    n.create_subscription(PoseStamped, 'pose', on_pose, qos.SENSOR_IN, raw=True)
-    n.create_subscription(Imu, 'imu', lambda m: None, qos.SENSOR_IN)
+    n.create_subscription(PoseStamped, 'pose', on_pose, topics.SENSOR_IN.profile(), raw=True)
+    n.create_subscription(Imu, 'imu', lambda m: None, topics.SENSOR_IN.profile())
     argv = node_command(
         'simulator',
         CONFIG / 'paper.yaml',

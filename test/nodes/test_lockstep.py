@@ -119,7 +119,8 @@ def test_two_namespaced_vehicles_fly_side_by_side_without_interference(
                 procs[f'{ns}/{name}'] = p
         sims = [p for n, p in procs.items() if n.endswith('simulator')]
         c.spin_until(lambda: all(s.poll() is not None for s in sims), 240.0)
-        c.spin(0.3)
+        for ns in cfgs:
+            c.wait_for_end(int(duration * 1e9), ns)
     finally:
         codes = stop_processes(procs)
     for name, code in codes.items():

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from vtol_tracking.launcher import node_command, start_node, stop_processes
-from vtol_tracking.ros import cdr, qos
+from vtol_tracking.ros import cdr, topics
 
 from .harness import CONFIG, Collector
 
@@ -30,10 +30,16 @@ class RefListener:
         self.got = {t: {} for t in TOPICS}
         for t, typ in TOPICS.items():
             c.node.create_subscription(
-                getattr(g, typ), f'reference/{t}', self._cb(t), qos.REFERENCE, raw=True
+                getattr(g, typ),
+                f'reference/{t}',
+                self._cb(t),
+                topics.REFERENCE.profile(),
+                raw=True,
             )
         self.path = []
-        c.node.create_subscription(Path, 'reference/path', self.path.append, qos.LATCHED)
+        c.node.create_subscription(
+            Path, 'reference/path', self.path.append, topics.LATCHED.profile()
+        )
         self.clients = {}
 
     def _cb(self, topic):
@@ -69,22 +75,20 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
     c = Collector(topics=())
     try:
         refs = RefListener(c)
-        pub = c.node.create_publisher(Clock, '/clock', qos.CLOCK)
+        pub = c.node.create_publisher(Clock, '/clock', topics.CLOCK.qos.profile())
         assert c.spin_until(
             lambda: len(refs.got['snap']) >= 1 and refs.path, 30.0
         )  # t = 0, before /clock
         assert c.spin_until(lambda: pub.get_subscription_count() >= 1, 20.0)
-        c.spin(0.3)
-        assert sorted(refs.got['pose']) == [0]
+        assert sorted(refs.got['pose']) == [0]  # nothing ahead of /clock but t = 0
         for k in range(0, 51):
             m = Clock()
             m.clock.sec, m.clock.nanosec = divmod(k * 2_000_000, 1_000_000_000)
             pub.publish(m)
             c.spin(0.005)
         assert c.spin_until(
-            lambda: max(refs.got['pose']) >= 110_000_000, 10.0
-        )  # 0.1 s + lookahead
-        c.spin(0.2)
+            lambda: all(max(d, default=-1) >= 110_000_000 for d in refs.got.values()), 10.0
+        )  # 0.1 s + lookahead, on every topic
     finally:
         c.close()
         codes = stop_processes({'t': proc})

@@ -273,6 +273,16 @@ SIMULATOR_STATUS = Topic(
     what='state, real-time factor, latency, counters',
     stream=False,
 )
+TRAJECTORY_GENERATOR_STATUS = Topic(
+    name='trajectory_generator/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STATUS,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='trajectory_generator',
+    what='running or held, samples published',
+    stream=False,
+)
 RECORDER_STATUS = Topic(
     name='recorder/status',
     msgtype='diagnostic_msgs/msg/DiagnosticArray',
@@ -346,6 +356,7 @@ TOPICS: tuple[Topic, ...] = (
     POSITION_ERROR,
     CONTROLLER_STATUS,
     SIMULATOR_STATUS,
+    TRAJECTORY_GENERATOR_STATUS,
     GROUND_TRUTH_ODOM,
     CLOCK,
     RECORDER_STATUS,
