@@ -182,6 +182,18 @@ NODE_PARAMETERS: tuple = (
         (CONTROLLER, SIMULATOR),
     ),
     ParamSpec(
+        'visualization_rate',
+        25.0,
+        'visualization/markers (simulator: vehicle, thrust, trail, reference path; and /tf where '
+        'tf2_msgs is importable) and controller/markers (p_d, Q_d ghost, error line) rate, sim '
+        'time; 0 = off',
+        'Hz',
+        0.0,
+        1000.0,
+        True,
+        (CONTROLLER, SIMULATOR),
+    ),
+    ParamSpec(
         'reference_durability',
         'transient_local',
         "durability of the reference/* subscriptions: 'transient_local' (gets the last samples "

@@ -74,6 +74,10 @@ REFERENCE_VOLATILE = Qos(reliable=True, depth=10)
 LATCHED = Qos(reliable=True, depth=1, transient_local=True)
 #: */status and /diagnostics: reliable, shallow.
 STATUS = Qos(reliable=True, depth=10)
+#: visualization/markers, controller/markers: reliable, shallow (RViz asks reliable, depth 5).
+VISUALIZATION = Qos(reliable=True, depth=10)
+#: /tf: what tf2_ros' TransformBroadcaster offers (DynamicBroadcasterQoS).
+TF_QOS = Qos(reliable=True, depth=100)
 
 
 @dataclass(frozen=True)
@@ -317,6 +321,43 @@ DIAGNOSTICS = Topic(
     record=None,
     stream=False,
 )
+MARKERS = Topic(
+    name='visualization/markers',
+    msgtype='visualization_msgs/msg/MarkerArray',
+    qos=VISUALIZATION,
+    frame='`world_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='simulator',
+    what=(
+        'the vehicle (X frame, front rotors orange), its thrust arrow (length T/(m g) x 0.5 m), '
+        'the trail flown, the reference path; needs no TF (vtol_tracking/ros/markers.py)'
+    ),
+    record=None,
+    stream=False,
+)
+CONTROLLER_MARKERS = Topic(
+    name='controller/markers',
+    msgtype='visualization_msgs/msg/MarkerArray',
+    qos=VISUALIZATION,
+    frame='`world_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='controller',
+    what='p_d (sphere), the error line p_d -> p, Q_d as a translucent ghost body at p, a label',
+    record=None,
+    stream=False,
+)
+TF = Topic(
+    name='/tf',
+    msgtype='tf2_msgs/msg/TFMessage',
+    qos=TF_QOS,
+    frame='`world_frame` -> `body_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='simulator, where tf2_msgs is importable (`make interfaces`)',
+    what="the true pose as tf2_ros' TransformBroadcaster sends it; RViz needs it for body-frame "
+    'messages (imu, cmd/wrench)',
+    record=None,
+    stream=False,
+)
 CLOCK = Topic(
     name='/clock',
     msgtype='rosgraph_msgs/msg/Clock',
@@ -350,6 +391,9 @@ TOPICS: tuple[Topic, ...] = (
     CLOCK,
     RECORDER_STATUS,
     DIAGNOSTICS,
+    MARKERS,
+    CONTROLLER_MARKERS,
+    TF,
 )
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 
