@@ -15,6 +15,10 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        # viewer layouts: rviz2 -d, Foxglove's layout import, plotjuggler -l
+        ('share/' + package_name + '/config/rviz', glob('config/rviz/*.rviz')),
+        ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + package_name + '/config/plotjuggler', glob('config/plotjuggler/*.xml')),
     ],
     install_requires=['setuptools', 'numpy', 'pyyaml'],
     extras_require={'bag': ['mcap', 'rosbags'], 'plot': ['matplotlib']},

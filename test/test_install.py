@@ -31,6 +31,9 @@ def test_colcon_installs_executables_config_launch_and_the_ament_marker(colcon_i
         pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'vtol_tracking'
     ).exists()
     assert list((share / 'launch').glob('*.launch.py')), 'launch files must be installed to share/'
+    for layout in ('rviz/vtol_tracking.rviz', 'foxglove/vtol_tracking.json'):
+        assert (share / 'config' / layout).exists(), f'{layout}: the README opens it from share/'
+    assert (share / 'config' / 'plotjuggler' / 'vtol_tracking.xml').exists()
 
 
 def test_installed_cli_runs_from_the_install_space_and_finds_its_config_by_name(
