@@ -1,0 +1,185 @@
+"""/diagnostics read as the diagnostic aggregator reads it: names, hardware ids, levels, reasons.
+
+The controller and the trajectory generator run as processes; the test plays the simulator
+(pose, imu and /clock, as test_faults.py does) with the controller in realtime mode, so that a
+pose stream that stops sends it to HOLD on its own timer. The subscription is the aggregator's
+(diagnostic_aggregator: /diagnostics, reliable, volatile, keep last 1000).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from vtol_tracking.launcher import node_command, start_node, stop_processes
+from vtol_tracking.ros import cdr, qos
+
+from .harness import CONFIG, Collector
+
+NODES = ('trajectory_generator', 'controller')
+#: the controller's tasks (vtol_tracking/nodes/controller.py, StatusPublisher)
+CONTROLLER_TASKS = {'mode', 'inputs', 'certificate', 'command'}
+LEVELS = {b'\x00': 'OK', b'\x01': 'WARN', b'\x02': 'ERROR', b'\x03': 'STALE'}
+NAME = re.compile(r'^(?P<node>[A-Za-z0-9_/]+): (?P<task>[A-Za-z0-9_ ]+)$')
+MS = 1_000_000
+
+
+class Aggregator:
+    """Keeps every /diagnostics array with its arrival time (monotonic s)."""
+
+    def __init__(self, collector: Collector):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self.c = collector
+        self.arrays = []
+        profile = QoSProfile(
+            depth=1000,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        self.sub = collector.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on, profile
+        )
+
+    def _on(self, msg) -> None:
+        self.arrays.append((time.monotonic(), msg))
+
+    def statuses(self, node: str = 'controller'):
+        """(arrival, {task: DiagnosticStatus}) of each array that node published."""
+        out = []
+        for t, arr in self.arrays:
+            tasks = {}
+            for st in arr.status:
+                m = NAME.match(st.name)
+                if m and m['node'] == node:
+                    tasks[m['task']] = st
+            if tasks:
+                out.append((t, tasks))
+        return out
+
+    def mode(self):
+        """The latest 'controller: mode' status, or None."""
+        s = self.statuses()
+        return s[-1][1].get('mode') if s else None
+
+
+class Sensors:
+    """The simulator's part: /clock, imu and pose at one stamp (clock first: realtime mode)."""
+
+    def __init__(self, collector: Collector):
+        from geometry_msgs.msg import PoseStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Imu
+
+        n = collector.node
+        self.p_clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
+        self.p_imu = n.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
+        self.p_pose = n.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
+        self.k_clock = cdr.ClockPacker()
+        self.k_imu = cdr.ImuPacker('base_link')
+        self.k_pose = cdr.StampedPacker('world', 7)
+
+    def send(self, ns: int, pose: bool = True) -> None:
+        self.p_clock.publish(self.k_clock.pack(ns))
+        self.p_imu.publish(self.k_imu.pack(ns, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0, 0, 9.8)))
+        if pose:
+            self.p_pose.publish(self.k_pose.pack(ns, -2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0))
+
+
+@pytest.fixture
+def controller_with_aggregator(ros_env, in_process_ros, tmp_path):
+    """trajectory_generator + realtime controller on sim time; the test owns /clock."""
+    params = {'trajectory_generator': {}, 'controller': {'mode': 'realtime'}}
+    procs = {
+        n: start_node(
+            n, node_command(n, CONFIG / 'paper.yaml', params=params[n]), ros_env, tmp_path
+        )
+        for n in NODES
+    }
+    c = Collector(topics=())
+    agg = Aggregator(c)
+    sensors = Sensors(c)
+    try:
+        assert c.spin_until(
+            lambda: (
+                sensors.p_pose.get_subscription_count()
+                and sensors.p_imu.get_subscription_count()
+                and sensors.p_clock.get_subscription_count() >= 2
+                and c.node.count_publishers('reference/snap')
+                and agg.sub.get_publisher_count() >= 1
+            ),
+            60.0,
+        ), {n: procs[n].log_tail() for n in procs}
+        yield c, agg, sensors
+    finally:
+        c.close()
+        codes = stop_processes(procs)
+        assert all(v == 0 for v in codes.values()), {n: procs[n].log_tail() for n in codes}
+
+
+def _level(st) -> str:
+    return LEVELS[bytes(st.level)]
+
+
+def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold(controller_with_aggregator):
+    c, agg, sensors = controller_with_aggregator
+
+    def log():
+        return [(_level(s), s.name, s.message) for _, a in agg.arrays[-3:] for s in a.status]
+
+    # no pose yet: WAITING is a warning, with the reason
+    assert c.spin_until(lambda: agg.mode() is not None, 20.0), log()
+    st = agg.mode()
+    # the reason is the mode's last transition ('WAITING: activated' before any /clock)
+    assert _level(st) == 'WARN' and re.match(r'WAITING: \S', st.message), st.message
+
+    # poses at the control rate (2 ms of sim time apart): TRACKING is OK
+    k = 0
+
+    def tracking() -> bool:
+        m = agg.mode()
+        return m is not None and _level(m) == 'OK'
+
+    end = time.monotonic() + 60.0
+    while not tracking() and time.monotonic() < end:
+        sensors.send(k * 2 * MS)
+        k += 1
+        c.executor.spin_once(timeout_sec=0.001)
+    assert tracking(), log()
+    st = agg.mode()
+    assert 'tracking' in st.message and '|e|' in st.message, st.message
+    values = {kv.key: kv.value for kv in st.values}
+    assert values['mode'] == 'TRACKING' and values['lifecycle'] == 'active'
+
+    # the poses stop (clock and gyro go on for 0.3 s of sim time, then stand still): HOLD
+    last_pose = k * 2 * MS
+    for j in range(1, 151):
+        sensors.send(last_pose + j * 2 * MS, pose=False)
+        c.executor.spin_once(timeout_sec=0.001)
+
+    def hold() -> bool:
+        m = agg.mode()
+        return m is not None and m.message.startswith('HOLD')
+
+    assert c.spin_until(hold, 20.0), log()
+    st = agg.mode()
+    assert _level(st) == 'WARN' and 'no valid pose' in st.message, st.message
+
+    # the aggregator's view: every status is '<node>: <task>' with a hardware id and a level
+    started = {n for n in NODES}
+    for _, arr in agg.arrays:
+        for s in arr.status:
+            m = NAME.match(s.name)
+            assert m, f'{s.name!r} is not "<node>: <task>"'
+            assert m['node'] in started, s.name
+            assert s.hardware_id, f'{s.name}: no hardware_id'
+            assert bytes(s.level) in LEVELS, (s.name, s.level)
+            if bytes(s.level) != b'\x00':
+                assert s.message, f'{s.name}: a non-OK level needs its reason in the message'
+    ctrl = agg.statuses()
+    assert all(set(tasks) == CONTROLLER_TASKS for _, tasks in ctrl), [set(t) for _, t in ctrl]
+    # about once a second: the first two arrays came less than 5 s apart
+    assert len(ctrl) >= 2 and ctrl[1][0] - ctrl[0][0] < 5.0, [t for t, _ in ctrl]
