@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from .core.estimation import DEFAULT_MAX_GAP, DEFAULT_WINDOW
 from .core.failsafe import FailsafeConfig
 from .core.faults import FaultConfig
 from .core.gains import Gains, Limits, Vehicle
@@ -47,6 +48,7 @@ _P = PlantParams()
 _L = Limits()
 _S = SupervisorConfig()
 _F = FailsafeConfig()
+_EST_WINDOW, _EST_GAP = DEFAULT_WINDOW, DEFAULT_MAX_GAP
 
 
 def _fault(key, default, description, unit, lo, hi) -> ParamSpec:
@@ -195,6 +197,14 @@ PARAMETERS: tuple = (
     ParamSpec('reference_rate', 500.0, 'reference publish rate', 'Hz', 0.1, 1e5, True, (_TRAJ,)),
     ParamSpec('imu_rate', 500.0, 'IMU publish rate', 'Hz', 1.0, 1e5, True, (_SIM,)),
     # faults (vtol_tracking.core.faults.FaultConfig): all off by default
+    _fault(
+        'motor_time_constant',
+        0.0,
+        'first-order lag of the applied thrust and torque behind the command, 0 = none',
+        's',
+        0.0,
+        10.0,
+    ),
     _fault('seed', 0, 'seed of every fault source (one generator per source)', '', 0, 2**31 - 1),
     _fault('pose_position_noise', 0.0, 'pose position noise std per axis', 'm', 0.0, 100.0),
     _fault(
@@ -314,6 +324,25 @@ PARAMETERS: tuple = (
             '',
             None,
             None,
+            True,
+        ),
+        (
+            'angular_velocity.window',
+            _EST_WINDOW,
+            "angular_velocity_source 'pose': samples in the least-squares rate fit (its delay is "
+            '(window - 1) / 2 pose periods)',
+            '',
+            2,
+            64,
+            True,
+        ),
+        (
+            'angular_velocity.max_gap',
+            _EST_GAP,
+            "angular_velocity_source 'pose': a longer pose gap restarts the rate estimate",
+            's',
+            1e-3,
+            10.0,
             True,
         ),
         (
