@@ -26,6 +26,21 @@ from dataclasses import dataclass
 
 from . import rotation
 
+#: RGBA colours (0..1) of the drawing (the paper's Fig. 6: vehicle blue, reference red)
+COLORS = {
+    'hub': (0.15, 0.15, 0.18, 1.0),
+    'arm': (0.25, 0.25, 0.3, 1.0),
+    'rotor_front': (0.95, 0.45, 0.1, 0.9),
+    'rotor_rear': (0.12, 0.47, 0.71, 0.9),
+    'ghost': (0.2, 0.75, 0.3, 0.3),
+    'thrust': (1.0, 0.75, 0.0, 1.0),
+    'trail': (0.12, 0.47, 0.71, 0.9),
+    'path': (0.84, 0.15, 0.16, 0.8),
+    'p_d': (0.84, 0.15, 0.16, 1.0),
+    'error': (0.85, 0.2, 0.75, 1.0),
+    'label': (1.0, 1.0, 1.0, 1.0),
+}
+
 #: Turns an arrow's own +x (RViz / Foxglove ARROW markers point along +x) onto body +z:
 #: -90 deg about y.
 ARROW_TO_BODY_Z = (0.0, -math.sqrt(0.5), 0.0, math.sqrt(0.5))
@@ -115,6 +130,15 @@ def parts(shape: VehicleShape = VehicleShape()) -> tuple:
             )
         )
     return tuple(out)
+
+
+def part_color(part: Part) -> tuple:
+    """RGBA of a part in :data:`COLORS` (front rotors orange, rear ones blue)."""
+    if part.name == 'hub':
+        return COLORS['hub']
+    if part.name.startswith('arm'):
+        return COLORS['arm']
+    return COLORS['rotor_front'] if part.front else COLORS['rotor_rear']
 
 
 def place(position, attitude, offset, part_rotation=(0.0, 0.0, 0.0, 1.0)) -> tuple:

@@ -53,20 +53,8 @@ NAMESPACES = {
     'label': 'label',
 }
 
-#: RGBA colours (0..1)
-COLORS = {
-    'hub': (0.15, 0.15, 0.18, 1.0),
-    'arm': (0.25, 0.25, 0.3, 1.0),
-    'rotor_front': (0.95, 0.45, 0.1, 0.9),
-    'rotor_rear': (0.12, 0.47, 0.71, 0.9),
-    'ghost': (0.2, 0.75, 0.3, 0.35),
-    'thrust': (1.0, 0.75, 0.0, 1.0),
-    'trail': (0.12, 0.47, 0.71, 0.9),
-    'path': (0.84, 0.15, 0.16, 0.8),
-    'p_d': (0.84, 0.15, 0.16, 1.0),
-    'error': (0.85, 0.2, 0.75, 1.0),
-    'label': (1.0, 1.0, 1.0, 1.0),
-}
+#: RGBA colours (0..1), shared with the matplotlib renderer (vtol_tracking.bag.scene)
+COLORS = shape_mod.COLORS
 
 # visualization_msgs/Marker constants (stable since ROS 1)
 ARROW, CUBE, SPHERE, CYLINDER, LINE_STRIP, LINE_LIST, TEXT_VIEW_FACING = 0, 1, 2, 3, 4, 5, 9
@@ -74,14 +62,6 @@ ADD, DELETEALL = 0, 3
 #: segments per trail LINE_STRIP (the cost of an update does not grow with the trail)
 TRAIL_CHUNK = 25
 _KIND = {'cube': CUBE, 'cylinder': CYLINDER}
-
-
-def _part_color(part) -> tuple:
-    if part.name == 'hub':
-        return COLORS['hub']
-    if part.name.startswith('arm'):
-        return COLORS['arm']
-    return COLORS['rotor_front'] if part.front else COLORS['rotor_rear']
 
 
 class SceneMarkers:
@@ -143,7 +123,7 @@ class SceneMarkers:
             return m
 
         self.m_body = [
-            new('body', i, _KIND[p.kind], _part_color(p), p.size)
+            new('body', i, _KIND[p.kind], shape_mod.part_color(p), p.size)
             for i, p in enumerate(self.body_parts)
         ]
         self.m_ghost = [
