@@ -299,8 +299,10 @@ class ScenePublisher:
             raise ValueError(f'ScenePublisher.rate: must be > 0 Hz, got {rate}')
         self.node = node
         self.scene = scene
+        from .convert import Grid
+
         self.rate = float(rate)
-        self._next_ns = 0
+        self.grid = Grid(self.rate)
         self.publisher = node.create_publisher(MarkerArray, topic.name, topic.qos.profile())
         self.tf = None
         if tf_frames is not None:
@@ -323,12 +325,8 @@ class ScenePublisher:
             )
 
     def due(self, stamp_ns: int) -> bool:
-        """True once per 1/rate of stamps (the first stamp is due)."""
-        if stamp_ns < self._next_ns:
-            return False
-        k = math.floor(stamp_ns * 1e-9 * self.rate + 1e-6) + 1
-        self._next_ns = int(round(k * 1e9 / self.rate))
-        return True
+        """True once per grid point k / rate (exact ns): at the first stamp at or after it."""
+        return self.grid.due(stamp_ns)
 
     def publish(self, stamp_ns: int, **inputs) -> None:
         """Publish the scene for ``stamp_ns`` (inputs as :meth:`SceneMarkers.update`) and, with
