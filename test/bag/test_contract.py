@@ -26,6 +26,7 @@ def test_the_contract_is_every_topic_of_a_run_but_the_recorders_own_status():
         'controller/position_error',
         'controller/status',
         'simulator/status',
+        'trajectory_generator/status',
         'ground_truth/odom',
         '/clock',
     ]
