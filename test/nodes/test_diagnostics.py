@@ -124,12 +124,6 @@ def _level(st) -> str:
     return LEVELS[bytes(st.level)]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason='controller._log_transitions logs info and warning from one call site; rclpy raises '
-    '"Logger severity cannot be changed between calls" at TRACKING -> HOLD and the controller '
-    'exits (fix: one logger call per severity; then remove this mark)',
-)
 def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold(controller_with_aggregator):
     c, agg, sensors, procs = controller_with_aggregator
 

@@ -172,7 +172,9 @@ def test_an_array_round_trips_through_rclpy_serialization():
     arr = s.update(123, (0.0, 0.0, 1.0), Q_ROLL, 30.0, (0.5, 0.0, 1.0), Q_ROLL, 'x')
     raw = serialize_message(arr)
     back = deserialize_message(raw, MarkerArray)
-    assert serialize_message(back) == raw  # colours are float32 on the wire: compare bytes
+    # colours are float32 on the wire: after one trip the message is stable (compare messages,
+    # not bytes: rclpy's serializer leaves CDR padding bytes uninitialized)
+    assert deserialize_message(serialize_message(back), MarkerArray) == back
     assert [_key(m) for m in back.markers] == [_key(m) for m in arr.markers]
     for a, b in zip(back.markers, arr.markers):
         assert (a.type, a.action, a.header.frame_id, a.text) == (

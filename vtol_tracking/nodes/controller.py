@@ -49,7 +49,7 @@ from ..core.gains import Gains, Vehicle, certificate
 from ..core.supervisor import Supervisor
 from ..core.trajectory import ReferenceClock, from_spec
 from ..errors import ParameterError
-from ..ros import convert, io, params, status, topics
+from ..ros import convert, io, markers, params, status, topics
 from ..ros.runtime import ManagedNode, run
 from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, LockstepGate, ReferenceAssembler
 
@@ -223,6 +223,15 @@ class ControllerNode(ManagedNode):
         self.o_att = io.Output(self, topics.ATTITUDE_SETPOINT, wf, r)
         self.o_rate = io.Output(self, topics.ANGULAR_VELOCITY_SETPOINT, bf, r)
         self.o_err = io.Output(self, topics.POSITION_ERROR, wf, r)
+        self.scene = None
+        if float(v['visualization_rate']) > 0.0:  # the ghost body at Q_d and p_d, for RViz
+            self.scene = markers.ScenePublisher(
+                self,
+                markers.SceneMarkers(wf, markers.CONTROLLER_PARTS),
+                topics.CONTROLLER_MARKERS,
+                float(v['visualization_rate']),
+            )
+        self._viz_p = None
         self.o_target = (
             io.Output(self, topics.ATTITUDE_TARGET, bf, r)
             if v['publish_attitude_target']
@@ -336,6 +345,9 @@ class ControllerNode(ManagedNode):
             self.destroy_service(s)
         if getattr(self, 'status', None) is not None:
             self.status.destroy()
+        if getattr(self, 'scene', None) is not None:
+            self.scene.destroy()
+            self.scene = None
         if getattr(self, '_param_cb', None) is not None:
             self.remove_on_set_parameters_callback(self._param_cb)
         self.inputs, self._own_timers, self._own_services, self.status, self._param_cb = (
@@ -431,6 +443,7 @@ class ControllerNode(ManagedNode):
             self.o_wrench.publish(*self._last_wrench)
             return
         self.win.pose += 1
+        self._viz_p = vals[0:3]
         payload = (convert.pose_values_to_paper(vals), frame_id)
         if self.gate is None:
             self._step(ns, payload)
@@ -509,6 +522,17 @@ class ControllerNode(ManagedNode):
             self._publish_target(ns, cmd)
         if out is None:
             return
+        if self.scene is not None and self._viz_p is not None and self.scene.due(ns):
+            d = out.diag.raw_values()
+            e = convert.vec_p2r(d[_I_E])
+            p = self._viz_p
+            self.scene.publish(
+                ns,
+                position=p,
+                p_d=(p[0] - e[0], p[1] - e[1], p[2] - e[2]),
+                Q_d=convert.quat_p2r(d[_I_QD]),
+                text=f'{cmd.mode} |e| = {math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2):.2f} m',
+            )
         k = self._k = self._k + 1
         if (k - 1) % self.decimation == 0:
             d = out.diag.raw_values()
@@ -533,8 +557,12 @@ class ControllerNode(ManagedNode):
         if len(tr) == self._logged_transitions:
             return
         for now, a, b, why in tr[self._logged_transitions :]:
-            log = self.get_logger().info if b == fs.TRACKING else self.get_logger().warning
-            log(f'{a} -> {b} at t = {now:.3f} s: {why}')
+            # one call site per severity: rclpy refuses a severity change at one site
+            text = f'{a} -> {b} at t = {now:.3f} s: {why}'
+            if b == fs.TRACKING:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
         self._logged_transitions = len(tr)
 
     # --- graph checks --------------------------------------------------------------------------

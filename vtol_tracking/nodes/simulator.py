@@ -46,7 +46,7 @@ from ..core.actuators import MotorLag
 from ..core.faults import FaultConfig, FaultSources, PoseSample
 from ..core.plant import PlantParams, PlantState, RigidBodyPlant
 from ..errors import ParameterError
-from ..ros import cdr, convert, io, params, status, topics
+from ..ros import cdr, convert, io, markers, params, status, topics
 from ..ros.runtime import RuntimeNode, run
 
 EXIT_TIMEOUT = 3
@@ -117,6 +117,23 @@ class SimulatorNode(RuntimeNode):
         self.gt_rate = float(v['ground_truth_rate'])
         self.imu_grid = convert.Grid(self.imu_rate)
         self.gt_grid = convert.Grid(self.gt_rate) if self.gt_rate > 0.0 else None
+        self.scene = None
+        if float(v['visualization_rate']) > 0.0:
+            # the vehicle, its thrust and the path for RViz/Foxglove; world -> body on /tf where
+            # tf2_msgs is importable
+            self.scene = markers.ScenePublisher(
+                self,
+                markers.SceneMarkers(
+                    self.world_frame,
+                    markers.SIMULATOR_PARTS,
+                    mass=self.plant_params.mass,
+                    gravity=self.plant_params.gravity,
+                ),
+                topics.MARKERS,
+                float(v['visualization_rate']),
+                tf_frames=(self.world_frame, self.body_frame),
+                reference_path=True,
+            )
         self.clock_every = int(v['clock_decimation'])
         self.stop_ns = int(round(float(v['stop_time']) * 1e9))
         self.wrench_timeout = float(v['wrench_timeout'])
@@ -269,6 +286,14 @@ class SimulatorNode(RuntimeNode):
             convert.set_stamp(o.header.stamp, ns)
             convert.set_odometry_paper(o, s[0:3], s[3:6], s[6:10], s[10:13])
             self.p_odom.publish(o)
+        if self.scene is not None and self.scene.due(ns):
+            s = self.plant.flat
+            self.scene.publish(
+                ns,
+                position=convert.vec_p2r(s[0:3]),
+                attitude=convert.quat_p2r(s[6:10]),
+                thrust=self.wrench[0],
+            )
 
     def _advance(self, thrust: float, tau) -> None:
         """Hold (thrust, tau) for one control period; publish intermediate imu samples."""
