@@ -223,3 +223,13 @@ def test_the_publisher_is_due_once_per_period_of_the_stamps_and_viewers_receive_
     finally:
         sub_node.close()
         pub_node.close()
+
+
+def test_a_one_pose_path_of_a_hover_draws_no_line_and_raises_nothing():
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    s = markers.SceneMarkers(parts=markers.PARTS)
+    path = Path(poses=[PoseStamped()])
+    s.set_path_from_message(path)
+    assert not s.m_path.points

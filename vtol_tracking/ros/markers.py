@@ -161,10 +161,11 @@ class SceneMarkers:
         self._path_sent_at = None
 
     def set_path_from_message(self, msg) -> None:
-        """The reference path from a nav_msgs/Path (its poses' positions)."""
-        self.set_path(
-            [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in msg.poses]
-        )
+        """The reference path from a nav_msgs/Path (its poses' positions); a path of fewer than
+        two poses (a hover) draws no line."""
+        pts = [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in msg.poses]
+        if len(pts) >= 2:
+            self.set_path(pts)
 
     # --- the array ---------------------------------------------------------------------------
     def update(
