@@ -172,7 +172,9 @@ def test_an_array_round_trips_through_rclpy_serialization():
     arr = s.update(123, (0.0, 0.0, 1.0), Q_ROLL, 30.0, (0.5, 0.0, 1.0), Q_ROLL, 'x')
     raw = serialize_message(arr)
     back = deserialize_message(raw, MarkerArray)
-    assert serialize_message(back) == raw  # colours are float32 on the wire: compare bytes
+    # colours are float32 on the wire: after one trip the message is stable (compare messages,
+    # not bytes: rclpy's serializer leaves CDR padding bytes uninitialized)
+    assert deserialize_message(serialize_message(back), MarkerArray) == back
     assert [_key(m) for m in back.markers] == [_key(m) for m in arr.markers]
     for a, b in zip(back.markers, arr.markers):
         assert (a.type, a.action, a.header.frame_id, a.text) == (
@@ -221,3 +223,13 @@ def test_the_publisher_is_due_once_per_period_of_the_stamps_and_viewers_receive_
     finally:
         sub_node.close()
         pub_node.close()
+
+
+def test_a_one_pose_path_of_a_hover_draws_no_line_and_raises_nothing():
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    s = markers.SceneMarkers(parts=markers.PARTS)
+    path = Path(poses=[PoseStamped()])
+    s.set_path_from_message(path)
+    assert not s.m_path.points
