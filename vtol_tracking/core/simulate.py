@@ -158,6 +158,9 @@ def simulate(
         ceil(plant_rate / control_rate) RK4 sub-steps per control period (at least one).
     input_frame : 'ros' (scenario numbers in REP-103, as the YAML) or 'paper' (the paper's own)
     initial_state : plant state in paper frames (overrides scenario.initial)
+    controller : any object with VelocityFreeController's ``step``; one whose
+        ``needs_velocity`` is True (the full-state baseline, core.baselines) also gets the
+        true velocity as ``step(..., v=)``. The velocity-free controller never does.
     progress : called as progress(t, duration) about 100 times
     """
     if input_frame not in ('ros', 'paper') or output_frame not in ('ros', 'paper'):
@@ -193,6 +196,8 @@ def simulate(
         scenario.gains, scenario.vehicle, ControllerState.zeros(), fast=fast
     )
 
+    kw = {}
+    needs_v = getattr(ctrl, 'needs_velocity', False)
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
     wall0 = time.perf_counter()
@@ -204,8 +209,10 @@ def simulate(
             diverged_at = t
             break
         try:
+            if needs_v:
+                kw['v'] = s[3:6]
             out = ctrl.step(
-                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k])
+                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]), **kw
             )
         except ValueError:  # condition (8) broken or attitude lost: the run has diverged
             diverged_at = t

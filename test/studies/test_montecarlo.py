@@ -1,0 +1,189 @@
+"""`vtol-tracking montecarlo`: a seeded study converges everywhere and agrees with the
+one-run simulator; shards merge into the single run; a replay reproduces its row."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vtol_tracking.config import load_scenario
+from vtol_tracking.core import frames
+from vtol_tracking.core.controller import VelocityFreeController
+from vtol_tracking.core.gains import lambda_bound
+from vtol_tracking.core.metrics import norms
+from vtol_tracking.core.plant import PlantState
+from vtol_tracking.core.simulate import simulate
+from vtol_tracking.studies import cli, montecarlo as mc
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = str(REPO / 'config' / 'paper.yaml')
+
+# 50 runs x 30 s at 500 Hz: attitudes uniform on SO(3) (upside down included), rates up to
+# 3 rad/s; positions within 2 m and speeds up to 1 m/s, so that Table 1's slow position loop
+# (settle times of 18-31 s from 20 m, see docs/evidence.md) settles inside 25 s.
+SMALL = mc.StudyOptions(
+    PAPER,
+    n=50,
+    seed=3,
+    duration=30.0,
+    rate=500.0,
+    plant_rate=500.0,
+    radius=2.0,
+    speed=1.0,
+    angular_rate=3.0,
+)
+
+
+@pytest.fixture(scope='module')
+def small_study():
+    # ~10 s: the convergence claim needs the full 30 s at 500 Hz (the law's sampled-data limit)
+    return mc.run_study(SMALL, workers=1, progress=False)
+
+
+def test_a_seeded_study_from_random_attitudes_converges_every_run(small_study, capsys):
+    rows = small_study.rows
+    tilts = [r['tilt0_deg'] for r in rows]
+    with capsys.disabled():
+        st = [r['settle_time_s'] for r in rows]
+        print(
+            f'\n{len(rows)} runs: settle {min(st):.1f}-{max(st):.1f} s, '
+            f'initial tilt {min(tilts):.0f}-{max(tilts):.0f} deg'
+        )
+    assert [r['status'] for r in rows] == ['converged'] * 50
+    assert max(tilts) > 150.0 and sum(t > 90.0 for t in tilts) >= 15  # upside down, often
+    scen = load_scenario(PAPER)
+    _, ref, *_ = mc.load(SMALL)
+    lam = lambda_bound(scen.gains, scen.vehicle, float(np.max(norms(ref.a[:, :, 0]))))
+    assert max(r['peak_thrust_N'] for r in rows) < lam  # (24)
+
+
+@pytest.mark.parametrize('pick', ['slowest', 'most tilted'])
+def test_batch_rows_equal_the_one_run_simulator(small_study, pick):
+    rows = small_study.rows
+    key = 'settle_time_s' if pick == 'slowest' else 'tilt0_deg'
+    row = max(rows, key=lambda r: r[key])
+    ic = mc.initial_conditions(SMALL, [row['run']], mc.load(SMALL)[1].p[0][:, 0])
+    st = PlantState(*(tuple(ic[k][0]) for k in ('p', 'v', 'Q', 'omega')))
+    ctrl = VelocityFreeController(load_scenario(PAPER).gains, fast=True)
+    tr = simulate(
+        load_scenario(PAPER),
+        duration=SMALL.duration,
+        control_rate=SMALL.rate,
+        plant_rate=SMALL.plant_rate,
+        initial_state=st,
+        controller=ctrl,
+        output_frame='paper',
+    )
+    e, qe = norms(tr.e), norms(tr.qe)
+    bad = np.nonzero((e >= SMALL.e_tol) | (qe >= SMALL.q_tol))[0]
+    assert tr.t[bad[-1] + 1] == pytest.approx(row['settle_time_s'], abs=1e-9)
+    assert e[-1] == pytest.approx(row['final_e_m'], rel=1e-6, abs=1e-9)
+    assert np.max(tr.thrust) == pytest.approx(row['peak_thrust_N'], rel=1e-9)
+    assert np.max(norms(tr.tau)) == pytest.approx(row['peak_torque_Nm'], rel=1e-9)
+    # the row's initial condition is the run's, in REP-103 frames
+    np.testing.assert_allclose(
+        [row['p0_x'], row['p0_y'], row['p0_z']], frames.vec_paper_to_ros(ic['p'][0]), atol=0
+    )
+
+
+def test_outputs_and_figures(small_study, tmp_path):
+    summary = mc.write(small_study, tmp_path)
+    assert summary['converged'] == 50 and summary['fraction_converged'] == 1.0
+    assert summary['failures'] == [] and summary['thrust_within_lambda']
+    assert json.loads((tmp_path / 'summary.json').read_text()) == summary
+    assert len(mc.read_rows(tmp_path / 'runs.csv')) == 50
+    timing = json.loads((tmp_path / 'timing.json').read_text())
+    assert timing['runs'] == 50 and timing['simulated_s'] == 1500.0
+    for name in ('settle_time_hist.png', 'settle_time_vs_initial.png', 'worst_run.png'):
+        assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    curves = np.loadtxt(tmp_path / 'worst_run.csv', delimiter=',', skiprows=2)
+    worst = max(small_study.rows, key=lambda r: r['settle_time_s'])
+    assert summary['worst_run']['run'] == worst['run']
+    assert curves[-1, 1] == pytest.approx(worst['final_e_m'], rel=1e-6)  # |e| at t = 30 s
+
+
+# --- shards, merge, replay (a short set: 1 s, so the runs are 'not settled') -------------------
+TINY = '--n 7 --seed 11 --duration 1 --hold 0.5 --rate 500 --quiet --no-plots'.split()
+TINY = ['--config', PAPER, *TINY]
+
+
+def _files(d):
+    return (d / 'summary.json').read_text(), (d / 'runs.csv').read_text()
+
+
+def test_shards_merge_into_the_single_run_exactly(tmp_path):
+    # the single run uses 2 worker processes, the shards 1 each: also worker-count independence
+    whole = tmp_path / 'whole'
+    assert cli.main(['montecarlo', *TINY, '--workers', '2', '--out', str(whole)]) == 0
+    shards = []
+    for k in (1, 2, 3):
+        d = tmp_path / f'shard{k}'
+        assert (
+            cli.main(['montecarlo', *TINY, '--workers', '1', '--shard', f'{k}/3', '--out', str(d)])
+            == 0
+        )
+        shards.append(str(d))
+    assert [len(mc.read_rows(Path(d) / 'runs.csv')) for d in shards] == [2, 2, 3]
+    merged = tmp_path / 'merged'
+    assert cli.main(['montecarlo', 'merge', *shards, '--out', str(merged), '--no-plots']) == 0
+    assert _files(merged) == _files(whole)
+    assert (merged / 'worst_run.csv').read_text() == (whole / 'worst_run.csv').read_text()
+    # a shard missing, or one merged twice, is refused
+    with pytest.raises(ValueError, match='missing'):
+        mc.merge(shards[:2], tmp_path / 'bad', plots=False)
+    with pytest.raises(ValueError, match='duplicated'):
+        mc.merge(shards + shards[:1], tmp_path / 'bad', plots=False)
+    # --replay K reruns run K alone and reproduces its row
+    rows = {r['run']: r for r in mc.read_rows(whole / 'runs.csv')}
+    rep = tmp_path / 'replay'
+    assert cli.main(['montecarlo', *TINY, '--replay', '5', '--out', str(rep)]) == 0
+    got = json.loads((rep / 'replay_5.json').read_text())
+    want = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rows[5].items()}
+    assert got == want
+    trace = np.loadtxt(rep / 'replay_5.csv', delimiter=',', skiprows=1)
+    assert trace.shape[0] == 501
+    assert np.linalg.norm(trace[-1, 1:4]) == pytest.approx(rows[5]['final_e_m'], rel=1e-6)
+
+
+def test_initial_conditions_depend_only_on_seed_and_run():
+    _, ref, *_ = mc.load(SMALL)
+    p0 = ref.p[0][:, 0]
+    a = mc.initial_conditions(SMALL, [4, 9], p0)
+    b = mc.initial_conditions(
+        mc.StudyOptions(PAPER, n=10, seed=3, radius=2.0, speed=1.0, controller_init='random'),
+        [9],
+        p0,
+    )
+    for k in ('p', 'v', 'Q', 'omega'):
+        np.testing.assert_array_equal(a[k][1], b[k][0])
+    assert np.any(b['x'] != 0) and np.all(a['x'] == 0)
+    big = mc.initial_conditions(mc.StudyOptions(PAPER, n=2000, seed=1), range(2000), p0)
+    r = np.linalg.norm(big['p'] - p0, axis=1)
+    assert r.max() <= 20.0 and np.median(r) == pytest.approx(20.0 * 0.5 ** (1 / 3), rel=0.05)
+    assert np.linalg.norm(big['v'], axis=1).max() <= 5.0
+    assert np.linalg.norm(big['omega'], axis=1).max() <= 3.0
+    # uniform on SO(3): the body thrust axis is uniform on the sphere, cos(tilt) ~ U(-1, 1)
+    c = np.cos(np.radians(mc.tilt_deg(big['Q'])))
+    assert abs(np.mean(c)) < 0.05 and np.mean(c < -0.5) == pytest.approx(0.25, abs=0.03)
+
+
+@pytest.mark.parametrize(
+    'kw, msg',
+    [
+        ({'hold': 40.0}, '--hold'),
+        ({'controller': 'pid'}, '--controller'),
+        ({'n': 0}, '--n'),
+        ({'gains': {'k_qq': 1.0}}, 'gains.k_qq'),
+    ],
+)
+def test_bad_options_are_named(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        mc.StudyOptions(PAPER, **kw)
+
+
+@pytest.mark.parametrize('shard', ['0/3', '4/3', 'x'])
+def test_bad_shards_are_refused(shard):
+    with pytest.raises(ValueError, match='--shard'):
+        mc.shard_range(10, shard)
