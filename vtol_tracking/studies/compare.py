@@ -291,6 +291,8 @@ def run_mc_job(opts: CompareOptions, gain_set: str, controller: str, progress=No
         'settle_time_median_s': float(np.median(settle)) if settle else None,
         'settle_time_max_s': float(np.max(settle)) if settle else None,
         'peak_torque_median_Nm': float(np.median([r['peak_torque_Nm'] for r in rows])),
+        'peak_thrust_max_N': float(max(r['peak_thrust_N'] for r in rows)),
+        'lambda_bound_N': mc.scenario_meta(so)['lambda_bound_N'],
         'failed_runs': [r['run'] for r in rows if r['status'] != 'converged'],
         'options': so.to_dict(),
     }
@@ -311,10 +313,28 @@ def _mc_options(opts: CompareOptions, gain_set: str, controller: str) -> mc.Stud
     return mc.StudyOptions(**base)
 
 
+#: Rough cost of one control step (law) and of one RK4 sub-step, in the same unit (the
+#: batch is call-bound: nearly independent of the number of runs).
+_LAW_COST, _RK4_COST = 1.0, 0.35
+
+
 def _job_cost(opts: CompareOptions, job) -> float:
+    """Estimated wall time of a job (arbitrary unit), for balancing the workers."""
+    plant = opts.plant_rate or 1000.0
     if job[0] == 'rate':
-        return opts.duration * job[1] * len(opts.configs)
-    return opts.mc_duration * opts.mc_rate * max(1.0, opts.mc_runs / 50.0)
+        rate, gain_set = job[1], job[2]
+        steps = opts.duration * rate
+        # Table 1 below its sampled-data limit diverges within ~0.1 s and stops early
+        if gain_set == 'table1' and rate < TABLE1_MIN_RATE:
+            steps = 0.1 * rate
+        return steps * (_LAW_COST + _RK4_COST * math.ceil(max(rate, plant) / rate - 1e-9))
+    steps = opts.mc_duration * opts.mc_rate
+    subs = math.ceil(max(opts.mc_rate, plant) / opts.mc_rate - 1e-9)
+    return steps * (_LAW_COST + _RK4_COST * subs) * (1.0 + opts.mc_runs / 300.0)
+
+
+#: Table 1's sampled-data limit (gains.check_sampling: lambda_max / 1.6), Hz.
+TABLE1_MIN_RATE = 470.0
 
 
 def _run_jobs(opts: CompareOptions, jobs: list, progress=None) -> list:
@@ -474,8 +494,8 @@ def format_table(res: dict) -> str:
             f'rate {m0["angular_rate"]:g} rad/s, attitudes uniform on SO(3))',
             '',
             '| controller | converged | not settled | diverged | median settle | '
-            'median peak \\|tau\\| |',
-            '|---|---|---|---|---|---|',
+            'median peak \\|tau\\| | max peak thrust |',
+            '|---|---|---|---|---|---|---|',
         ]
         for m in res['montecarlo']:
             med = m['settle_time_median_s']
@@ -483,7 +503,8 @@ def format_table(res: dict) -> str:
                 f'| {label(m)} | {m["converged"]}/{m["runs"]} '
                 f'({100 * m["fraction_converged"]:.1f} %) | {m["not_settled"]} | {m["diverged"]}'
                 f' | {"-" if med is None else f"{med:.1f} s"} | '
-                f'{m["peak_torque_median_Nm"]:.0f} N m |'
+                f'{m["peak_torque_median_Nm"]:.0f} N m | {m["peak_thrust_max_N"]:.1f} N '
+                f'({m["peak_thrust_max_N"] / m["lambda_bound_N"]:.2f} Lambda) |'
             )
     return '\n'.join(lines).lstrip('\n')
 
@@ -613,7 +634,15 @@ def figures(res: dict, out_dir) -> list:
     )
     for i in range(len(labels)):
         for j in range(len(rates)):
-            ax.text(j, i, f'{100 * M[i, j]:.0f} %', ha='center', va='center', fontsize=7)
+            ax.text(
+                j,
+                i,
+                f'{100 * M[i, j]:.0f} %',
+                ha='center',
+                va='center',
+                fontsize=7,
+                color='white' if M[i, j] > 0.6 else 'black',
+            )
     ax.set_title('scenario runs failed (diverged or not settled)', fontsize=9)
     fig.colorbar(im, ax=ax, shrink=0.8)
     if res['montecarlo']:

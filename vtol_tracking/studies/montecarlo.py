@@ -797,7 +797,7 @@ def format_summary(s: dict, timing: dict | None = None) -> str:
         f'median {s["peak_torque_Nm"]["median"]:.2f} N m'
     )
     for f in s['failures'][:10]:
-        lines.append(f'  FAILED run {f["run"]} ({f["status"]}): {f["replay"]}')
+        lines.append(f'  not converged: run {f["run"]} ({f["status"]}): {f["replay"]}')
     if len(s['failures']) > 10:
         lines.append(f'  ... {len(s["failures"]) - 10} more in summary.json')
     if timing:
