@@ -59,7 +59,13 @@ def main() -> None:
     t0 = time.perf_counter()
     for k in range(args.float_runs):
         st = PlantState(*(tuple(ic[key][k]) for key in ('p', 'v', 'Q', 'omega')))
-        simulate(scen, duration=args.float_duration, control_rate=args.rate, initial_state=st)
+        simulate(
+            scen,
+            duration=args.float_duration,
+            control_rate=args.rate,
+            initial_state=st,
+            supervisor=False,
+        )
     per_sim_s = (time.perf_counter() - t0) / (args.float_runs * args.float_duration)
     float_serial = per_sim_s * args.n * args.duration
     float_parallel = float_serial / args.workers

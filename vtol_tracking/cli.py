@@ -2,7 +2,7 @@
 
 vtol-tracking simulate --config config/paper.yaml --duration 40 --rate 1000
                        --out run.csv --plot run.png
-vtol-tracking check-gains config/paper.yaml [--rate 500]
+vtol-tracking check-gains config/paper.yaml [--rate 500] [--angular-velocity-source pose]
 vtol-tracking sim ...            (ROS nodes as processes; vtol_tracking.launcher)
 vtol-tracking inspect|plot|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
 """
@@ -12,37 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-
-
-def _resolve_config(path: str) -> Path:
-    """A config path as given, or a bare name looked up in ./config and the installed share dir."""
-    p = Path(path)
-    if p.exists():
-        return p
-    candidates = [Path('config') / p, Path('config') / (p.name + '.yaml')]
-    here = Path(__file__).resolve().parent.parent / 'config'
-    candidates += [here / p.name, here / (p.name + '.yaml')]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory('vtol_tracking')) / 'config'
-        candidates += [share / p.name, share / (p.name + '.yaml')]
-    except Exception:  # no ament index (pip install): the repo's config/ is enough
-        pass
-    for c in candidates:
-        if c.exists():
-            return c
-    raise FileNotFoundError(
-        f"config '{path}' not found (looked in ., ./config and the package share)"
-    )
 
 
 def cmd_simulate(args) -> int:
-    from .config import load_scenario
+    from .config import load_scenario, resolve_config
     from .core.simulate import print_progress, simulate, summarize
 
-    cfg = _resolve_config(args.config)
+    cfg = resolve_config(args.config)
     scen = load_scenario(cfg)
     duration = scen.duration if args.duration is None else args.duration
     rate = scen.control_rate if args.rate is None else args.rate
@@ -59,6 +35,7 @@ def cmd_simulate(args) -> int:
         control_rate=rate,
         plant_rate=prate,
         progress=None if args.quiet else print_progress,
+        supervisor=False if args.bare else None,
     )
     summary = summarize(trace, settle_tol=args.settle_tol)
     if args.out:
@@ -102,6 +79,15 @@ def format_summary(s: dict) -> str:
             f'saturated steps {s["saturated_steps"]}',
             f'speed     : {s["realtime_factor"]:.1f}x real time ({s["duration_s"]:g} s simulated)',
         ]
+        + (
+            [
+                f'controller: limits clipped {s["controller_saturated_steps"]} steps, '
+                f'{s["failsafe_steps"]} failsafe steps, measured-rate check {s["rate_check"]}'
+                + (' (this rate voids the certificate)' if s['rate_check'] != 'OK' else '')
+            ]
+            if s.get('rate_check') is not None
+            else []
+        )
     )
 
 
@@ -117,18 +103,23 @@ def _warn_certificate(scen, rate) -> None:
 
 
 def cmd_check_gains(args) -> int:
-    from .config import load_scenario
+    from .config import load_scenario, resolve_config
     from .core.gains import certificate
 
-    cfg = _resolve_config(args.config)
+    cfg = resolve_config(args.config)
     scen = load_scenario(cfg)
     rate = scen.control_rate if args.rate is None else args.rate
     cert = certificate(
-        scen.gains, scen.vehicle, scen.make_trajectory(), control_rate=rate, horizon=args.horizon
+        scen.gains,
+        scen.vehicle,
+        scen.make_trajectory(),
+        control_rate=rate,
+        horizon=args.horizon,
+        angular_velocity_source=args.angular_velocity_source,
     )
     print(
         f'gain certificate for {cfg} (trajectory {scen.trajectory.get("type")}, '
-        f'control {rate:g} Hz)'
+        f'control {rate:g} Hz, angular velocity from {args.angular_velocity_source})'
     )
     print(cert.text())
     return 0 if cert.ok else 1
@@ -157,6 +148,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--frame', choices=('ros', 'paper'), default='ros', help='frame of the figure')
     s.add_argument('--settle-tol', type=float, default=0.05, help='settle tolerance on |e| in m')
     s.add_argument('--json', action='store_true', help='print the summary as JSON')
+    s.add_argument(
+        '--bare',
+        action='store_true',
+        help="the law alone, as the paper's theorem has it: no limits, no failsafe (default: "
+        "the controller node's supervisor with the config's limits.*)",
+    )
     s.add_argument('--quiet', action='store_true', help='no progress bar')
     s.set_defaults(func=cmd_simulate)
 
@@ -168,6 +165,13 @@ def build_parser() -> argparse.ArgumentParser:
         '--rate', type=float, help="control rate in Hz (default: the config's control_rate)"
     )
     c.add_argument('--horizon', type=float, default=200.0, help='trajectory horizon checked, s')
+    c.add_argument(
+        '--angular-velocity-source',
+        choices=('imu', 'pose'),
+        default='imu',
+        help="omega from the gyro ('imu') or estimated from pose ('pose': the sampling check "
+        "includes the estimator's delay); default: %(default)s",
+    )
     c.set_defaults(func=cmd_check_gains)
 
     for mod in ('vtol_tracking.launcher', 'vtol_tracking.bag.cli'):

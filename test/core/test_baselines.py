@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from vtol_tracking.config import load_scenario
-from vtol_tracking.core import batch, frames, rotation as rot
+from vtol_tracking.core import batch, frames
+from vtol_tracking.core import rotation as rot
 from vtol_tracking.core.baselines import (
     BatchGeometric,
     GeometricController,
@@ -139,7 +140,9 @@ def test_full_state_converges_from_a_small_offset_in_the_offline_simulator():
     scen = load_scenario(REPO / 'config' / 'hover.yaml')
     gg = GeometricGains.matched(scen.gains, scen.vehicle)
     ctrl = GeometricController(gg, scen.vehicle, 'full-state')  # simulate passes v=
-    tr = simulate(scen, duration=6.0, control_rate=500.0, plant_rate=500.0, controller=ctrl)
+    tr = simulate(
+        scen, duration=6.0, control_rate=500.0, plant_rate=500.0, controller=ctrl, supervisor=False
+    )
     e = np.linalg.norm(tr.e, axis=1)
     assert tr.diverged_at is None
     assert e[-1] < 0.1 * e[0]

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from vtol_tracking.config import load_scenario
-from vtol_tracking.core import batch, frames, rotation as rot
+from vtol_tracking.core import batch, frames
+from vtol_tracking.core import rotation as rot
 from vtol_tracking.core.controller import (
     ControllerState,
     VelocityFreeController,
@@ -20,7 +21,6 @@ from vtol_tracking.core.gains import Gains, Vehicle
 from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
 from vtol_tracking.core.simulate import _Ref, simulate
 from vtol_tracking.core.trajectory import from_spec
-
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = load_scenario(REPO / 'config' / 'paper.yaml')
@@ -223,7 +223,7 @@ def test_a_run_does_not_depend_on_batch_size_or_position():
 
 def test_a_diverging_run_is_retired_at_the_single_run_time_and_the_others_go_on():
     # 200 Hz: Table 1's gains diverge (PAPER_NOTES 6); the batch reports the time simulate does.
-    single = simulate(PAPER, duration=0.5, control_rate=200.0, plant_rate=1000.0)
+    single = simulate(PAPER, duration=0.5, control_rate=200.0, plant_rate=1000.0, supervisor=False)
     assert single.diverged_at is not None
     h, steps = 1.0 / 200.0, 101
     ref = batch.BatchReference.from_trajectories(

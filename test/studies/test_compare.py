@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from vtol_tracking.studies import cli, compare as cp
+from vtol_tracking.studies import cli
+from vtol_tracking.studies import compare as cp
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIGS = [str(REPO / 'config' / 'paper.yaml'), str(REPO / 'config' / 'hover.yaml')]

@@ -15,7 +15,8 @@ from vtol_tracking.core.gains import lambda_bound
 from vtol_tracking.core.metrics import norms
 from vtol_tracking.core.plant import PlantState
 from vtol_tracking.core.simulate import simulate
-from vtol_tracking.studies import cli, montecarlo as mc
+from vtol_tracking.studies import cli
+from vtol_tracking.studies import montecarlo as mc
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = str(REPO / 'config' / 'paper.yaml')
@@ -75,6 +76,7 @@ def test_batch_rows_equal_the_one_run_simulator(small_study, pick):
         initial_state=st,
         controller=ctrl,
         output_frame='paper',
+        supervisor=False,  # the bare law, as the study runs it
     )
     e, qe = norms(tr.e), norms(tr.qe)
     bad = np.nonzero((e >= SMALL.e_tol) | (qe >= SMALL.q_tol))[0]

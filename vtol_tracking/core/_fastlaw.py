@@ -12,6 +12,9 @@ import math
 
 import numpy as np
 
+from .law_types import ControlOutput, Diagnostics, ExtractionError
+from .rotation import rotation_scalar
+
 _tanh = math.tanh
 _sqrt = math.sqrt
 
@@ -21,26 +24,8 @@ def _fl(v):
     return v.tolist() if isinstance(v, np.ndarray) else [float(c) for c in v]
 
 
-def _rot(q1, q2, q3, eta):
-    """R(Q) row-major, inertial -> body (paper Sec. 2)."""
-    s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
-    return (
-        s + 2 * q1 * q1,
-        2 * q1 * q2 + 2 * eta * q3,
-        2 * q1 * q3 - 2 * eta * q2,
-        2 * q2 * q1 - 2 * eta * q3,
-        s + 2 * q2 * q2,
-        2 * q2 * q3 + 2 * eta * q1,
-        2 * q3 * q1 + 2 * eta * q2,
-        2 * q3 * q2 - 2 * eta * q1,
-        s + 2 * q3 * q3,
-    )
-
-
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     """Evaluate the law; returns (ControlOutput, state derivative as a list of 15 floats)."""
-    from .controller import ControlOutput, Diagnostics, ExtractionError  # circular at import time
-
     G = gains
     kp, kd, lam, k1, k2 = G.k_p, G.k_d, G.lam, G.k_theta1, G.k_theta2
     kb, kq, kO, Lp, Lv = G.k_beta, G.k_q, G.k_Omega, G.L_p, G.L_v
@@ -108,8 +93,8 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     qt2 = etad * q2 - eta * qb_ + qa * q3
     qt3 = etad * q3 - (qa * q2 - qb_ * q1)
     et = etad * eta + qa * q1 + qb_ * q2
-    Rt11, Rt12, Rt13, Rt21, Rt22, Rt23, Rt31, Rt32, Rt33 = _rot(qt1, qt2, qt3, et)
-    R11, R12, R13, R21, R22, R23, R31, R32, R33 = _rot(q1, q2, q3, eta)
+    Rt11, Rt12, Rt13, Rt21, Rt22, Rt23, Rt31, Rt32, Rt33 = rotation_scalar(qt1, qt2, qt3, et)
+    R11, R12, R13, R21, R22, R23, R31, R32, R33 = rotation_scalar(q1, q2, q3, eta)
     # (13)
     Rwd1 = Rt11 * wd1 + Rt12 * wd2 + Rt13 * wd3
     Rwd2 = Rt21 * wd1 + Rt22 * wd2 + Rt23 * wd3
@@ -205,7 +190,7 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     ud1 = mu1 - tdd1 - ad1 - g1 * f1 + (G11 * O1 + G21 * O2 + G31 * O3) - Lv2 * xt1
     ud2 = mu2 - tdd2 - ad2 - g1 * f2 + (G12 * O1 + G22 * O2 + G32 * O3) - Lv2 * xt2
     ud3 = mu3 - tdd3 - ad3 - g1 * f3 + (G13 * O1 + G23 * O2 + G33 * O3) - Lv2 * xt3
-    # beta_dot (PAPER_NOTES 3.7)
+    # beta_dot (derivation §3.7)
     qtd1 = 0.5 * (et * wt1 + qt2 * wt3 - qt3 * wt2)
     qtd2 = 0.5 * (et * wt2 + qt3 * wt1 - qt1 * wt3)
     qtd3 = 0.5 * (et * wt3 + qt1 * wt2 - qt2 * wt1)

@@ -40,7 +40,7 @@ import numpy as np
 
 from .batch import BatchOutput, _cols
 from .controller import ControlOutput, Diagnostics
-from .gains import Gains, Vehicle, _vec3
+from .gains import Gains, Vehicle
 from .rotation import (
     cross_many,
     dot_many,
@@ -52,6 +52,7 @@ from .rotation import (
     rotation_many,
     transpose_many,
 )
+from .validate import vec3 as _vec3
 
 VARIANTS = ('full-state', 'differentiated')
 #: Damping ratio of the matched translational loop: the usual well-damped second-order choice.

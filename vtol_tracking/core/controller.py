@@ -8,8 +8,13 @@ Two forms of one law:
 * :func:`law_reference` - numpy, written as the paper writes it, equation by equation. It is
   the source of truth and what the derivative tests check.
 * :mod:`vtol_tracking.core._fastlaw` - the same arithmetic on Python floats (the hot path,
-  ~10x faster than numpy on 3-vectors). ``test_controller_fast_form_equals_reference`` pins
-  the two together to 1e-12 along closed-loop runs.
+  ~10x faster than numpy on 3-vectors). In test/core/test_controller.py,
+  ``test_fast_form_equals_reference_form`` pins the two together to 1e-10 (absolute) on thrust,
+  torque and v_hat along 3 s of the paper's closed loop at 1 kHz, and
+  ``test_fast_form_diagnostics_equal_reference_form`` compares every diagnostic and the state
+  derivative at random states to 1e-10.
+
+The equations, their derivations and the tests that check them: docs/derivation.md.
 
 The controller never takes a linear velocity: its inputs are time, position, attitude, body
 rate and the reference (p_d, p_ddot_d, p_d^(3), p_d^(4); p_dot_d only for the v_hat estimate).
@@ -18,18 +23,19 @@ rate and the reference (p_d, p_ddot_d, p_d^(3), p_d^(4); p_dot_d only for the v_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from . import _fastlaw
 from .gains import Gains, Vehicle
+from .law_types import (  # noqa: F401  (re-exported: the law's public types)
+    DIAGNOSTIC_FIELDS,
+    ControllerState,
+    ControlOutput,
+    Diagnostics,
+    ExtractionError,
+)
 from .rotation import inverse, multiply, rotation, skew
-
-
-class ExtractionError(ValueError):
-    """F violates condition (8): F = (0, 0, x) with x >= g, so (6)-(7) are undefined."""
 
 
 # --- Lemma 1 -------------------------------------------------------------------------------------
@@ -72,7 +78,7 @@ def Xi(F, g: float) -> np.ndarray:
 def Xi_dot(F, F_dot, g: float) -> np.ndarray:
     """d/dt Xi(F) along F_dot.
 
-    PAPER_NOTES 3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1.
+    docs/derivation.md §3.6: gamma1' = (mu1, mu2, -(g - mu3)) . F_dot / gamma1.
     """
     mu1, mu2, mu3 = (float(x) for x in F)
     d1, d2, d3 = (float(x) for x in F_dot)
@@ -110,105 +116,8 @@ def h_bar(u, u_dot) -> np.ndarray:
 
 
 def q_bar(Q_tilde) -> np.ndarray:
-    """q_bar = (q~2, -q~1, -eta~) of (14); (I - R(Q~)) e3 = 2 S(q_bar) q~ (PAPER_NOTES 3.1)."""
+    """q_bar = (q~2, -q~1, -eta~) of (14); (I - R(Q~)) e3 = 2 S(q_bar) q~ (derivation §3.1)."""
     return np.array([Q_tilde[1], -Q_tilde[0], -Q_tilde[3]])
-
-
-# --- states and outputs --------------------------------------------------------------------------
-@dataclass
-class ControllerState:
-    """The 15 controller states (paper world frame).
-
-    theta (m), theta_dot (m/s), psi (m), xi_hat (m), upsilon (m/s).
-    """
-
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    psi: np.ndarray
-    xi_hat: np.ndarray
-    upsilon: np.ndarray
-
-    @classmethod
-    def zeros(cls) -> 'ControllerState':
-        """Table 1: every state starts at zero."""
-        return cls(*(np.zeros(3) for _ in range(5)))
-
-    def as_vector(self) -> np.ndarray:
-        return np.concatenate((self.theta, self.theta_dot, self.psi, self.xi_hat, self.upsilon))
-
-    @classmethod
-    def from_vector(cls, x) -> 'ControllerState':
-        x = np.asarray(x, dtype=float)
-        return cls(x[0:3].copy(), x[3:6].copy(), x[6:9].copy(), x[9:12].copy(), x[12:15].copy())
-
-
-DIAGNOSTIC_FIELDS = (
-    ('e', 'p - p_d, m, world (2)'),
-    ('F', 'intermediary control, m/s^2, world (21)'),
-    ('thrust', 'T, N (6)'),
-    ('Q_d', 'desired attitude (q, eta) (7)'),
-    ('omega_d', 'desired body rate, rad/s, body (9)'),
-    ('Q_tilde', 'attitude error Q_d^-1 . Q (11)'),
-    ('omega_tilde', 'rate error, rad/s, body (13)'),
-    ('beta', 'rad/s, body (35)'),
-    ('Omega', 'omega_tilde - beta, rad/s, body (26)'),
-    ('theta', 'm, world (22)'),
-    ('theta_dot', 'm/s, world (22)'),
-    ('psi', 'm, world (34)'),
-    ('xi_hat', 'observer state, m, world (28)'),
-    ('upsilon', 'observer state, m/s, world (28)'),
-    ('z_hat', 'estimate of z = xi_dot, m/s, world (28)'),
-    ('v_hat', 'implied velocity estimate z_hat + theta_dot + p_dot_d, m/s, world'),
-    ('Psi1', 'known part of omega_d_dot, rad/s^2, body (25), (A.2)'),
-    ('Psi2', '(3, 3) factor of z in omega_d_dot (25), (A.3)'),
-    ('beta_dot', 'rad/s^2, body (35) differentiated'),
-)
-
-
-class Diagnostics:
-    """One step's internals (paper frames), see DIAGNOSTIC_FIELDS for names and units.
-
-    Fields are stored as given (floats or tuples) and returned as numpy arrays on access, so
-    the hot path pays nothing for diagnostics nobody reads.
-    """
-
-    __slots__ = ('_raw',)
-    _fields = tuple(n for n, _ in DIAGNOSTIC_FIELDS)
-
-    def __init__(self, *values):
-        if len(values) != len(self._fields):
-            raise TypeError(f'Diagnostics takes {len(self._fields)} values, got {len(values)}')
-        self._raw = values
-
-    from_floats = classmethod(lambda cls, *values: cls(*values))
-
-    def raw_values(self) -> tuple:
-        """The stored values in DIAGNOSTIC_FIELDS order, unconverted (floats / tuples)."""
-        return self._raw
-
-    def _asdict(self) -> dict:
-        return {n: getattr(self, n) for n in self._fields}
-
-    def __repr__(self) -> str:
-        return 'Diagnostics(' + ', '.join(f'{n}={getattr(self, n)!r}' for n in self._fields) + ')'
-
-
-def _diag_property(i: int, doc: str):
-    def get(self):
-        v = self._raw[i]
-        return float(v) if isinstance(v, (float, int, np.floating)) else np.array(v, dtype=float)
-
-    return property(get, doc=doc)
-
-
-for _i, (_n, _doc) in enumerate(DIAGNOSTIC_FIELDS):
-    setattr(Diagnostics, _n, _diag_property(_i, _doc))
-
-
-class ControlOutput(NamedTuple):
-    thrust: float  # N along the body thrust axis (paper: -e3b; ROS FLU: +z)
-    tau: tuple  # (3,) floats, N m, paper body
-    diag: Diagnostics
 
 
 # --- the law, as the paper writes it -------------------------------------------------------------
@@ -228,7 +137,7 @@ def law_reference(
     """One evaluation of Theorem 1's law (numpy). Returns (ControlOutput, state derivative (15,)).
 
     Inputs in paper frames: p (m), Q (q, eta), omega (rad/s body), reference p_d and its
-    derivatives. p_dot_d is used only for the v_hat diagnostic. Order: PAPER_NOTES section 4.
+    derivatives. p_dot_d is used only for the v_hat diagnostic. Order: docs/derivation.md §4.
     """
     G = gains
     m, g, J = vehicle.mass, vehicle.gravity, vehicle.J
@@ -284,7 +193,7 @@ def law_reference(
     Phi = F - theta_ddot - p_ddot_d - (T / m) * f  # (28): Phi = z_dot
     upsilon_dot = Phi + Gamma.T @ Omega - G.L_v**2 * xi_tilde  # (28)
 
-    # beta_dot: (35) differentiated; every factor is known without velocity (PAPER_NOTES 3.7).
+    # beta_dot: (35) differentiated; every factor is known without velocity (derivation §3.7).
     q_t_dot = 0.5 * (eta_t * omega_tilde + np.cross(q_t, omega_tilde))  # (12)
     eta_t_dot = -0.5 * q_t @ omega_tilde  # (12)
     qb_dot = np.array([q_t_dot[1], -q_t_dot[0], -eta_t_dot])
@@ -339,7 +248,10 @@ class VelocityFreeController:
 
     ``step(t, p, Q, omega, ref)`` first integrates the states over the measured interval
     t - t_prev with forward Euler (derivatives held from the previous sample, i.e. the states
-    see the same zero-order hold as the plant's inputs), then evaluates the law at t.
+    see the same zero-order hold as the plant's inputs), then evaluates the law at t. An
+    interval longer than ``max_dt`` is a gap (a dropout): its held derivatives are stale, so it
+    is not integrated; the states are kept and the event is counted in :attr:`gaps`. After a
+    longer outage the supervisor calls :meth:`reinitialize` instead.
 
     Parameters
     ----------
@@ -349,6 +261,8 @@ class VelocityFreeController:
         Initial states (zeros, as Table 1).
     fast : bool
         Use the float form (default) or the numpy reference form. Both compute the same law.
+    max_dt : float, optional
+        s; longest integrated interval (None: every interval is integrated).
     """
 
     def __init__(
@@ -357,10 +271,13 @@ class VelocityFreeController:
         vehicle: Vehicle | None = None,
         state: ControllerState | None = None,
         fast: bool = True,
+        max_dt: float | None = None,
     ):
         self.gains = gains or Gains()
         self.vehicle = vehicle or Vehicle()
         self.fast = fast
+        self.max_dt = max_dt
+        self.gaps = 0
         self._initial = (state or ControllerState.zeros()).as_vector()
         self.reset()
 
@@ -369,6 +286,19 @@ class VelocityFreeController:
         if state is not None:
             self._initial = state.as_vector()
         self._x = [float(v) for v in self._initial]
+        self._x_dot = None
+        self._t_prev = None
+        self._Q_prev = None
+
+    def reinitialize(self, t: float, p, ref) -> None:
+        """Restart the states from the current pose (after a failsafe, docs/derivation.md §6).
+
+        theta = theta_dot = 0, psi = xi_hat = xi = e, upsilon = 0: the observer error xi~ and
+        psi_dot start at zero and F = p_ddot_d, so the command does not jump with stale states.
+        p (m) and ref (a Reference at t) in the paper world frame.
+        """
+        e = [float(p[i]) - float(ref.p[i]) for i in range(3)]
+        self._x = [0.0] * 6 + e + e + [0.0, 0.0, 0.0]
         self._x_dot = None
         self._t_prev = None
         self._Q_prev = None
@@ -401,7 +331,10 @@ class VelocityFreeController:
             dt = t - self._t_prev
             if not dt >= 0.0:
                 raise ValueError(f'sample time {t} is before the previous sample {self._t_prev}')
-            if dt > 0.0:
+            if self.max_dt is not None and dt > self.max_dt:
+                # a gap: the held derivatives are stale; keep the states (docs/derivation.md §6)
+                self.gaps += 1
+            elif dt > 0.0:
                 x, xd = self._x, self._x_dot
                 self._x = [x[i] + dt * xd[i] for i in range(15)]
         Qn = _normalized(Q)

@@ -6,7 +6,10 @@ Checks (all numpy, no ROS):
   case makes condition (8) hold, so the extraction (6)-(7) never divides by zero.
 * :func:`check_condition36` - (36) with the bound Lambda of (24), searching sigma1, sigma2.
 * :func:`check_sampling` - the theorem is continuous-time; a zero-order-hold loop needs a
-  control period short against the loop's fastest time constant (PAPER_NOTES section 6).
+  control period short against the loop's fastest time constant (docs/derivation.md §6).
+  With the body rate estimated from pose (``angular_velocity_source='pose'``) the estimate's
+  delay is in the loop too: the check is then an exact discrete-time stability analysis of
+  the linearized attitude loop with the estimator (:func:`attitude_gain_margins`).
 
 :func:`certificate` runs all three and renders a readable report.
 """
@@ -19,39 +22,7 @@ from typing import Mapping
 
 import numpy as np
 
-
-def _require(cond: bool, where: str, msg: str) -> None:
-    if not cond:
-        raise ValueError(f'{where}: {msg}')
-
-
-def _finite_positive(name: str, value, where: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}.{name}: expected a number, got {value!r}') from None
-    _require(
-        math.isfinite(v) and v > 0.0,
-        f'{where}.{name}',
-        f'must be a finite number > 0, got {value!r}',
-    )
-    return v
-
-
-def _vec3(name: str, value, where: str, positive: bool = False, nonneg: bool = False) -> tuple:
-    try:
-        arr = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise ValueError(f'{where}.{name}: expected 3 numbers, got {value!r}') from None
-    _require(len(arr) == 3, f'{where}.{name}', f'expected 3 numbers, got {len(arr)}')
-    _require(all(math.isfinite(x) for x in arr), f'{where}.{name}', f'must be finite, got {arr}')
-    if positive:
-        _require(all(x > 0 for x in arr), f'{where}.{name}', f'every entry must be > 0, got {arr}')
-    if nonneg:
-        _require(
-            all(x >= 0 for x in arr), f'{where}.{name}', f'every entry must be >= 0, got {arr}'
-        )
-    return tuple(arr)
+from .validate import finite_nonneg, finite_positive, require, vec3
 
 
 @dataclass(frozen=True)
@@ -92,7 +63,7 @@ class Gains:
             object.__setattr__(
                 self,
                 f.name,
-                _finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
+                finite_positive(self.PARAM_KEYS[f.name], getattr(self, f.name), 'gains'),
             )
 
     @classmethod
@@ -123,10 +94,10 @@ class Vehicle:
     gravity: float = 9.8
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'vehicle'))
-        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'vehicle'))
+        object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'vehicle'))
+        object.__setattr__(self, 'gravity', finite_positive('gravity', self.gravity, 'vehicle'))
         object.__setattr__(
-            self, 'inertia', _vec3('inertia', self.inertia, 'vehicle', positive=True)
+            self, 'inertia', vec3('inertia', self.inertia, 'vehicle', positive=True)
         )
 
     @classmethod
@@ -143,6 +114,67 @@ class Vehicle:
     def J(self) -> np.ndarray:
         """Inertia matrix diag(inertia), kg m^2, body frame."""
         return np.diag(self.inertia)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the vehicle's actuators can give; the controller clips its command to it.
+
+    min_thrust, max_thrust : N along the body thrust axis (paper -e3b, FLU +z); max_thrust = 0
+        means no upper limit. Thrust is never below min_thrust (>= 0: rotors cannot pull).
+    max_torque : N m per body axis, |tau_i| <= max_torque_i (the same magnitudes in paper and
+        FLU axes); 0 means no limit on that axis.
+
+    Theorem 1 assumes no saturation. The a-priori bound Lambda of (24) (:func:`lambda_bound`) is
+    the thrust the law can ask for, so max_thrust >= Lambda keeps thrust saturation away.
+    """
+
+    min_thrust: float = 0.0
+    max_thrust: float = 0.0
+    max_torque: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        lo = finite_nonneg('min_thrust', self.min_thrust, 'limits')
+        hi = finite_nonneg('max_thrust', self.max_thrust, 'limits')
+        if hi > 0.0 and lo > hi:
+            raise ValueError(f'limits.min_thrust: {lo:g} N is above limits.max_thrust = {hi:g} N')
+        object.__setattr__(self, 'min_thrust', lo)
+        object.__setattr__(self, 'max_thrust', hi)
+        object.__setattr__(
+            self, 'max_torque', vec3('max_torque', self.max_torque, 'limits', nonneg=True)
+        )
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = 'limits') -> 'Limits':
+        allowed = {'min_thrust', 'max_thrust', 'max_torque'}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ValueError(
+                f'{where}.{unknown[0]}: unknown key; expected one of {sorted(allowed)}'
+            )
+        return cls(**dict(d))
+
+    @property
+    def unlimited(self) -> bool:
+        return self.min_thrust == 0.0 and self.max_thrust == 0.0 and not any(self.max_torque)
+
+    def saturate(self, thrust: float, tau) -> tuple:
+        """(thrust N, tau (3,) N m, saturated?) clipped to the limits (any body frame)."""
+        T = float(thrust)
+        sat = False
+        if T < self.min_thrust:
+            T, sat = self.min_thrust, True
+        if self.max_thrust > 0.0 and T > self.max_thrust:
+            T, sat = self.max_thrust, True
+        t0, t1, t2 = (float(x) for x in tau)
+        l0, l1, l2 = self.max_torque
+        if l0 > 0.0 and abs(t0) > l0:
+            t0, sat = math.copysign(l0, t0), True
+        if l1 > 0.0 and abs(t1) > l1:
+            t1, sat = math.copysign(l1, t1), True
+        if l2 > 0.0 and abs(t2) > l2:
+            t2, sat = math.copysign(l2, t2), True
+        return T, (t0, t1, t2), sat
 
 
 # --- certificate checks --------------------------------------------------------------------------
@@ -288,13 +320,152 @@ def attitude_loop_rates(gains: Gains, vehicle: Vehicle) -> np.ndarray:
     return np.array(rates)
 
 
-def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> CheckResult:
+#: Angular-velocity sources of the controller: the gyro ('imu') or an estimate from 'pose'.
+ANGULAR_VELOCITY_SOURCES = ('imu', 'pose')
+
+#: Gain margin the pose-source rule demands: the same 2 / SAMPLING_LIMIT = 1.25 as the imu rule
+#: (a sampled first-order mode with h*lambda = 1.6 tolerates its gain times 2/1.6 before |z| = 1).
+SAMPLING_GAIN_MARGIN = 2.0 / SAMPLING_LIMIT
+
+
+def attitude_loop_discrete(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    latency_steps: int = 0,
+    scale: float = 1.0,
+) -> list:
+    """Closed-loop matrices A (one per body axis) of the sampled, linearized attitude loop.
+
+    Per axis, near Q_tilde = identity (as :func:`attitude_loop_rates`): q~' = omega~ / 2,
+    J_i omega~' = tau, tau = -K_q q~_m - K_w omega_m, with K_q = k_q + k_Omega k_beta and
+    K_w = J_i k_beta / 2 + k_Omega (both multiplied by ``scale``). tau is held over each
+    period h = 1/control_rate (exact zero-order-hold discretization). The attitude is measured
+    ``latency_steps`` samples late (q~_m = q~_{k-L}); omega_m is the gyro (omega~_k, 'imu') or,
+    for 'pose', the least-squares estimator of :mod:`vtol_tracking.core.estimation`:
+    omega_m = sum_j c_j 2 q~_{k-L-j} (Phi = 2 q~ near identity).
+    State: (omega~_k, q~_k, q~_{k-1}, ..., q~_{k-M}). The loop is stable iff every eigenvalue
+    of every A has modulus < 1.
+    """
+    from .estimation import DEFAULT_WINDOW, lsq_slope_weights
+
+    if angular_velocity_source not in ANGULAR_VELOCITY_SOURCES:
+        raise ValueError(
+            f'angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, '
+            f'got {angular_velocity_source!r}'
+        )
+    h = 1.0 / finite_positive('control_rate', control_rate, 'sampling')
+    L = int(latency_steps)
+    pose = angular_velocity_source == 'pose'
+    c = (
+        lsq_slope_weights(DEFAULT_WINDOW if rate_window is None else rate_window, h)
+        if pose
+        else None
+    )
+    M = L + (len(c) - 1 if pose else 0)
+    out = []
+    for Ji in vehicle.inertia:
+        Kq = scale * (gains.k_q + gains.k_Omega * gains.k_beta)
+        Kw = scale * (0.5 * Ji * gains.k_beta + gains.k_Omega)
+        tau = np.zeros(2 + M)  # tau_k as a row on the state
+        tau[1 + L] -= Kq
+        if pose:
+            tau[1 + L : 1 + L + len(c)] -= Kw * 2.0 * c
+        else:
+            tau[0] -= Kw
+        A = np.zeros((2 + M, 2 + M))
+        A[0, 0] = 1.0
+        A[0] += (h / Ji) * tau  # omega~_{k+1} = omega~_k + h tau / J
+        A[1, 0] += 0.5 * h
+        A[1, 1] += 1.0
+        A[1] += (h * h / (4.0 * Ji)) * tau  # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
+        for i in range(M):
+            A[2 + i, 1 + i] = 1.0  # shift register of past q~
+        out.append(A)
+    return out
+
+
+def _spectral_radius(A) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def attitude_gain_margins(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    latency_steps: int = 0,
+    upper: float = 100.0,
+) -> np.ndarray:
+    """Per-axis gain margin of the sampled attitude loop of :func:`attitude_loop_discrete`.
+
+    The factor by which (K_q, K_w) can grow together before an eigenvalue reaches |z| = 1
+    (bisection to 1e-4; ``upper`` if none does below it; 0 if the loop is unstable as it is).
+    With the imu source and no latency this is close to 2 / (h lambda_max) for fast modes.
+    """
+
+    def rho(axis, s):
+        return _spectral_radius(
+            attitude_loop_discrete(
+                gains,
+                vehicle,
+                control_rate,
+                angular_velocity_source,
+                rate_window,
+                latency_steps,
+                s,
+            )[axis]
+        )
+
+    out = []
+    for axis in range(3):
+        if rho(axis, 1.0) >= 1.0:
+            out.append(0.0)
+            continue
+        lo, hi = 1.0, 1.02
+        while hi < upper and rho(axis, hi) < 1.0:
+            lo, hi = hi, hi * 1.02
+        if hi >= upper and rho(axis, upper) < 1.0:
+            out.append(float(upper))
+            continue
+        while hi - lo > 1e-4:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if rho(axis, mid) < 1.0 else (lo, mid)
+        out.append(lo)
+    return np.array(out)
+
+
+def check_sampling(
+    gains: Gains,
+    vehicle: Vehicle,
+    control_rate: float,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
+) -> CheckResult:
     """Warn when the control period h = 1/control_rate is long against the fastest time constant.
 
-    Rule: h * lambda_max <= SAMPLING_LIMIT, lambda_max from :func:`attitude_loop_rates`
-    (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes and 200 Hz is flagged).
+    Rule for the imu source: h * lambda_max <= SAMPLING_LIMIT, lambda_max from
+    :func:`attitude_loop_rates` (Table 1: lambda_max ~ 749 1/s on the yaw axis, so 500 Hz passes
+    and 200 Hz is flagged).
+
+    Rule for the pose source (omega estimated from pose, :mod:`vtol_tracking.core.estimation`,
+    least-squares window ``rate_window``, default 4): the sampled attitude loop *with the
+    estimator* must keep a gain margin >= SAMPLING_GAIN_MARGIN = 1.25 (the imu rule's margin) on
+    every axis, from :func:`attitude_gain_margins`. ``pose_latency`` (s, rounded to whole
+    control periods) delays the attitude samples too; it is used by the pose rule only.
     """
-    rate = _finite_positive('control_rate', control_rate, 'sampling')
+    if angular_velocity_source == 'pose':
+        return _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency)
+    if angular_velocity_source != 'imu':
+        raise ValueError(
+            f'angular_velocity_source: expected one of {ANGULAR_VELOCITY_SOURCES}, '
+            f'got {angular_velocity_source!r}'
+        )
+    rate = finite_positive('control_rate', control_rate, 'sampling')
     h = 1.0 / rate
     lam_max = float(attitude_loop_rates(gains, vehicle).max())
     ratio = h * lam_max
@@ -307,6 +478,127 @@ def check_sampling(gains: Gains, vehicle: Vehicle, control_rate: float) -> Check
         f'({"<=" if ok else ">"} {SAMPLING_LIMIT}); needs control_rate >= {min_rate:.0f} Hz',
     )
     return CheckResult('sampling', ok, float(SAMPLING_LIMIT - ratio), lines, warning=True)
+
+
+def latency_in_periods(latency: float, control_rate: float) -> int:
+    """A latency (s) in whole control periods, rounded half up (as core.faults.PoseSensor does)."""
+    return int(math.floor(latency * control_rate + 0.5 + 1e-9))
+
+
+def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency) -> CheckResult:
+    from .estimation import DEFAULT_WINDOW, estimator_delay
+
+    rate = finite_positive('control_rate', control_rate, 'sampling')
+    window = DEFAULT_WINDOW if rate_window is None else rate_window
+    lat = float(pose_latency)
+    require(
+        math.isfinite(lat) and lat >= 0.0,
+        'sampling.pose_latency',
+        f'must be >= 0 s, got {pose_latency!r}',
+    )
+    h = 1.0 / rate
+    L = latency_in_periods(lat, rate)
+    gm = attitude_gain_margins(gains, vehicle, rate, 'pose', window, L)
+    worst = int(np.argmin(gm))
+    ok = bool(gm[worst] >= SAMPLING_GAIN_MARGIN)
+    lam_max = float(attitude_loop_rates(gains, vehicle).max())
+    delay = estimator_delay(window, h)
+
+    def passes(r):
+        return bool(
+            np.min(
+                attitude_gain_margins(
+                    gains,
+                    vehicle,
+                    r,
+                    'pose',
+                    window,
+                    latency_in_periods(lat, r),
+                    upper=2.0 * SAMPLING_GAIN_MARGIN,
+                )
+            )
+            >= SAMPLING_GAIN_MARGIN
+        )
+
+    need = ''
+    if not ok:  # the lowest rate up to 10x that passes with this window (the delay shrinks with h)
+        r_max = 10.0 * rate
+        lo, r = rate, rate
+        while r <= r_max and not passes(r):
+            lo, r = r, r * 1.25
+        for _ in range(12 if r <= r_max else 0):  # refine to ~0.01 %
+            mid = 0.5 * (lo + r)
+            lo, r = (lo, mid) if passes(mid) else (mid, r)
+        need = (
+            f'; needs control_rate >= {r:.0f} Hz with this window'
+            if r <= r_max
+            else f'; no control rate up to {r_max:g} Hz passes with this window'
+            + (' (the pose latency alone may be too long for these gains)' if L else '')
+        )
+    axes = ', '.join(f'{g:.4g}' for g in gm)
+    lines = (
+        f'angular velocity from pose (Theorem 1 assumes it measured): '
+        f'least-squares window {window}, delay {1e3 * delay:.3f} ms'
+        + (f', pose latency {L} period(s) = {1e3 * L * h:.3f} ms' if L else ''),
+        f'fastest attitude-loop rate lambda_max = {lam_max:.1f} 1/s '
+        f'(h*lambda_max = {h * lam_max:.3f} at {1e3 * h:.3f} ms)',
+        f'gain margin of the sampled loop with the estimator, per axis: {axes} '
+        f'({">=" if ok else "<"} {SAMPLING_GAIN_MARGIN:g} on axis {worst + 1})' + need,
+    )
+    return CheckResult(
+        'sampling', ok, float(gm[worst] - SAMPLING_GAIN_MARGIN), lines, warning=True
+    )
+
+
+def sampling_periods(
+    gains: Gains,
+    vehicle: Vehicle,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
+) -> tuple:
+    """(certified, divergent) control periods in s: the longest period the sampling check
+    passes, and the period beyond which the linearized sampled loop is unstable.
+
+    imu: SAMPLING_LIMIT / lambda_max and 2 / lambda_max. pose: where the smallest gain margin of
+    :func:`attitude_gain_margins` with the estimator falls below SAMPLING_GAIN_MARGIN and below
+    1, found by bisection in the rate (1 Hz .. 100 kHz). The measured-rate check of the
+    supervisor compares the measured pose period with these.
+    """
+    lam_max = float(attitude_loop_rates(gains, vehicle).max())
+    if angular_velocity_source == 'imu':
+        return SAMPLING_LIMIT / lam_max, 2.0 / lam_max
+    from .estimation import DEFAULT_WINDOW
+
+    window = DEFAULT_WINDOW if rate_window is None else rate_window
+
+    def margin(rate):
+        return float(
+            np.min(
+                attitude_gain_margins(
+                    gains,
+                    vehicle,
+                    rate,
+                    'pose',
+                    window,
+                    latency_in_periods(pose_latency, rate),
+                    upper=2.0 * SAMPLING_GAIN_MARGIN,
+                )
+            )
+        )
+
+    def lowest_rate(need):
+        lo, hi = 1.0, 1e5
+        if margin(hi) < need:
+            return hi
+        if margin(lo) >= need:
+            return lo
+        for _ in range(30):  # geometric bisection: ~1e-4 relative
+            mid = math.sqrt(lo * hi)
+            lo, hi = (lo, mid) if margin(mid) >= need else (mid, hi)
+        return hi
+
+    return 1.0 / lowest_rate(SAMPLING_GAIN_MARGIN), 1.0 / lowest_rate(1.0 + 1e-6)
 
 
 @dataclass(frozen=True)
@@ -364,10 +656,14 @@ def certificate(
     horizon: float = 200.0,
     dt: float = 0.01,
     delta_d: float | None = None,
+    angular_velocity_source: str = 'imu',
+    rate_window: int | None = None,
+    pose_latency: float = 0.0,
 ) -> Certificate:
     """Run Assumption 1 (given a trajectory), (36) and the sampling check (given a rate).
 
     delta_d defaults to the sampled sup ||p_ddot_d|| of the trajectory (0 without one).
+    angular_velocity_source, rate_window, pose_latency: passed to :func:`check_sampling`.
     """
     checks = []
     if trajectory is not None:
@@ -378,5 +674,9 @@ def certificate(
             )
     checks.append(check_condition36(gains, vehicle, 0.0 if delta_d is None else delta_d))
     if control_rate is not None:
-        checks.append(check_sampling(gains, vehicle, control_rate))
+        checks.append(
+            check_sampling(
+                gains, vehicle, control_rate, angular_velocity_source, rate_window, pose_latency
+            )
+        )
     return Certificate(tuple(checks))

@@ -15,7 +15,9 @@ from typing import Mapping
 import numpy as np
 
 from . import frames
-from .gains import _finite_positive, _vec3
+from .gains import Limits
+from .rotation import to_body_scalar
+from .validate import finite_positive, vec3
 
 
 @dataclass(frozen=True)
@@ -31,9 +33,9 @@ class PlantParams:
     max_torque: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', _finite_positive('mass', self.mass, 'plant'))
-        object.__setattr__(self, 'gravity', _finite_positive('gravity', self.gravity, 'plant'))
-        object.__setattr__(self, 'inertia', _vec3('inertia', self.inertia, 'plant', positive=True))
+        object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'plant'))
+        object.__setattr__(self, 'gravity', finite_positive('gravity', self.gravity, 'plant'))
+        object.__setattr__(self, 'inertia', vec3('inertia', self.inertia, 'plant', positive=True))
         mt = float(self.max_thrust)
         if not (math.isfinite(mt) and mt >= 0.0):
             raise ValueError(
@@ -41,7 +43,7 @@ class PlantParams:
             )
         object.__setattr__(self, 'max_thrust', mt)
         object.__setattr__(
-            self, 'max_torque', _vec3('max_torque', self.max_torque, 'plant', nonneg=True)
+            self, 'max_torque', vec3('max_torque', self.max_torque, 'plant', nonneg=True)
         )
 
     @classmethod
@@ -54,17 +56,14 @@ class PlantParams:
             )
         return cls(**dict(d))
 
+    @property
+    def limits(self) -> Limits:
+        """The truth's actuator limits (thrust in [0, max_thrust], |tau_i| <= max_torque_i)."""
+        return Limits(0.0, self.max_thrust, self.max_torque)
+
     def saturate(self, thrust: float, tau) -> tuple:
         """(thrust, tau, saturated?) after the plant's actuator limits."""
-        T = max(0.0, float(thrust))
-        sat = T != thrust
-        if self.max_thrust > 0.0 and T > self.max_thrust:
-            T, sat = self.max_thrust, True
-        t = [float(x) for x in tau]
-        for i, lim in enumerate(self.max_torque):
-            if lim > 0.0 and abs(t[i]) > lim:
-                t[i], sat = math.copysign(lim, t[i]), True
-        return T, tuple(t), sat
+        return self.limits.saturate(thrust, tau)
 
 
 @dataclass
@@ -140,7 +139,13 @@ class RigidBodyPlant:
         s = state or PlantState()
         self._s = tuple(float(x) for x in (*s.p, *s.v, *s.Q, *s.omega))
         self.last_input = (0.0, (0.0, 0.0, 0.0))
+        self.last_force = None  # N, paper world: the external force of the last step (None: none)
         self.saturation_count = 0
+
+    @property
+    def flat(self) -> tuple:
+        """The state as one tuple of 13 floats: p (0:3), v (3:6), Q (6:10), omega (10:13)."""
+        return self._s
 
     @property
     def state(self) -> PlantState:
@@ -156,9 +161,11 @@ class RigidBodyPlant:
         P = self.params
         return _deriv(self._s, thrust / P.mass, *tau, P.gravity, *P.inertia)
 
-    def step(self, thrust: float, tau, dt: float, substeps: int = 1) -> bool:
+    def step(self, thrust: float, tau, dt: float, substeps: int = 1, force=None) -> bool:
         """Hold (thrust N, tau N m body) for dt s, in ``substeps`` RK4 steps.
 
+        force : optional (3,) N, an external world force (paper world frame, e.g. wind) held over
+            dt: v' gains force / mass. None or zero keeps the unforced (cheaper) path.
         Returns True if limited.
         """
         P = self.params
@@ -170,15 +177,22 @@ class RigidBodyPlant:
         t1, t2, t3 = tq
         h = dt / substeps
         s = self._s
+        f = _deriv
+        if force is not None:
+            a1, a2, a3 = (float(x) / P.mass for x in force)
+            self.last_force = (float(force[0]), float(force[1]), float(force[2]))
+            if a1 or a2 or a3:
+
+                def f(s, T_m, t1, t2, t3, g, J1, J2, J3):
+                    d = _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3)
+                    return (*d[0:3], d[3] + a1, d[4] + a2, d[5] + a3, *d[6:])
+        elif self.last_force is not None:
+            self.last_force = None
         for _ in range(substeps):
-            k1 = _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3)
-            k2 = _deriv(
-                tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3
-            )
-            k3 = _deriv(
-                tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3
-            )
-            k4 = _deriv(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k1 = f(s, T_m, t1, t2, t3, g, J1, J2, J3)
+            k2 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k3 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3)
+            k4 = f(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
             h6 = h / 6.0
             s = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
             n = 1.0 / math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
@@ -191,11 +205,16 @@ class RigidBodyPlant:
         return sat
 
     def specific_force_body(self) -> tuple:
-        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b, m/s^2, paper body.
+        """Accelerometer reading R(Q)(v_dot - g e3) = -(T/m) e3b + R(Q) F_ext / m, m/s^2,
+        paper body.
 
-        From the last input.
+        From the last input and external force, at the current attitude.
         """
-        return (0.0, 0.0, -self.last_input[0] / self.params.mass)
+        m = self.params.mass
+        if self.last_force is None:
+            return (0.0, 0.0, -self.last_input[0] / m)
+        fb = to_body_scalar(self._s[6:10], self.last_force)
+        return (fb[0] / m, fb[1] / m, fb[2] / m - self.last_input[0] / m)
 
     def kinetic_energy(self) -> float:
         """Rotational plus translational kinetic energy, J."""

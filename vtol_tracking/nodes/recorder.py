@@ -55,11 +55,11 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
 
 from ..bag import contract
 from ..bag.contract import parse_rates  # noqa: F401  (re-exported: the config's rate syntax)
@@ -647,7 +647,7 @@ class Recorder(RuntimeNode):
         arr.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(arr)
 
-    def on_shutdown(self) -> None:
+    def finish(self) -> None:
         """Close the bag (called by runtime.run on SIGINT/SIGTERM, duration reached, or error)."""
         if self.writer is None or self.writer.closed:
             return

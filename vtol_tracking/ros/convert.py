@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ..core import frames
+from ..core import frames, rotation
 from ..core.trajectory import Reference
 
 _vec_r2p = frames.vec_ros_to_paper_fast
@@ -64,6 +64,26 @@ def grid_index_at_or_after(ns: int, rate: float) -> int:
     return k
 
 
+class Grid:
+    """The stamps k / rate (exact ns) of a stream decimated from a faster loop.
+
+    ``due(ns)`` is True once per grid point: at the first loop stamp at or after it (the imu and
+    ground-truth streams of the simulator, which run at their own rates).
+    """
+
+    def __init__(self, rate: float):
+        self.rate = float(rate)
+        self.j = 0
+        self.next_ns = 0
+
+    def due(self, ns: int) -> bool:
+        if ns < self.next_ns:
+            return False
+        self.j = grid_index_at_or_after(ns + 1, self.rate)
+        self.next_ns = grid_ns(self.j, self.rate)
+        return True
+
+
 def period_ns(rate: float) -> int:
     return int(round(1e9 / rate))
 
@@ -76,23 +96,14 @@ def pose_values(msg) -> tuple:
 
 
 def pose_to_paper(msg):
-    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples, or None.
-
-    See pose_values_to_paper.
-    """
+    """geometry_msgs/Pose (world ENU, body FLU) -> (p, Q) paper tuples."""
     return pose_values_to_paper(pose_values(msg))
 
 
 def pose_values_to_paper(vals):
-    """(x, y, z, qx, qy, qz, qw) REP-103 -> (p, Q) paper tuples, or None if not finite or the
-    quaternion is degenerate (norm outside (0.5, 1.5))."""
+    """(x, y, z, qx, qy, qz, qw) REP-103 -> (p, Q) paper tuples (no checks: the supervisor
+    rejects non-finite and degenerate poses, and counts them)."""
     x, y, z, qx, qy, qz, qw = vals
-    s = x + y + z + qx + qy + qz + qw
-    if s - s != 0.0:
-        return None
-    n2 = qx * qx + qy * qy + qz * qz + qw * qw
-    if not 0.25 < n2 < 2.25:
-        return None
     return _vec_r2p(x, y, z), _quat_r2p(qx, qy, qz, qw)
 
 
@@ -216,46 +227,21 @@ def set_pose_paper(pose, p_paper, Q_paper) -> None:
     ori.x, ori.y, ori.z, ori.w = _quat_p2r(*Q_paper)
 
 
-def body_velocity_paper(Q, v):
-    """R(Q) v: world velocity expressed in the body frame (paper frames; R(Q) inertial->body)."""
-    q1, q2, q3, eta = Q
-    s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3
-    v1, v2, v3 = v
-    qv = q1 * v1 + q2 * v2 + q3 * v3
-    # R(Q) v = s v + 2 (q.v) q - 2 eta q x v
-    cx = q2 * v3 - q3 * v2
-    cy = q3 * v1 - q1 * v3
-    cz = q1 * v2 - q2 * v1
-    return (
-        s * v1 + 2 * qv * q1 - 2 * eta * cx,
-        s * v2 + 2 * qv * q2 - 2 * eta * cy,
-        s * v3 + 2 * qv * q3 - 2 * eta * cz,
-    )
-
-
 def set_odometry_paper(msg, p, v, Q, omega) -> None:
     """nav_msgs/Odometry <- plant state (paper). Pose in the world frame; twist in the child
     (body FLU) frame, as nav_msgs/Odometry specifies: linear = body-frame velocity."""
     set_pose_paper(msg.pose.pose, p, Q)
     tw = msg.twist.twist
-    tw.linear.x, tw.linear.y, tw.linear.z = _vec_p2r(*body_velocity_paper(Q, v))
+    tw.linear.x, tw.linear.y, tw.linear.z = _vec_p2r(*rotation.to_body_scalar(Q, v))
     tw.angular.x, tw.angular.y, tw.angular.z = _vec_p2r(*omega)
 
 
 def odometry_world_velocity(msg) -> np.ndarray:
-    """World-frame (REP-103) linear velocity from a nav_msgs/Odometry whose twist is in the
-    child (body) frame: v_world = R_wb v_body, with R_wb from the pose's quaternion."""
+    """World-frame (REP-103) linear velocity of a nav_msgs/Odometry whose twist is in the child
+    (body) frame: v_world = R_wb v_body, R_wb from the pose's quaternion."""
     q = msg.pose.pose.orientation
     vb = msg.twist.twist.linear
-    x, y, z, w = q.x, q.y, q.z, q.w
-    R = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    return R @ np.array([vb.x, vb.y, vb.z])
+    return np.array(rotation.to_world_scalar((q.x, q.y, q.z, q.w), (vb.x, vb.y, vb.z)))
 
 
 # --- reference outputs (trajectory generator; the trajectory is written in REP-103) --------------

@@ -18,9 +18,9 @@ from pathlib import Path
 
 
 def _config(path: str) -> str:
-    from ..cli import _resolve_config
+    from ..config import resolve_config
 
-    return str(_resolve_config(path))
+    return str(resolve_config(path))
 
 
 def _gains(text: str | None) -> dict | None:

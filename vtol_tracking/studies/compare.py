@@ -11,7 +11,7 @@ pair; each pair sees the same noise samples whatever the controller. Controllers
   :mod:`vtol_tracking.core.baselines`.
 
 Gain sets: ``table1`` (the config's gains, Table 1) and ``retuned`` (RETUNED: a slower
-attitude loop that passes the certificate down to ~31 Hz). The baselines are matched to the
+attitude loop that passes the certificate down to ~32 Hz). The baselines are matched to the
 set in use: identical linearized attitude loop and the same -3 dB bandwidth of the
 linearized position loop (:meth:`GeometricGains.matched`).
 
