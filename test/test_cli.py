@@ -24,8 +24,24 @@ def cli():
 
 def test_pip_install_puts_the_cli_on_path():
     out = subprocess.run(cli() + ['--help'], capture_output=True, text=True, check=True).stdout
-    for verb in ('simulate', 'check-gains', 'sim', 'inspect', 'plot', 'bag'):
-        assert verb in out
+    # the subcommand list is '{simulate,check-gains,...}': compare whole names, not substrings
+    import re
+
+    listed = set(re.findall(r'^    ([a-z][a-z-]+)(?:\s|$)', out, re.M))
+    assert listed >= {
+        'simulate',
+        'check-gains',
+        'sim',
+        'inspect',
+        'plot',
+        'bag',
+        'montecarlo',
+        'compare',
+        'interfaces',
+    }, listed
+    for verb in sorted(listed):  # every one of them runs (its own --help)
+        r = subprocess.run(cli() + [verb, '--help'], capture_output=True, text=True)
+        assert r.returncode == 0 and 'usage: vtol-tracking ' + verb in r.stdout, (verb, r.stderr)
 
 
 def test_simulate_writes_csv_and_figure_and_prints_a_summary(tmp_path):

@@ -174,7 +174,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.set_defaults(func=cmd_check_gains)
 
-    for mod in ('vtol_tracking.launcher', 'vtol_tracking.bag.cli'):
+    for mod in (
+        'vtol_tracking.launcher',
+        'vtol_tracking.bag.cli',
+        'vtol_tracking.studies.cli',
+        'vtol_tracking.interfaces_cli',
+    ):
         try:
             module = __import__(mod, fromlist=['register'])
         except ImportError as exc:  # optional parts (ROS, bags) report why when asked for
@@ -188,6 +193,8 @@ def _missing(sub, mod: str, exc: Exception) -> None:
     names = {
         'vtol_tracking.launcher': ['sim'],
         'vtol_tracking.bag.cli': ['inspect', 'plot', 'bag'],
+        'vtol_tracking.studies.cli': ['montecarlo', 'compare'],
+        'vtol_tracking.interfaces_cli': ['interfaces'],
     }[mod]
     for name in names:
         p = sub.add_parser(name, help=f'(unavailable: {exc})')
@@ -208,6 +215,9 @@ def main(argv=None) -> int:
         print('interrupted', file=sys.stderr)
         return 130
     except (ValueError, FileNotFoundError) as exc:
+        print(f'vtol-tracking: error: {exc}', file=sys.stderr)
+        return 2
+    except ImportError as exc:  # an optional part (matplotlib for --plot): say which extra
         print(f'vtol-tracking: error: {exc}', file=sys.stderr)
         return 2
 

@@ -421,7 +421,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
     from rosbags.rosbag2 import Reader
 
     from vtol_tracking.nodes.recorder import Recorder
-    from vtol_tracking.ros import qos
+    from vtol_tracking.ros import topics
 
     out = tmp_path / 'bag'
     rclpy.init(
@@ -438,7 +438,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
         rec = Recorder()
         rec.setup()
         pub_node = rclpy.create_node('test_poll_publisher')
-        pub = pub_node.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
+        pub = pub_node.create_publisher(PoseStamped, 'pose', topics.POSE.qos.profile())
         deadline = time.monotonic() + 30.0
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             rec._discover()  # pose is subscribed once its publisher shows

@@ -1,18 +1,14 @@
 """The paper's reproduction (Section 5, Table 1), the frame symmetry, and sampled global
 convergence."""
 
-import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vtol_tracking.config import InitialState, Scenario, load_scenario
-from vtol_tracking.core import rotation as rot
 from vtol_tracking.core.gains import lambda_bound
-from vtol_tracking.core.metrics import norms, settle_time
-from vtol_tracking.core.plant import PlantState
+from vtol_tracking.core.metrics import norms
 from vtol_tracking.core.simulate import simulate, summarize
 
 REPO = Path(__file__).resolve().parents[2]
@@ -132,53 +128,4 @@ def test_csv_has_the_documented_columns(paper_trace, tmp_path):
     assert data.shape == (len(paper_trace.t), len(header))
     np.testing.assert_allclose(
         data[:, header.index('e_y')], paper_trace.e[:, 1], rtol=1e-8, atol=1e-9
-    )
-
-
-# --- global convergence, sampled -----------------------------------------------------------------
-N_RUNS = 20
-
-
-def random_initial_state(i: int) -> PlantState:
-    """Seeded: every 4th upside down, every 4th+1 a 180 deg yaw flip, others random attitudes;
-    positions up to 20 m off the reference start, velocities up to 5 m/s, rates up to ~1 rad/s."""
-    rng = np.random.default_rng(1000 + i)
-    if i % 4 == 0:
-        Q = rot.from_axis_angle(
-            rng.normal(size=3) * [1, 1, 0] + [1e-9, 0, 0], math.pi
-        )  # upside down
-    elif i % 4 == 1:
-        Q = rot.from_axis_angle([0, 0, 1], math.pi)  # yaw flip
-    else:
-        Q = rot.normalize(rng.normal(size=4))
-    off = rng.normal(size=3)
-    off *= (20.0 if i < 4 else rng.uniform(1, 20)) / np.linalg.norm(off)
-    v = rng.normal(size=3)
-    v *= (5.0 if i < 4 else rng.uniform(0, 5)) / np.linalg.norm(v)
-    p0 = np.array([10 * math.cos(2.0), 10 * math.sin(2.4), 0.0])  # paper frame p_d(0)
-    return PlantState(tuple(p0 + off), tuple(v), tuple(Q), tuple(rng.normal(scale=0.5, size=3)))
-
-
-def _run(i: int):
-    st = random_initial_state(i)
-    tr = simulate(load_scenario(PAPER), duration=60.0, control_rate=500.0, initial_state=st)
-    e = norms(tr.e)
-    return i, float(e[0]), float(e[-1]), float(norms(tr.ev)[-1]), settle_time(tr.t, tr.e, 0.01)
-
-
-def test_global_convergence_from_sampled_initial_conditions(record_property, capsys):
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(_run, range(N_RUNS)))
-    converged = [r for r in results if r[2] < 1e-2 and r[3] < 1e-2 and r[4] == r[4]]
-    with capsys.disabled():
-        print(
-            f'\nglobal convergence: {len(converged)}/{N_RUNS} runs reach |e| < 1 cm within 60 s; '
-            f'settle times '
-            f'{min(r[4] for r in converged):.1f}-{max(r[4] for r in converged):.1f} s '
-            f'(initial |e| {min(r[1] for r in results):.1f}-{max(r[1] for r in results):.1f} m)'
-        )
-    record_property('converged', len(converged))
-    assert len(converged) == N_RUNS, [r for r in results if r not in converged]
-    assert all(
-        random_initial_state(i).Q[3] == pytest.approx(0.0, abs=1e-9) for i in range(0, N_RUNS, 4)
     )

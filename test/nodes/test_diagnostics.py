@@ -14,7 +14,7 @@ import time
 import pytest
 
 from vtol_tracking.launcher import node_command, start_node, stop_processes
-from vtol_tracking.ros import cdr, qos
+from vtol_tracking.ros import cdr, topics
 
 from .harness import CONFIG, Collector
 
@@ -75,9 +75,9 @@ class Sensors:
         from sensor_msgs.msg import Imu
 
         n = collector.node
-        self.p_clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
-        self.p_imu = n.create_publisher(Imu, 'imu', qos.SENSOR_OUT)
-        self.p_pose = n.create_publisher(PoseStamped, 'pose', qos.SENSOR_OUT)
+        self.p_clock = n.create_publisher(Clock, '/clock', topics.CLOCK.qos.profile())
+        self.p_imu = n.create_publisher(Imu, 'imu', topics.POSE.qos.profile())
+        self.p_pose = n.create_publisher(PoseStamped, 'pose', topics.POSE.qos.profile())
         self.k_clock = cdr.ClockPacker()
         self.k_imu = cdr.ImuPacker('base_link')
         self.k_pose = cdr.StampedPacker('world', 7)

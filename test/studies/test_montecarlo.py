@@ -21,25 +21,25 @@ from vtol_tracking.studies import montecarlo as mc
 REPO = Path(__file__).resolve().parents[2]
 PAPER = str(REPO / 'config' / 'paper.yaml')
 
-# 50 runs x 30 s at 500 Hz: attitudes uniform on SO(3) (upside down included), rates up to
-# 3 rad/s; positions within 2 m and speeds up to 1 m/s, so that Table 1's slow position loop
-# (settle times of 18-31 s from 20 m, see docs/evidence.md) settles inside 25 s.
+# 50 runs x 45 s at 500 Hz from the issue's default ranges: positions within 20 m, speeds up to
+# 5 m/s, attitudes uniform on SO(3) (upside down included), rates up to 3 rad/s. Table 1's slow
+# position loop settles in 15-33 s from there (docs/evidence.md), so 45 s leaves the 5 s hold.
 SMALL = mc.StudyOptions(
     PAPER,
     n=50,
     seed=3,
-    duration=30.0,
+    duration=45.0,
     rate=500.0,
     plant_rate=500.0,
-    radius=2.0,
-    speed=1.0,
+    radius=20.0,
+    speed=5.0,
     angular_rate=3.0,
 )
 
 
 @pytest.fixture(scope='module')
 def small_study():
-    # ~10 s: the convergence claim needs the full 30 s at 500 Hz (the law's sampled-data limit)
+    # ~15 s: the convergence claim needs 45 s at 500 Hz (the law's sampled-data limit)
     return mc.run_study(SMALL, workers=1, progress=False)
 
 
@@ -97,7 +97,7 @@ def test_outputs_and_figures(small_study, tmp_path):
     assert json.loads((tmp_path / 'summary.json').read_text()) == summary
     assert len(mc.read_rows(tmp_path / 'runs.csv')) == 50
     timing = json.loads((tmp_path / 'timing.json').read_text())
-    assert timing['runs'] == 50 and timing['simulated_s'] == 1500.0
+    assert timing['runs'] == 50 and timing['simulated_s'] == 50 * SMALL.duration
     for name in ('settle_time_hist.png', 'settle_time_vs_initial.png', 'worst_run.png'):
         assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     curves = np.loadtxt(tmp_path / 'worst_run.csv', delimiter=',', skiprows=2)
@@ -154,7 +154,9 @@ def test_initial_conditions_depend_only_on_seed_and_run():
     p0 = ref.p[0][:, 0]
     a = mc.initial_conditions(SMALL, [4, 9], p0)
     b = mc.initial_conditions(
-        mc.StudyOptions(PAPER, n=10, seed=3, radius=2.0, speed=1.0, controller_init='random'),
+        mc.StudyOptions(
+            PAPER, n=10, seed=3, radius=SMALL.radius, speed=SMALL.speed, controller_init='random'
+        ),
         [9],
         p0,
     )

@@ -27,20 +27,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..bag.record import default_bag_dir
 from . import report
 from .monitor import Monitor
 from .processes import RECORDER, normalize_namespace, start_vehicle, stop_processes
 
 #: Longest wait for the monitor and recorder to match before starting anyway (s).
 GATE_TIMEOUT = 30.0
-
-
-def default_bag_dir(name: str, ns: str) -> str:
-    """bags/<scenario>[_<ns>]-<UTC YYYYmmddTHHMMSSZ>, as the recorder names its own default."""
-    stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
-    return str(
-        Path('bags') / f'{name}{("_" + ns.strip("/").replace("/", "_")) if ns else ""}-{stamp}'
-    )
 
 
 def _recorder_available() -> bool:

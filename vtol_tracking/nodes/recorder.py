@@ -68,7 +68,7 @@ from ..bag.record import (
     custom_data,
 )
 from ..bag.write import jazzy_typestore, qos_from_rclpy
-from ..ros import params
+from ..ros import params, status, topics
 from ..ros.runtime import RuntimeNode, run
 from ..ros.topics import Qos
 
@@ -161,15 +161,19 @@ class Recorder(RuntimeNode):
                 self.pending.append(req)
             else:
                 self._start(req, req.msgtype)
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        self._status_pub = self.create_publisher(DiagnosticArray, STATUS_TOPIC, 10)
         # Housekeeping runs on the steady clock: under use_sim_time a paused /clock must not
         # stop chunk flushes, discovery or the status.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.cfg.discovery_period_s, self._discover, clock=steady)
         self.create_timer(min(0.25, self.cfg.flush_interval_s / 2), self._flush, clock=steady)
-        self.create_timer(self.cfg.status_period_s, self._publish_status, clock=steady)
+        ns = self.get_namespace().strip('/')
+        self.status = status.StatusPublisher(
+            self,
+            topics.RECORDER_STATUS,
+            self._tasks,
+            hardware_id=ns or 'vtol_tracking',
+            status_period=self.cfg.status_period_s,
+        )
         self.get_logger().info(
             f'recording {len(self.topics)} topics ({len(self.pending)} waiting for a publisher'
             f'{", all topics" if self.cfg.all_topics else ""}) to {self.out} '
@@ -334,19 +338,11 @@ class Recorder(RuntimeNode):
         }
         return self.recording.status_values(matched, [r.name for r in self.pending])
 
-    def _publish_status(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
-        st = DiagnosticStatus(
-            name=self.get_fully_qualified_name(),
-            hardware_id='vtol_tracking',
-            level=DiagnosticStatus.OK,
-            message=f'recording to {self.out}',
-        )
-        st.values = [KeyValue(key=k, value=v) for k, v in self.status_values().items()]
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._status_pub.publish(arr)
+    def _tasks(self) -> list:
+        """One task: the bag and per-topic counts (what a launcher's drain watches)."""
+        return [
+            status.Task('recording', status.OK, f'recording to {self.out}', self.status_values())
+        ]
 
     def finish(self) -> None:
         """Close the bag (called by runtime.run on SIGINT/SIGTERM, duration reached, or error)."""
