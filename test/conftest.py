@@ -70,11 +70,30 @@ def in_process_ros(ros_domain, monkeypatch):
 
 @pytest.fixture(scope='session')
 def colcon_install(tmp_path_factory):
-    """Build the package with colcon once per session; returns the install space Path."""
+    """Build the package with colcon once per session (once for all pytest-xdist workers: they
+    share the base temp dir's parent, and a lock file serializes the build); returns the install
+    space Path."""
+    import fcntl
+
     if shutil.which('colcon') is None and not (Path(sys.executable).parent / 'colcon').exists():
         pytest.skip('colcon is not installed (make test installs colcon-core and colcon-ros)')
     colcon = shutil.which('colcon') or str(Path(sys.executable).parent / 'colcon')
-    work = tmp_path_factory.mktemp('colcon')
+    # this run's own temp dir: under pytest-xdist each worker's basetemp is a child of it
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get('PYTEST_XDIST_WORKER') else base
+    with open(shared / 'colcon.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = shared / 'colcon' / 'install'
+        if not (shared / 'colcon' / '.built').exists():
+            if (shared / 'colcon').exists():
+                shutil.rmtree(shared / 'colcon')
+            (shared / 'colcon').mkdir()
+            _colcon_build(colcon, shared / 'colcon')
+            (shared / 'colcon' / '.built').touch()
+        return done
+
+
+def _colcon_build(colcon: str, work: Path) -> None:
     src = work / 'src'
     src.mkdir()
     # colcon wants a source tree: copy only what the package installs.
@@ -117,4 +136,3 @@ def colcon_install(tmp_path_factory):
     )
     if proc.returncode != 0:
         raise RuntimeError(f'colcon build failed:\n{proc.stdout}\n{proc.stderr}')
-    return work / 'install'

@@ -212,10 +212,12 @@ def run_lockstep(
     timeout: float = 240.0,
     mode: str = 'lockstep',
     executables: dict | None = None,
+    on_running=None,
 ):
     """Start one vehicle, wait for its simulator to reach ``duration`` and exit; stop the rest.
 
-    Returns (simulator exit code, processes). The processes are always stopped.
+    ``on_running()`` is called once the run is over, while the other nodes still live (to read
+    the graph). Returns (simulator exit code, processes). The processes are always stopped.
     """
     procs = start_matched(
         collector, config, env, log_dir, namespace, mode, duration, extra, executables
@@ -226,6 +228,8 @@ def run_lockstep(
         rc = sim.poll()
         if rc == 0 and duration > 0:  # the last messages in flight
             collector.wait_for_end(int(round(duration * 1e9)), namespace)
+        if on_running is not None:
+            on_running()
     finally:
         codes = stop_processes(procs)
     for name, code in codes.items():

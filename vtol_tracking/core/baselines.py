@@ -358,3 +358,51 @@ class GeometricController:
             _NAN3,
         )
         return ControlOutput(float(out.thrust[0]), col(out.tau), diag)
+
+
+class DifferentiatedGeometric:
+    """The 'differentiated' geometric controller with the law interface the supervisor drives
+    (:class:`vtol_tracking.core.supervisor.Supervisor`), for ``controller_type: geometric``.
+
+    gains : the velocity-free law's Gains; the geometric gains are
+        :meth:`GeometricGains.matched` to them (the same attitude linearization, hence the same
+        sampled-data certificate periods), and follow :meth:`set_gains`.
+    It takes no velocity: it differentiates the pose (backward difference, low-pass ``tau_v``).
+    A gap longer than ``max_dt`` (set by the supervisor) and :meth:`reinitialize` restart the
+    differentiation (the filtered velocity starts from the reference's).
+    """
+
+    needs_velocity = False
+
+    def __init__(self, gains: Gains, vehicle: Vehicle | None = None, tau_v: float = DEFAULT_TAU_V):
+        self.vehicle = vehicle or Vehicle()
+        self.tau_v = tau_v
+        self.max_dt = None
+        self.gaps = 0
+        self.set_gains(gains)
+
+    def set_gains(self, gains: Gains) -> None:
+        self.gains = gains
+        gg = GeometricGains.matched(gains, self.vehicle, tau_v=self.tau_v)
+        self._c = GeometricController(gg, self.vehicle, 'differentiated')
+
+    @property
+    def t_prev(self):
+        return self._c._b._t_prev
+
+    def reset(self) -> None:
+        self.set_gains(self.gains)
+
+    def reinitialize(self, t: float, p, ref) -> None:
+        """Restart from the current pose: the velocity filter starts at the reference velocity."""
+        self.set_gains(self.gains)
+        b = self._c._b
+        b._t_prev, b._p_prev = float(t), np.asarray(p, dtype=float).reshape(3, 1)
+        b.v_f = np.asarray(ref.v, dtype=float).reshape(3, 1).copy()
+
+    def step(self, t: float, p, Q, omega, ref, v=None) -> ControlOutput:
+        b = self._c._b
+        if self.max_dt is not None and b._t_prev is not None and t - b._t_prev > self.max_dt:
+            self.gaps += 1  # a stale difference across a gap: restart it from here
+            b._t_prev, b._p_prev = float(t), np.asarray(p, dtype=float).reshape(3, 1)
+        return self._c.step(t, p, Q, omega, ref)

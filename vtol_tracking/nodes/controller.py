@@ -42,6 +42,7 @@ from std_srvs.srv import Trigger
 
 from ..config import supervisor_from_parameters
 from ..core import failsafe as fs
+from ..core.baselines import DifferentiatedGeometric
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
 from ..core.estimation import AngularRateEstimator
 from ..core.frames import reference_ros_to_paper
@@ -143,7 +144,10 @@ class ControllerNode(ManagedNode):
             estimator = AngularRateEstimator(
                 int(v['angular_velocity.window']), float(v['angular_velocity.max_gap'])
             )
-        law = VelocityFreeController(gains, self.vehicle)
+        if v['controller_type'] == 'geometric':
+            law = DifferentiatedGeometric(gains, self.vehicle)  # differentiates the pose
+        else:
+            law = VelocityFreeController(gains, self.vehicle)
         self.sup = Supervisor(law, self.vehicle, sup_cfg, rate_estimator=estimator)
         self.limits = sup_cfg.limits
         if self.limits.unlimited:
@@ -281,7 +285,8 @@ class ControllerNode(ManagedNode):
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._next = None
         self.get_logger().info(
-            f'{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}, '
+            f'{v["controller_type"]} {self.mode} control at {self.control_rate:g} Hz, '
+            f'executor {self.executor_kind}, '
             f'reference {"internal" if self.internal else "topics"}, omega from '
             f'{"pose" if self.pose_source else "imu"}; certificate '
             f'{"valid" if self.cert.ok else "NOT valid"} '

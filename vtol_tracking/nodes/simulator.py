@@ -140,6 +140,7 @@ class SimulatorNode(RuntimeNode):
         self.start_timeout = float(v['start_timeout'])
         self.resend_period = float(v['resend_period'])
         self.wait_for_reference = bool(v['wait_for_reference'])
+        self.wait_for_imu = bool(v['wait_for_imu'])
         self.wait_for = []
         for entry in (e.strip() for e in v['wait_for'].split(',')):
             if not entry:
@@ -333,7 +334,7 @@ class SimulatorNode(RuntimeNode):
         missing = []
         if self.o_pose.subscription_count() < 1:
             missing.append('a pose subscriber')
-        if self.o_imu.subscription_count() < 1:
+        if self.wait_for_imu and self.o_imu.subscription_count() < 1:
             missing.append('an imu subscriber')
         if self.i_wrench.publisher_count() < 1:
             missing.append('a cmd/wrench publisher')

@@ -140,6 +140,15 @@ NODE_PARAMETERS: tuple = (
         nodes=(CONTROLLER,),
     ),
     ParamSpec(
+        'controller_type',
+        'velocity_free',
+        "'velocity_free': the paper's law; 'geometric': the geometric SE(3) controller of Lee et "
+        'al. (2010) on velocity differentiated from the pose (the usual mocap-only practice, '
+        'for comparisons; it subscribes to no velocity either)',
+        read_only=True,
+        nodes=(CONTROLLER,),
+    ),
+    ParamSpec(
         'reference_source',
         'topics',
         "'topics': the reference/* topics of a trajectory_generator; 'internal': the "
@@ -245,6 +254,14 @@ NODE_PARAMETERS: tuple = (
         nodes=(SIMULATOR,),
     ),
     ParamSpec(
+        'wait_for_imu',
+        True,
+        'at start, also wait for an imu subscriber (false for a controller with '
+        'angular_velocity_source: pose, which has none)',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
         'resend_period',
         0.2,
         'lockstep: re-publish the latest pose and imu (same stamps) when unanswered this long '
@@ -292,6 +309,7 @@ CHOICES: dict = {
     'executor': ('events', 'single'),
     'reference_durability': ('transient_local', 'volatile'),
     'reference_source': ('topics', 'internal'),
+    'controller_type': ('velocity_free', 'geometric'),
     'final_command': ('zero', 'hover'),
     'angular_velocity_source': ('imu', 'pose'),
     'failsafe.action': ('land', 'cut'),
