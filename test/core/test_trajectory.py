@@ -13,12 +13,15 @@ import pytest
 from vtol_tracking.core.trajectory import (
     TRAJECTORY_TYPES,
     Reference,
+    ReferenceClock,
     TrajectorySpecError,
     _snap_system,
     extrapolate,
+    extrapolate_fast,
     from_spec,
     parameter_specs,
     velocity_from_samples,
+    velocity_from_samples_fast,
 )
 
 REPO = Path(__file__).resolve().parents[2]
@@ -435,6 +438,73 @@ def test_velocity_from_samples_needs_increasing_time():
     r = from_spec(SPECS['circle']).sample(1.0)
     with pytest.raises(ValueError):
         velocity_from_samples(r, r)
+
+
+# --- float forms (the control hot path) ----------------------------------------------------------
+def _assert_same_reference(got, want, tol=1e-12):
+    assert got.t == want.t and got.yaw == want.yaw
+    for f in FIELDS:
+        g = getattr(got, f)
+        assert isinstance(g, tuple) and all(type(x) is float for x in g), f
+        np.testing.assert_allclose(g, getattr(want, f), rtol=tol, atol=tol)
+
+
+def test_extrapolate_fast_equals_extrapolate():
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        t0 = float(rng.uniform(-100.0, 1e4))
+        vecs = rng.normal(scale=10.0, size=(5, 3))
+        ref = Reference(t0, *vecs, yaw=float(rng.uniform(-3, 3)))
+        for d in (0.0, 0.002, 0.0199, -0.01, float(rng.uniform(-1, 1))):
+            _assert_same_reference(extrapolate_fast(ref, t0 + d), extrapolate(ref, t0 + d))
+    # tuple inputs (what the fast forms themselves return) give the same
+    ref = Reference(3.0, *(tuple(v) for v in QUARTIC.tolist()), yaw=0.5)
+    _assert_same_reference(extrapolate_fast(ref, 3.013), extrapolate(ref, 3.013))
+
+
+def test_extrapolate_fast_is_exact_for_a_quartic():
+    ref = Reference(0.7, *_quartic(QUARTIC, 0.7), yaw=0.25)
+    for t in (0.7, 0.701, 1.9, -3.0):
+        got = extrapolate_fast(ref, t)
+        for f, e in zip(FIELDS, _quartic(QUARTIC, t)):
+            np.testing.assert_allclose(getattr(got, f), e, rtol=1e-12, atol=1e-12)
+
+
+def test_velocity_from_samples_fast_equals_velocity_from_samples():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        t0, D = float(rng.uniform(-10.0, 1e4)), float(rng.uniform(1e-4, 0.1))
+        prev = Reference(t0, *rng.normal(size=(5, 3)))
+        cur = Reference(t0 + D, *rng.normal(scale=3.0, size=(5, 3)))
+        got = velocity_from_samples_fast(
+            prev.t, tuple(prev.p), cur.t, tuple(cur.p), tuple(cur.a), tuple(cur.j), tuple(cur.s)
+        )
+        np.testing.assert_allclose(got, velocity_from_samples(prev, cur), rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match='need cur.t > prev.t'):
+        velocity_from_samples_fast(1.0, (0, 0, 0), 1.0, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0))
+
+
+@pytest.mark.parametrize('name', SPECS)
+def test_sample_fast_equals_sample(name):
+    tr = from_spec(SPECS[name])
+    for t in _test_times(name):
+        got, want = tr.sample_fast(float(t)), tr.sample(float(t))
+        assert got.t == want.t and got.yaw == want.yaw
+        for f in FIELDS:
+            np.testing.assert_allclose(getattr(got, f), getattr(want, f), rtol=1e-12, atol=1e-12)
+
+
+def test_reference_clock_sample_fast_equals_sample_running_and_held():
+    clock = ReferenceClock(from_spec(PAPER_HELIX), start_s=100.0)
+    for stamp in (100.0, 100.002, 137.5):
+        got, want = clock.sample_fast(stamp), clock.sample(stamp)
+        assert got.t == want.t == stamp
+        for f in FIELDS:
+            np.testing.assert_allclose(getattr(got, f), getattr(want, f), rtol=1e-12, atol=1e-12)
+    clock.hold(140.0)
+    got, want = clock.sample_fast(150.0), clock.sample(150.0)
+    np.testing.assert_array_equal(got.p, want.p)
+    np.testing.assert_array_equal(got.v, np.zeros(3))
 
 
 # --- specs -----------------------------------------------------------------------------------

@@ -6,8 +6,21 @@ import numpy as np
 import pytest
 
 from vtol_tracking.core import frames
-from vtol_tracking.core.trajectory import from_spec
-from vtol_tracking.ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, ReferenceAssembler
+from vtol_tracking.core.trajectory import (
+    Reference,
+    extrapolate,
+    from_spec,
+    velocity_from_samples,
+)
+from vtol_tracking.ros.sync import (
+    ACCEL,
+    JERK,
+    POSE,
+    SNAP,
+    ImuBuffer,
+    ReferenceAssembler,
+    reference_ros_to_paper_fast,
+)
 
 MS = 1_000_000
 HELIX = from_spec({'type': 'helix'})
@@ -66,6 +79,65 @@ def test_lookup_uses_latest_sample_at_or_before_the_stamp_and_extrapolates():
     assert ns == 30 * MS and ref.t == pytest.approx(0.03)
     with pytest.raises(AssertionError):
         assert asm.lookup(10 * MS)[0] == 10 * MS  # older samples were dropped: stamps only grow
+
+
+def _numpy_lookup(samples, ns):
+    """The assembler's answer for pose stamp ns from ROS-frame samples [(ns, Reference)], in the
+    numpy forms: velocity_from_samples, frames.reference_ros_to_paper, extrapolate."""
+    k = max(i for i, (sns, _) in enumerate(samples) if sns <= ns)
+    sns, cur = samples[k]
+    z = np.zeros(3)
+    cur = Reference(sns * 1e-9, cur.p, z, cur.a, cur.j, cur.s, cur.yaw)
+    if k > 0:
+        pns, prev = samples[k - 1]
+        prev = Reference(pns * 1e-9, prev.p, z, prev.a, prev.j, prev.s, prev.yaw)
+        cur = Reference(
+            cur.t, cur.p, velocity_from_samples(prev, cur), cur.a, cur.j, cur.s, cur.yaw
+        )
+    paper = frames.reference_ros_to_paper(cur)
+    return sns, (paper if sns == ns else extrapolate(paper, ns * 1e-9))
+
+
+@pytest.mark.parametrize('ref_rate', [100.0, 500.0])
+def test_float_lookup_equals_the_numpy_forms(ref_rate):
+    # a 100 Hz reference read by a 500 Hz controller extrapolates 4 steps in 5
+    traj = from_spec({'type': 'figure_eight', 'omega': 0.9, 'start_time': 0.3})
+    period = int(round(1e9 / ref_rate))
+    samples = []
+    for k in range(40):
+        ns = 1_000_000_000_000 + k * period  # wall-clock-like stamps: large t
+        r = traj.sample(ns * 1e-9)
+        samples.append((ns, Reference(r.t, r.p, r.v, r.a, r.j, r.s, yaw=0.1 * k - 1.0)))
+    asm = ReferenceAssembler()
+    for ns, r in samples[:3]:
+        asm.add(ns, POSE, tuple(r.p.tolist()), r.yaw)
+        for slot, v in ((ACCEL, r.a), (JERK, r.j), (SNAP, r.s)):
+            asm.add(ns, slot, tuple(v.tolist()))
+    fed = 3
+    for k in range(samples[0][0] // 2_000_000, samples[-3][0] // 2_000_000):
+        pose_ns = k * 2_000_000
+        while samples[fed - 1][0] <= pose_ns + period:  # lookahead: one sample ahead
+            ns, r = samples[fed]
+            asm.add(ns, POSE, tuple(r.p.tolist()), r.yaw)
+            for slot, v in ((ACCEL, r.a), (JERK, r.j), (SNAP, r.s)):
+                asm.add(ns, slot, tuple(v.tolist()))
+            fed += 1
+        got_ns, got = asm.lookup(pose_ns)
+        want_ns, want = _numpy_lookup(samples[:fed], pose_ns)
+        assert got_ns == want_ns and got.t == want.t and got.yaw == want.yaw
+        for f in ('p', 'v', 'a', 'j', 's'):
+            g = getattr(got, f)
+            assert isinstance(g, tuple) and all(type(x) is float for x in g)
+            np.testing.assert_allclose(g, getattr(want, f), rtol=1e-12, atol=1e-12)
+
+
+def test_reference_ros_to_paper_fast_equals_the_numpy_map():
+    r = from_spec({'type': 'helix'}).sample(12.3)
+    r = Reference(r.t, r.p, r.v, r.a, r.j, r.s, yaw=0.7)
+    got, want = reference_ros_to_paper_fast(r), frames.reference_ros_to_paper(r)
+    assert got.t == want.t and got.yaw == want.yaw == -0.7
+    for f in ('p', 'v', 'a', 'j', 's'):
+        assert getattr(got, f) == tuple(getattr(want, f).tolist())
 
 
 def test_duplicates_and_lost_components():

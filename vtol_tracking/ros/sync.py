@@ -11,19 +11,50 @@ Both answer "the sample for stamp t" deterministically: the latest sample with s
 (extrapolated to t with its derivatives when the stamps differ). ``ready(t)`` says whether that
 answer is final - some sample with stamp >= t has arrived, and each topic is delivered in
 order - which is what lockstep mode waits for instead of racing on arrival order.
+
+Everything here runs on Python floats (no numpy; the references it returns hold tuples of 3
+floats): with ``reference_rate`` below ``control_rate`` most steps extrapolate, and the numpy
+forms cost ~20 us a step (test/ros/test_sync.py pins these to them).
 """
 
 from __future__ import annotations
 
 from collections import deque
 
-import numpy as np
-
 from ..core import frames
-from ..core.trajectory import Reference, extrapolate, velocity_from_samples
+from ..core.trajectory import Reference, extrapolate_fast, velocity_from_samples_fast
 
 POSE, ACCEL, JERK, SNAP = range(4)
-_ZERO3 = np.zeros(3)
+_ZERO3 = (0.0, 0.0, 0.0)
+_r2p = frames.vec_ros_to_paper_fast
+
+
+def _floats3(v) -> tuple:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def paper_reference(t: float, p, v, a, j, s, yaw: float = 0.0) -> Reference:
+    """A REP-103 world reference sample (3-tuples of floats; t s, yaw rad about world z) ->
+    the paper-frame Reference, on floats: what :func:`frames.reference_ros_to_paper` does to
+    arrays, through frames' scalar maps."""
+    return Reference(
+        t,
+        _r2p(*p),
+        _r2p(*v),
+        _r2p(*a),
+        _r2p(*j),
+        _r2p(*s),
+        # the heading is the z component of a world rotation vector; D (proper) maps it so
+        _r2p(0.0, 0.0, yaw)[2],
+    )
+
+
+def reference_ros_to_paper_fast(ref: Reference) -> Reference:
+    """:func:`frames.reference_ros_to_paper` on floats (tuples out), e.g. for
+    :meth:`~vtol_tracking.core.trajectory.ReferenceClock.sample_fast` (``reference_source:
+    internal``)."""
+    f = _floats3
+    return paper_reference(ref.t, f(ref.p), f(ref.v), f(ref.a), f(ref.j), f(ref.s), float(ref.yaw))
 
 
 class ReferenceAssembler:
@@ -32,7 +63,7 @@ class ReferenceAssembler:
     def __init__(self, maxlen: int = 4096, max_partial: int = 256):
         self._partial: dict = {}  # ns -> [p, yaw, a, j, s]
         self._ready: deque = deque(maxlen=maxlen)  # (ns, paper Reference)
-        self._prev_ros: Reference | None = None
+        self._prev = None  # (t s, p) of the previous complete sample, REP-103
         self._max_partial = max_partial
         self.last_ns = -1  # stamp of the newest complete sample
         self.completed = 0
@@ -73,20 +104,14 @@ class ReferenceAssembler:
     def _complete(self, ns: int, entry) -> None:
         t = ns * 1e-9
         p, yaw, a, j, s = entry
-        cur = Reference(
-            t,
-            np.array(p, dtype=float),
-            _ZERO3,
-            np.array(a, dtype=float),
-            np.array(j, dtype=float),
-            np.array(s, dtype=float),
-            float(yaw),
-        )
-        prev = self._prev_ros
-        v = velocity_from_samples(prev, cur) if prev is not None and cur.t > prev.t else _ZERO3
-        cur = Reference(t, cur.p, np.asarray(v, dtype=float), cur.a, cur.j, cur.s, cur.yaw)
-        self._prev_ros = cur
-        self._ready.append((ns, frames.reference_ros_to_paper(cur)))
+        p, a, j, s = _floats3(p), _floats3(a), _floats3(j), _floats3(s)
+        prev = self._prev
+        if prev is not None and t > prev[0]:
+            v = velocity_from_samples_fast(prev[0], prev[1], t, p, a, j, s)
+        else:
+            v = _ZERO3
+        self._prev = (t, p)
+        self._ready.append((ns, paper_reference(t, p, v, a, j, s, float(yaw))))
         self.last_ns = ns
         self.completed += 1
         if self._partial:
@@ -97,7 +122,8 @@ class ReferenceAssembler:
         return self.last_ns >= ns
 
     def lookup(self, ns: int):
-        """(sample stamp ns, paper Reference at ns) or None when nothing has arrived.
+        """(sample stamp ns, paper Reference at ns, vectors as 3-tuples) or None when nothing
+        has arrived.
 
         Uses the latest sample with stamp <= ns, extrapolated to ns when the stamps differ
         (the earliest sample, extrapolated backwards, when all are newer). Samples older than
@@ -111,7 +137,7 @@ class ReferenceAssembler:
         sns, ref = r[0]
         if sns == ns:
             return sns, ref
-        return sns, extrapolate(ref, ns * 1e-9)
+        return sns, extrapolate_fast(ref, ns * 1e-9)
 
 
 class ImuBuffer:
