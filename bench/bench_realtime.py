@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Realtime benchmark shaped like a vehicle: mocap pose source -> controller -> bridge, on the wall clock.
+"""Realtime bench shaped like a vehicle: mocap pose source -> controller -> bridge, wall clock.
 
 Four processes in a private localhost DDS domain, none on sim time:
 
@@ -68,7 +68,7 @@ SLOT_BYTES = _SEQ.size + _DATA.size
 DECIMATION_OFF = 1000000
 
 
-# --- the shared wrench slot ------------------------------------------------------------------------
+# --- the shared wrench slot ----------------------------------------------------------------------
 class WrenchSlot:
     """Latest wrench, written by the sink and read by the source (a seqlock in a small file)."""
 
@@ -200,7 +200,7 @@ def source_main(argv) -> int:
     return run(Source, [sys.argv[0]])
 
 
-# --- role: the wrench sink -------------------------------------------------------------------------
+# --- role: the wrench sink -----------------------------------------------------------------------
 def sink_main(argv) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--slot', required=True)
@@ -250,7 +250,9 @@ def _save(path: str, **arrays) -> None:
 
 
 # --- the orchestrator ---------------------------------------------------------------------------
-LAST_STEP = re.compile(r'(\d+) steps; last t = [-\d.naife]+ s, \|e\| = ([-\d.naife+]+) m, mode (\w+)')
+LAST_STEP = re.compile(
+    r'(\d+) steps; last t = [-\d.naife]+ s, \|e\| = ([-\d.naife+]+) m, mode (\w+)'
+)
 
 
 def run_case(
@@ -321,9 +323,8 @@ def run_case(
             if controller_argv is not None:
                 argv = controller_argv(argv)
             procs['controller'] = start_node('controller', argv, env, log_dir)
-            procs['sink'] = start_node(
-                'sink', me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out], env, log_dir
-            )
+            sink = me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out]
+            procs['sink'] = start_node('sink', sink, env, log_dir)
             procs['source'] = start_node(
                 'source',
                 me
@@ -409,7 +410,7 @@ def analyze(pose_ns, pose_t, wrench_ns, wrench_t, t_a: float, t_b: float) -> dic
     n = idx.size
     lat = np.sort(np.array(lat)) if lat else np.array([math.nan])
     periods = np.diff(pose_t[idx]) if n > 1 else np.array([math.nan])
-    answered = {int(x) for x in pose_ns.tolist()}
+    pose_stamps = set(pose_ns.tolist())
     return {
         'poses': int(n),
         'pose_rate_hz': float((n - 1) / (pose_t[idx[-1]] - pose_t[idx[0]])) if n > 1 else 0.0,
@@ -419,11 +420,11 @@ def analyze(pose_ns, pose_t, wrench_ns, wrench_t, t_a: float, t_b: float) -> dic
         'latency_max_ms': float(1e3 * lat[-1]),
         'late_fraction': late / n if n else math.nan,
         'unanswered_fraction': unanswered / n if n else math.nan,
-        'other_wrenches': sum(1 for ns in first if ns not in answered),
+        'other_wrenches': sum(1 for ns in first if ns not in pose_stamps),
     }
 
 
-# --- printing --------------------------------------------------------------------------------------
+# --- printing ------------------------------------------------------------------------------------
 COLUMNS = (
     ('case', 16),
     ('ref Hz', 7),

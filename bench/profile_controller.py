@@ -10,9 +10,9 @@ profiled with
   (``--nonblocking``: the process is not paused), so the figures are those of the unprofiled
   controller. Busy samples only (py-spy leaves out threads that wait). With ``--native`` the
   C/C++ frames (rclpy, rmw, Fast DDS) show too, but py-spy then pauses the process for each
-  sample, which slows it: use it for where the time goes, not for the bench's figures. Each entry is given in % of one core:
-  samples / (rate x window), for the time spent in the function itself (self) and in it and
-  what it calls (total).
+  sample, which slows it: use it for where the time goes, not for the bench's figures. Each
+  entry is given in % of one core: samples / (rate x window), for the time spent in the
+  function itself (self) and in it and what it calls (total).
 * ``--profiler cprofile``: the controller runs under cProfile (started and stopped by SIGUSR1 /
   SIGUSR2 at the window's ends). Deterministic call counts, but cProfile slows small Python
   functions several-fold, so its times overstate pure-Python code against C calls.
@@ -71,7 +71,7 @@ def cprofile_controller(argv) -> int:
     return controller.main()
 
 
-# --- py-spy ----------------------------------------------------------------------------------------
+# --- py-spy --------------------------------------------------------------------------------------
 def find_py_spy() -> str | None:
     cand = Path(sys.executable).with_name('py-spy')
     if cand.exists():
@@ -123,8 +123,10 @@ def read_collapsed(path: str):
 def print_collapsed(path: str, rate: float, seconds: float, top: int) -> None:
     own, total, samples = read_collapsed(path)
     core = rate * seconds / 100.0  # samples per % of one core
-    print(f'py-spy: {samples} busy samples at {rate:g} Hz over {seconds:g} s = '
-          f'{samples / core:.1f} % of one core in Python threads')
+    print(
+        f'py-spy: {samples} busy samples at {rate:g} Hz over {seconds:g} s = '
+        f'{samples / core:.1f} % of one core in Python threads'
+    )
     for title, counter in (('total (cumulative)', total), ('self', own)):
         print(f'\ntop {top} by {title} time, % of one core:')
         print(f'{"total %":>8} {"self %":>7}  function')
@@ -141,7 +143,7 @@ def print_pstats(path: str, top: int) -> None:
         st.strip_dirs().sort_stats(key).print_stats(top)
 
 
-# --- main --------------------------------------------------------------------------------------------
+# --- main ----------------------------------------------------------------------------------------
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:2] == ['--role', 'cprofile-controller']:
@@ -170,8 +172,9 @@ def main(argv=None) -> int:
         print('py-spy not found (pip install py-spy); use --profiler cprofile', file=sys.stderr)
         return 2
     work = Path(tempfile.mkdtemp(prefix='profile_controller_'))
-    prof_path = args.out or str(work / ('controller.pyspy.txt' if profiler == 'py-spy' else
-                                        'controller.prof'))
+    prof_path = args.out or str(
+        work / ('controller.pyspy.txt' if profiler == 'py-spy' else 'controller.prof')
+    )
     kw = dict(
         rate=args.rate,
         reference_rate=args.reference_rate,
@@ -202,8 +205,16 @@ def main(argv=None) -> int:
 
         def wrap(argv):
             i = argv.index('--ros-args')
-            return [sys.executable, str(Path(__file__).resolve()), '--role',
-                    'cprofile-controller', '--out', prof_path, '--', *argv[i:]]
+            return [
+                sys.executable,
+                str(Path(__file__).resolve()),
+                '--role',
+                'cprofile-controller',
+                '--out',
+                prof_path,
+                '--',
+                *argv[i:],
+            ]
 
         def during(procs, seconds):
             pid = procs['controller'].pid

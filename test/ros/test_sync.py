@@ -94,6 +94,11 @@ def _numpy_lookup(samples, ns):
         cur = Reference(
             cur.t, cur.p, velocity_from_samples(prev, cur), cur.a, cur.j, cur.s, cur.yaw
         )
+    elif sns < ns and len(samples) > 1:  # the first sample: forward estimate from the next
+        nns, nxt = samples[1]
+        D = (nns - sns) * 1e-9
+        v = (nxt.p - cur.p) / D - cur.a * D / 2 - cur.j * D**2 / 6 - cur.s * D**3 / 24
+        cur = Reference(cur.t, cur.p, v, cur.a, cur.j, cur.s, cur.yaw)
     paper = frames.reference_ros_to_paper(cur)
     return sns, (paper if sns == ns else extrapolate(paper, ns * 1e-9))
 
@@ -109,11 +114,11 @@ def test_float_lookup_equals_the_numpy_forms(ref_rate):
         r = traj.sample(ns * 1e-9)
         samples.append((ns, Reference(r.t, r.p, r.v, r.a, r.j, r.s, yaw=0.1 * k - 1.0)))
     asm = ReferenceAssembler()
-    for ns, r in samples[:3]:
+    for ns, r in samples[:2]:
         asm.add(ns, POSE, tuple(r.p.tolist()), r.yaw)
         for slot, v in ((ACCEL, r.a), (JERK, r.j), (SNAP, r.s)):
             asm.add(ns, slot, tuple(v.tolist()))
-    fed = 3
+    fed = 2
     for k in range(samples[0][0] // 2_000_000, samples[-3][0] // 2_000_000):
         pose_ns = k * 2_000_000
         while samples[fed - 1][0] <= pose_ns + period:  # lookahead: one sample ahead
@@ -129,6 +134,19 @@ def test_float_lookup_equals_the_numpy_forms(ref_rate):
             g = getattr(got, f)
             assert isinstance(g, tuple) and all(type(x) is float for x in g)
             np.testing.assert_allclose(g, getattr(want, f), rtol=1e-12, atol=1e-12)
+
+
+def test_between_the_first_two_samples_the_reference_moves_with_the_trajectory():
+    # the first sample has no previous one for its p_dot_d; extrapolated, it must not stand
+    # still (at 100 Hz and 1.4 m/s that would put p_d 1 cm off before the second sample)
+    asm = ReferenceAssembler()
+    _feed(asm, 0)
+    _feed(asm, 10 * MS)
+    for ns in (2 * MS, 5 * MS, 9 * MS):
+        got = asm.lookup(ns)[1]
+        r = HELIX.sample(ns * 1e-9)
+        np.testing.assert_allclose(got.p, frames.vec_ros_to_paper(r.p), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(got.v, frames.vec_ros_to_paper(r.v), rtol=0, atol=1e-6)
 
 
 def test_reference_ros_to_paper_fast_equals_the_numpy_map():

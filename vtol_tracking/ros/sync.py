@@ -64,6 +64,7 @@ class ReferenceAssembler:
         self._partial: dict = {}  # ns -> [p, yaw, a, j, s]
         self._ready: deque = deque(maxlen=maxlen)  # (ns, paper Reference)
         self._prev = None  # (t s, p) of the previous complete sample, REP-103
+        self._no_v_ns = None  # stamp of the first sample, which has no previous one for its v
         self._max_partial = max_partial
         self.last_ns = -1  # stamp of the newest complete sample
         self.completed = 0
@@ -110,6 +111,7 @@ class ReferenceAssembler:
             v = velocity_from_samples_fast(prev[0], prev[1], t, p, a, j, s)
         else:
             v = _ZERO3
+            self._no_v_ns = ns
         self._prev = (t, p)
         self._ready.append((ns, paper_reference(t, p, v, a, j, s, float(yaw))))
         self.last_ns = ns
@@ -127,7 +129,9 @@ class ReferenceAssembler:
 
         Uses the latest sample with stamp <= ns, extrapolated to ns when the stamps differ
         (the earliest sample, extrapolated backwards, when all are newer). Samples older than
-        that one are discarded: pose stamps only increase.
+        that one are discarded: pose stamps only increase. The very first sample has no
+        previous one to estimate its p_dot_d from: extrapolated, it takes the forward estimate
+        from the next sample when that has arrived (in lockstep it has: ``ready``), else 0.
         """
         r = self._ready
         while len(r) >= 2 and r[1][0] <= ns:
@@ -137,7 +141,19 @@ class ReferenceAssembler:
         sns, ref = r[0]
         if sns == ns:
             return sns, ref
+        if sns == self._no_v_ns and len(r) >= 2:
+            ref = _forward_velocity(ref, r[1][1])
         return sns, extrapolate_fast(ref, ns * 1e-9)
+
+
+def _forward_velocity(ref: Reference, nxt: Reference) -> Reference:
+    """``ref`` with v from the forward Taylor expansion about ref.t reaching ``nxt``'s position:
+    v = (p_next - p)/D - a D/2 - j D^2/6 - s D^3/24 (any frame: linear in the samples)."""
+    D = nxt.t - ref.t
+    c1, c2, c3 = D / 2.0, D * D / 6.0, D**3 / 24.0
+    p, q, a, j, s = ref.p, nxt.p, ref.a, ref.j, ref.s
+    v = tuple((q[i] - p[i]) / D - a[i] * c1 - j[i] * c2 - s[i] * c3 for i in range(3))
+    return Reference(ref.t, p, v, a, j, s, ref.yaw)
 
 
 class ImuBuffer:
