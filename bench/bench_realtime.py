@@ -11,18 +11,19 @@ Four processes in a private localhost DDS domain, none on sim time:
    ``plant.*`` of the config) driven by the latest wrench the sink has received (zero-order
    hold, integrated over the real interval between stamps), so the controller closes the loop
    as in flight and its inputs look like flight data (a kinematic replay would hand it a pose
-   that ignores its commands). The body stays at its
-   initial state until the first wrench with positive thrust arrives (on its stand until the
-   controller tracks). QoS: reliable, depth 10 (vrpn_mocap's ``create_publisher(.., 10)``,
-   the simulator's reliability) or, with ``--best-effort``, the sensor-data profile (best
-   effort, depth 5) of MAVROS ``local_position/pose`` and vrpn_mocap's ``sensor_data_qos``.
+   that ignores its commands). The body stays at its initial state until the first wrench
+   with positive thrust arrives (on its stand until the controller tracks). QoS: reliable,
+   depth 10 (vrpn_mocap's ``create_publisher(.., 10)``, the simulator's reliability) or, with
+   ``--best-effort``, the sensor-data profile (best effort, depth 5) of MAVROS
+   ``local_position/pose`` and vrpn_mocap's ``sensor_data_qos``.
    The controller subscribes best effort either way.
 2. **controller** (``config/paper.yaml``, ``mode: realtime``, ``use_sim_time: false``).
 3. **trajectory_generator** (unless ``--reference-source internal``), on its wall-clock timer.
 4. **wrench sink** (``--role sink``): a bridge. It timestamps each ``cmd/wrench`` on arrival
    (``time.monotonic``, the clock the source timestamps its sends with) and hands the latest
    wrench to the source through a 64-byte shared-memory seqlock (bridge -> autopilot ->
-   vehicle), so no second DDS reader sits on ``cmd/wrench``.
+   vehicle), so no second DDS reader sits on ``cmd/wrench``. It subscribes reliable, depth 10,
+   or best effort with ``--sink-best-effort``.
 
 Figures over a window that starts ``--warmup`` s after the first wrench reached the sink:
 
@@ -30,11 +31,12 @@ Figures over a window that starts ``--warmup`` s after the first wrench reached 
   pose with the same stamp (the wrench's stamp is the pose it answers);
 * late: the wrench arrived after the next pose was published (more than one period);
   unanswered: no wrench carries that stamp;
-* CPU of each process (utime + stime from /proc/<pid>/stat over the window), % of one core.
+* CPU of each process (utime + stime from /proc/<pid>/stat over the window), % of one core;
+* |e|: the controller's last position error (its log at exit; not with diagnostics off).
 
     python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate 100]
         [--lookahead 0.02] [--reference-source topics|internal] [--diagnostics-decimation 5]
-        [--best-effort] [--matrix]
+        [--best-effort] [--sink-best-effort] [--chrt PRIORITY] [--matrix]
 
 ``--matrix`` runs the options matrix of issue 12 (reference 500 / 100 Hz, internal reference,
 diagnostics decimation 5 / 25 / off) one case after the other and prints one table.
@@ -205,6 +207,7 @@ def sink_main(argv) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--slot', required=True)
     ap.add_argument('--out', required=True)
+    ap.add_argument('--best-effort', action='store_true')
     a = ap.parse_args(argv)
 
     from vtol_tracking.ros import cdr, topics
@@ -231,7 +234,7 @@ def sink_main(argv) -> int:
                 topics.CMD_WRENCH.msg_class(),
                 topics.CMD_WRENCH.name,
                 on_wrench,
-                topics.Qos(reliable=True, depth=10).profile(),
+                topics.Qos(reliable=not a.best_effort, depth=10).profile(),
                 raw=True,
             )
 
@@ -265,6 +268,8 @@ def run_case(
     seconds: float = 20.0,
     warmup: float = 3.0,
     best_effort: bool = False,
+    sink_best_effort: bool = False,
+    rt_priority: int | None = None,
     executor: str = 'events',
     log_root: Path | None = None,
     during=None,
@@ -273,7 +278,9 @@ def run_case(
 ) -> dict:
     """One run; returns the latency, late/unanswered fractions and CPU per process.
 
-    ``lookahead`` defaults to max(0.01 s, 2 reference periods). ``during(procs, seconds)`` is
+    ``lookahead`` defaults to max(0.01 s, 2 reference periods). ``rt_priority``: run all four
+    processes SCHED_FIFO at that priority (``chrt -f``; root or CAP_SYS_NICE), as a vehicle's
+    companion computer would run its control chain. ``during(procs, seconds)`` is
     called at the start of the measured window and must return after about ``seconds`` (a
     profiler attaches there); ``controller_argv(argv) -> argv`` may wrap the controller's
     command (cProfile).
@@ -301,6 +308,7 @@ def run_case(
     }
     gen_params = {**common, 'reference_rate': float(reference_rate), 'lookahead': lookahead}
     me = [sys.executable, str(Path(__file__).resolve())]
+    pre = ['chrt', '-f', str(int(rt_priority))] if rt_priority else []
     out = {
         'rate_hz': rate,
         'reference_rate_hz': reference_rate if reference_source == 'topics' else None,
@@ -308,6 +316,8 @@ def run_case(
         'reference_source': reference_source,
         'decimation': decimation,
         'best_effort': best_effort,
+        'sink_best_effort': sink_best_effort,
+        'rt_priority': rt_priority,
         'logs': str(log_dir),
     }
     try:
@@ -318,16 +328,18 @@ def run_case(
                 argv = node_command(
                     'trajectory_generator', config, params=gen_params, use_sim_time=False
                 )
-                procs['generator'] = start_node('trajectory_generator', argv, env, log_dir)
+                procs['generator'] = start_node('trajectory_generator', pre + argv, env, log_dir)
             argv = node_command('controller', config, params=ctrl_params, use_sim_time=False)
             if controller_argv is not None:
                 argv = controller_argv(argv)
-            procs['controller'] = start_node('controller', argv, env, log_dir)
+            procs['controller'] = start_node('controller', pre + argv, env, log_dir)
             sink = me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out]
-            procs['sink'] = start_node('sink', sink, env, log_dir)
+            sink += ['--best-effort'] if sink_best_effort else []
+            procs['sink'] = start_node('sink', pre + sink, env, log_dir)
             procs['source'] = start_node(
                 'source',
-                me
+                pre
+                + me
                 + ['--role', 'source', '--config', str(config), '--rate', str(rate)]
                 + ['--slot', slot_path, '--out', src_out]
                 + (['--best-effort'] if best_effort else []),
@@ -463,7 +475,7 @@ def _row(name: str, r: dict) -> str:
         f'{cpu.get("generator", math.nan):.0f}' if 'generator' in cpu else '-',
         f'{cpu.get("source", math.nan):.0f}',
         f'{cpu.get("sink", math.nan):.0f}',
-        f'{r.get("final_e_m", math.nan):.3g}',
+        f'{r.get("final_e_m", math.nan):.3g}' if dec < DECIMATION_OFF else '-',
         r.get('final_mode', '?'),
     )
     return ' '.join(f'{c:<{w}}' for c, (_, w) in zip(cells, COLUMNS))
@@ -479,7 +491,12 @@ def print_table(rows, file=sys.stdout) -> None:
 def matrix_cases(args) -> list:
     """The options matrix of issue 12: (name, run_case keyword arguments)."""
     base = dict(
-        rate=args.rate, seconds=args.seconds, warmup=args.warmup, best_effort=args.best_effort
+        rate=args.rate,
+        seconds=args.seconds,
+        warmup=args.warmup,
+        best_effort=args.best_effort,
+        sink_best_effort=args.sink_best_effort,
+        rt_priority=args.chrt,
     )
     return [
         ('ref 500, dec 5', dict(base, reference_rate=500.0, decimation=5)),
@@ -526,6 +543,12 @@ def main(argv=None) -> int:
     ap.add_argument('--reference-source', choices=('topics', 'internal'), default='topics')
     ap.add_argument('--diagnostics-decimation', type=int, default=5)
     ap.add_argument('--best-effort', action='store_true', help='sensor-data QoS on pose and imu')
+    ap.add_argument(
+        '--sink-best-effort', action='store_true', help='the sink reads cmd/wrench best effort'
+    )
+    ap.add_argument(
+        '--chrt', type=int, default=None, metavar='PRIORITY', help='SCHED_FIFO for all four'
+    )
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--matrix', action='store_true', help='run the options matrix')
     ap.add_argument('--json', action='store_true')
@@ -547,6 +570,8 @@ def main(argv=None) -> int:
                     seconds=args.seconds,
                     warmup=args.warmup,
                     best_effort=args.best_effort,
+                    sink_best_effort=args.sink_best_effort,
+                    rt_priority=args.chrt,
                 ),
             )
         ]
@@ -557,7 +582,9 @@ def main(argv=None) -> int:
         print(f'  {_row(name, r)}', file=sys.stderr, flush=True)
     print(
         f'realtime {args.rate:g} Hz, {args.seconds:g} s window after {args.warmup:g} s warm-up, '
-        f'pose/imu {"best effort" if args.best_effort else "reliable"}; CPU in % of one core'
+        f'pose/imu {"best effort" if args.best_effort else "reliable"}, cmd/wrench read '
+        f'{"best effort" if args.sink_best_effort else "reliable"}'
+        f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}; CPU in % of one core'
     )
     print_table(rows)
     if args.json:

@@ -11,8 +11,9 @@ profiled with
   controller. Busy samples only (py-spy leaves out threads that wait). With ``--native`` the
   C/C++ frames (rclpy, rmw, Fast DDS) show too, but py-spy then pauses the process for each
   sample, which slows it: use it for where the time goes, not for the bench's figures. Each
-  entry is given in % of one core: samples / (rate x window), for the time spent in the
-  function itself (self) and in it and what it calls (total).
+  entry is given as its share of the busy samples, for the time spent in the function itself
+  (self) and in it and what it calls (total), and as ~% of one core (the share times the
+  controller's CPU over the window, from /proc).
 * ``--profiler cprofile``: the controller runs under cProfile (started and stopped by SIGUSR1 /
   SIGUSR2 at the window's ends). Deterministic call counts, but cProfile slows small Python
   functions several-fold, so its times overstate pure-Python code against C calls.
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import math
 import os
 import re
 import shutil
@@ -120,18 +122,24 @@ def read_collapsed(path: str):
     return own, total, samples
 
 
-def print_collapsed(path: str, rate: float, seconds: float, top: int) -> None:
+def print_collapsed(path: str, top: int, cpu_percent: float | None) -> None:
+    """Top entries as shares of the busy samples, and as % of one core: share x the
+    controller's CPU from /proc over the same window (py-spy also counts a thread that is
+    runnable but waiting for a core as busy, so its own sample rate overstates CPU on a loaded
+    machine)."""
     own, total, samples = read_collapsed(path)
-    core = rate * seconds / 100.0  # samples per % of one core
+    scale = (cpu_percent or math.nan) / 100.0
     print(
-        f'py-spy: {samples} busy samples at {rate:g} Hz over {seconds:g} s = '
-        f'{samples / core:.1f} % of one core in Python threads'
+        f'py-spy: {samples} busy samples; controller CPU over the window {cpu_percent} % '
+        'of one core (from /proc)'
     )
     for title, counter in (('total (cumulative)', total), ('self', own)):
-        print(f'\ntop {top} by {title} time, % of one core:')
-        print(f'{"total %":>8} {"self %":>7}  function')
+        print(f'\ntop {top} by {title} time (share of busy samples; ~ % of one core):')
+        print(f'{"total":>7} {"self":>6} {"~core":>6} {"~core":>6}  function')
+        print(f'{"share%":>7} {"share%":>6} {"total":>6} {"self":>6}')
         for f, _ in counter.most_common(top):
-            print(f'{total[f] / core:8.2f} {own[f] / core:7.2f}  {f}')
+            a, b = 100.0 * total[f] / samples, 100.0 * own[f] / samples
+            print(f'{a:7.2f} {b:6.2f} {a * scale:6.2f} {b * scale:6.2f}  {f}')
 
 
 def print_pstats(path: str, top: int) -> None:
@@ -233,7 +241,7 @@ def main(argv=None) -> int:
         print(f'no profile written ({prof_path}); logs in {work}', file=sys.stderr)
         return 1
     if profiler == 'py-spy':
-        print_collapsed(prof_path, args.sample_rate, round(args.seconds), args.top)
+        print_collapsed(prof_path, args.top, r.get('cpu_percent', {}).get('controller'))
     else:
         print_pstats(prof_path, args.top)
     print(f'\n(profile {prof_path}; logs in {work})')
