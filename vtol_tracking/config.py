@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from .core.estimation import DEFAULT_MAX_GAP, DEFAULT_WINDOW
 from .core.failsafe import FailsafeConfig
 from .core.faults import FaultConfig
 from .core.gains import Gains, Limits, Vehicle
@@ -47,6 +48,7 @@ _P = PlantParams()
 _L = Limits()
 _S = SupervisorConfig()
 _F = FailsafeConfig()
+_EST_WINDOW, _EST_GAP = DEFAULT_WINDOW, DEFAULT_MAX_GAP
 
 
 def _fault(key, default, description, unit, lo, hi) -> ParamSpec:
@@ -180,7 +182,7 @@ PARAMETERS: tuple = (
         1.0,
         1e5,
         True,
-        (_CTRL, _SIM),
+        _ALL,
     ),
     ParamSpec(
         'plant_rate',
@@ -195,6 +197,14 @@ PARAMETERS: tuple = (
     ParamSpec('reference_rate', 500.0, 'reference publish rate', 'Hz', 0.1, 1e5, True, (_TRAJ,)),
     ParamSpec('imu_rate', 500.0, 'IMU publish rate', 'Hz', 1.0, 1e5, True, (_SIM,)),
     # faults (vtol_tracking.core.faults.FaultConfig): all off by default
+    _fault(
+        'motor_time_constant',
+        0.0,
+        'first-order lag of the applied thrust and torque behind the command, 0 = none',
+        's',
+        0.0,
+        10.0,
+    ),
     _fault('seed', 0, 'seed of every fault source (one generator per source)', '', 0, 2**31 - 1),
     _fault('pose_position_noise', 0.0, 'pose position noise std per axis', 'm', 0.0, 100.0),
     _fault(
@@ -314,6 +324,25 @@ PARAMETERS: tuple = (
             '',
             None,
             None,
+            True,
+        ),
+        (
+            'angular_velocity.window',
+            _EST_WINDOW,
+            "angular_velocity_source 'pose': samples in the least-squares rate fit (its delay is "
+            '(window - 1) / 2 pose periods)',
+            '',
+            2,
+            64,
+            True,
+        ),
+        (
+            'angular_velocity.max_gap',
+            _EST_GAP,
+            "angular_velocity_source 'pose': a longer pose gap restarts the rate estimate",
+            's',
+            1e-3,
+            10.0,
             True,
         ),
         (
@@ -663,6 +692,36 @@ def supervisor_from_parameters(
         require_certificate=bool(require_certificate),
         limits=Limits.from_dict(lim),
         failsafe=FailsafeConfig(**fsd),
+    )
+
+
+def resolve_config(name) -> Path:
+    """A params file as given, or a bare name (``paper``, ``mocap.yaml``) looked up in the
+    installed share/vtol_tracking/config, the package's source config/ and ./config (in that
+    order: an installed package answers for itself).
+
+    The one resolver of the command line and the launch files. FileNotFoundError lists where it
+    looked and what is there.
+    """
+    p = Path(name)
+    if p.is_file():
+        return p.resolve()
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        dirs.append(Path(get_package_share_directory('vtol_tracking')) / 'config')
+    except Exception:  # no ament index (a pip install): the other places are enough
+        pass
+    dirs += [Path(__file__).resolve().parent.parent / 'config', Path('config')]
+    for d in dirs:
+        for c in (d / p.name, d / (p.name + '.yaml')):
+            if c.is_file():
+                return c.resolve()
+    known = sorted({f.name for d in dirs if d.is_dir() for f in d.glob('*.yaml')})
+    raise FileNotFoundError(
+        f"config '{name}' is neither a file nor one of {known} "
+        f'(looked in {", ".join(str(d) for d in dirs)})'
     )
 
 

@@ -43,12 +43,13 @@ from std_srvs.srv import Trigger
 from ..config import supervisor_from_parameters
 from ..core import failsafe as fs
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
+from ..core.estimation import AngularRateEstimator
 from ..core.frames import reference_ros_to_paper
 from ..core.gains import Gains, Vehicle, certificate
 from ..core.supervisor import Supervisor
 from ..core.trajectory import ReferenceClock, from_spec
 from ..errors import ParameterError
-from ..ros import convert, io, params, status, topics
+from ..ros import convert, io, markers, params, status, topics
 from ..ros.runtime import ManagedNode, run
 from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, LockstepGate, ReferenceAssembler
 
@@ -115,6 +116,7 @@ class ControllerNode(ManagedNode):
             name, _, msg = str(exc).partition(':')
             raise ParameterError(name, msg.strip()) from None
         self.pose_source = sup_cfg.angular_velocity_source == 'pose'
+        self.rate_window = int(v['angular_velocity.window'])
         self.trajectory = None
         if 'trajectory.type' in v:
             self.trajectory = from_spec(params.trajectory_from_values(v))
@@ -135,12 +137,14 @@ class ControllerNode(ManagedNode):
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
+        estimator = None
         if self.pose_source:
-            raise ParameterError(
-                'angular_velocity_source', "'pose' is not available in this build"
+            # Theorem 1 assumes a measured omega: this estimate and its delay are outside it
+            estimator = AngularRateEstimator(
+                int(v['angular_velocity.window']), float(v['angular_velocity.max_gap'])
             )
         law = VelocityFreeController(gains, self.vehicle)
-        self.sup = Supervisor(law, self.vehicle, sup_cfg)
+        self.sup = Supervisor(law, self.vehicle, sup_cfg, rate_estimator=estimator)
         self.limits = sup_cfg.limits
         if self.limits.unlimited:
             self.get_logger().warning(
@@ -219,6 +223,15 @@ class ControllerNode(ManagedNode):
         self.o_att = io.Output(self, topics.ATTITUDE_SETPOINT, wf, r)
         self.o_rate = io.Output(self, topics.ANGULAR_VELOCITY_SETPOINT, bf, r)
         self.o_err = io.Output(self, topics.POSITION_ERROR, wf, r)
+        self.scene = None
+        if float(v['visualization_rate']) > 0.0:  # the ghost body at Q_d and p_d, for RViz
+            self.scene = markers.ScenePublisher(
+                self,
+                markers.SceneMarkers(wf, markers.CONTROLLER_PARTS),
+                topics.CONTROLLER_MARKERS,
+                float(v['visualization_rate']),
+            )
+        self._viz_p = None
         self.o_target = (
             io.Output(self, topics.ATTITUDE_TARGET, bf, r)
             if v['publish_attitude_target']
@@ -276,7 +289,14 @@ class ControllerNode(ManagedNode):
         )
 
     def _certificate(self, gains: Gains):
-        return certificate(gains, self.vehicle, self.trajectory, control_rate=self.control_rate)
+        return certificate(
+            gains,
+            self.vehicle,
+            self.trajectory,
+            control_rate=self.control_rate,
+            angular_velocity_source='pose' if self.pose_source else 'imu',
+            rate_window=self.rate_window,
+        )
 
     def _qos_events(self, topic, qos=None):
         from rclpy.event_handler import SubscriptionEventCallbacks
@@ -325,6 +345,9 @@ class ControllerNode(ManagedNode):
             self.destroy_service(s)
         if getattr(self, 'status', None) is not None:
             self.status.destroy()
+        if getattr(self, 'scene', None) is not None:
+            self.scene.destroy()
+            self.scene = None
         if getattr(self, '_param_cb', None) is not None:
             self.remove_on_set_parameters_callback(self._param_cb)
         self.inputs, self._own_timers, self._own_services, self.status, self._param_cb = (
@@ -349,8 +372,11 @@ class ControllerNode(ManagedNode):
             )
 
     def _final_command(self, why: str) -> None:
+        # 'zero' is zero (motors off; min_thrust is for flight); 'hover' is m g, within max_thrust
         T = self.vehicle.mass * self.vehicle.gravity if self.final_hover else 0.0
-        T, tau, _ = self.limits.saturate(T, (0.0, 0.0, 0.0))
+        if self.limits.max_thrust > 0.0:
+            T = min(T, self.limits.max_thrust)
+        tau = (0.0, 0.0, 0.0)
         ns = self._now_ns()
         self.o_wrench.publish(ns, *convert.wrench_values(T, tau))
         try:
@@ -417,6 +443,7 @@ class ControllerNode(ManagedNode):
             self.o_wrench.publish(*self._last_wrench)
             return
         self.win.pose += 1
+        self._viz_p = vals[0:3]
         payload = (convert.pose_values_to_paper(vals), frame_id)
         if self.gate is None:
             self._step(ns, payload)
@@ -495,6 +522,17 @@ class ControllerNode(ManagedNode):
             self._publish_target(ns, cmd)
         if out is None:
             return
+        if self.scene is not None and self._viz_p is not None and self.scene.due(ns):
+            d = out.diag.raw_values()
+            e = convert.vec_p2r(d[_I_E])
+            p = self._viz_p
+            self.scene.publish(
+                ns,
+                position=p,
+                p_d=(p[0] - e[0], p[1] - e[1], p[2] - e[2]),
+                Q_d=convert.quat_p2r(d[_I_QD]),
+                text=f'{cmd.mode} |e| = {math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2):.2f} m',
+            )
         k = self._k = self._k + 1
         if (k - 1) % self.decimation == 0:
             d = out.diag.raw_values()
@@ -519,8 +557,12 @@ class ControllerNode(ManagedNode):
         if len(tr) == self._logged_transitions:
             return
         for now, a, b, why in tr[self._logged_transitions :]:
-            log = self.get_logger().info if b == fs.TRACKING else self.get_logger().warning
-            log(f'{a} -> {b} at t = {now:.3f} s: {why}')
+            # one call site per severity: rclpy refuses a severity change at one site
+            text = f'{a} -> {b} at t = {now:.3f} s: {why}'
+            if b == fs.TRACKING:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
         self._logged_transitions = len(tr)
 
     # --- graph checks --------------------------------------------------------------------------
@@ -689,14 +731,14 @@ class ControllerNode(ManagedNode):
         )
         if rl != 'OK':
             cmsg += (
-                f'; measured pose rate {st["measured_pose_rate_hz"]:.1f} Hz: h lambda_max = '
-                f'{st["h_lambda_max"]:.2f} ({rl})'
+                f'; measured pose rate {st["measured_pose_rate_hz"]:.1f} Hz, the certificate '
+                f'needs {st["certified_pose_rate_hz"]:.0f} Hz ({rl})'
             )
         cvals = {f'certificate_margin_{k}': m for k, m in self.cert.margins.items()}
         cvals.update(
             certificate_valid=self.cert.ok,
             measured_pose_rate_hz=st['measured_pose_rate_hz'],
-            h_lambda_max=st['h_lambda_max'],
+            certified_pose_rate_hz=st['certified_pose_rate_hz'],
             rate_check=rl,
         )
         tasks.append(status.Task('certificate', clevel, cmsg, cvals))
