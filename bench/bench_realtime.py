@@ -36,7 +36,7 @@ Figures over a window that starts ``--warmup`` s after the first wrench reached 
 
     python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate 100]
         [--lookahead 0.02] [--reference-source topics|internal] [--diagnostics-decimation 5]
-        [--best-effort] [--sink-best-effort] [--chrt PRIORITY] [--matrix]
+        [--best-effort] [--sink-best-effort] [--chrt PRIORITY] [--set NAME=VALUE] [--matrix]
 
 ``--matrix`` runs the options matrix of issue 12 (reference 500 / 100 Hz, internal reference,
 diagnostics decimation 5 / 25 / off) one case after the other and prints one table.
@@ -270,6 +270,7 @@ def run_case(
     best_effort: bool = False,
     sink_best_effort: bool = False,
     rt_priority: int | None = None,
+    controller_params: dict | None = None,
     executor: str = 'events',
     log_root: Path | None = None,
     during=None,
@@ -305,6 +306,7 @@ def run_case(
         'control_rate': float(rate),
         'reference_source': reference_source,
         'diagnostics_decimation': int(decimation),
+        **(controller_params or {}),
     }
     gen_params = {**common, 'reference_rate': float(reference_rate), 'lookahead': lookahead}
     me = [sys.executable, str(Path(__file__).resolve())]
@@ -318,6 +320,7 @@ def run_case(
         'best_effort': best_effort,
         'sink_best_effort': sink_best_effort,
         'rt_priority': rt_priority,
+        'controller_params': controller_params or {},
         'logs': str(log_dir),
     }
     try:
@@ -497,6 +500,7 @@ def matrix_cases(args) -> list:
         best_effort=args.best_effort,
         sink_best_effort=args.sink_best_effort,
         rt_priority=args.chrt,
+        controller_params=args.controller_params,
     )
     return [
         ('ref 500, dec 5', dict(base, reference_rate=500.0, decimation=5)),
@@ -509,6 +513,22 @@ def matrix_cases(args) -> list:
         ),
         ('internal, dec off', dict(base, reference_source='internal', decimation=DECIMATION_OFF)),
     ]
+
+
+def _param(text: str) -> tuple:
+    """'name=value' -> (name, value as bool, int, float or str)."""
+    name, sep, value = text.partition('=')
+    if not sep:
+        raise SystemExit(f'--set {text!r}: expected NAME=VALUE')
+    low = value.lower()
+    if low in ('true', 'false'):
+        return name, low == 'true'
+    for kind in (int, float):
+        try:
+            return name, kind(value)
+        except ValueError:
+            pass
+    return name, value
 
 
 def _machine() -> str:
@@ -549,10 +569,18 @@ def main(argv=None) -> int:
     ap.add_argument(
         '--chrt', type=int, default=None, metavar='PRIORITY', help='SCHED_FIFO for all four'
     )
+    ap.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='NAME=VALUE',
+        help='a controller parameter, e.g. visualization_rate=0 (repeatable)',
+    )
     ap.add_argument('--executor', choices=('events', 'single'), default='events')
     ap.add_argument('--matrix', action='store_true', help='run the options matrix')
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
+    args.controller_params = dict(_param(x) for x in args.set)
     log_root = Path(tempfile.mkdtemp(prefix='bench_realtime_'))
     print(f'machine: {_machine()}', flush=True)
     if args.matrix:
@@ -572,6 +600,7 @@ def main(argv=None) -> int:
                     best_effort=args.best_effort,
                     sink_best_effort=args.sink_best_effort,
                     rt_priority=args.chrt,
+                    controller_params=args.controller_params,
                 ),
             )
         ]
@@ -584,7 +613,9 @@ def main(argv=None) -> int:
         f'realtime {args.rate:g} Hz, {args.seconds:g} s window after {args.warmup:g} s warm-up, '
         f'pose/imu {"best effort" if args.best_effort else "reliable"}, cmd/wrench read '
         f'{"best effort" if args.sink_best_effort else "reliable"}'
-        f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}; CPU in % of one core'
+        f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}'
+        f'{"".join(f", {k}={v}" for k, v in args.controller_params.items())}'
+        '; CPU in % of one core'
     )
     print_table(rows)
     if args.json:
