@@ -19,7 +19,6 @@ from vtol_tracking.ros.sync import (
     SNAP,
     ImuBuffer,
     ReferenceAssembler,
-    reference_ros_to_paper_fast,
 )
 
 MS = 1_000_000
@@ -152,7 +151,7 @@ def test_between_the_first_two_samples_the_reference_moves_with_the_trajectory()
 def test_reference_ros_to_paper_fast_equals_the_numpy_map():
     r = from_spec({'type': 'helix'}).sample(12.3)
     r = Reference(r.t, r.p, r.v, r.a, r.j, r.s, yaw=0.7)
-    got, want = reference_ros_to_paper_fast(r), frames.reference_ros_to_paper(r)
+    got, want = frames.reference_ros_to_paper_fast(r), frames.reference_ros_to_paper(r)
     assert got.t == want.t and got.yaw == want.yaw == -0.7
     for f in ('p', 'v', 'a', 'j', 's'):
         assert getattr(got, f) == tuple(getattr(want, f).tolist())

@@ -142,3 +142,25 @@ def reference_ros_to_paper(ref):
 
 
 reference_paper_to_ros = reference_ros_to_paper
+
+
+def reference_values_ros_to_paper(t: float, p, v, a, j, s, yaw: float = 0.0):
+    """A REP-103 world reference sample (3-tuples of floats; t s, yaw rad about world z) -> the
+    paper-frame Reference holding float tuples: :func:`reference_ros_to_paper` for the hot path
+    (no numpy). D maps the heading as the z component of a world rotation vector: -yaw."""
+    from .trajectory import Reference
+
+    f = vec_ros_to_paper_fast
+    return Reference(t, f(*p), f(*v), f(*a), f(*j), f(*s), f(0.0, 0.0, yaw)[2])
+
+
+def reference_ros_to_paper_fast(ref):
+    """:func:`reference_ros_to_paper` on floats (a Reference of tuples out), e.g. for
+    ``ReferenceClock.sample_fast`` (the controller's ``reference_source: internal``)."""
+
+    def f3(x):
+        return (float(x[0]), float(x[1]), float(x[2]))
+
+    return reference_values_ros_to_paper(
+        ref.t, f3(ref.p), f3(ref.v), f3(ref.a), f3(ref.j), f3(ref.s), float(ref.yaw)
+    )

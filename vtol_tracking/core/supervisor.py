@@ -497,8 +497,9 @@ class Supervisor:
             mode = self.failsafe.update(now, self._stale(now))
         last = self.last_command
         if mode == fs.TRACKING:
-            # a sample without its command (rejected, or no gyro/reference for it): hold the last
-            if last is not None:
+            # a sample without its command (rejected, or no gyro/reference/rate estimate for it):
+            # hold the last one - none from the law yet: still the waiting command
+            if last is not None and last.mode != fs.WAITING:
                 return self._emit(Command(t, last.thrust, last.tau, mode, last.saturated, None))
             return self._emit(Command(t, 0.0, (0.0, 0.0, 0.0), fs.WAITING, False, None))
         self.need_reinit = self.law.t_prev is not None or self.need_reinit

@@ -45,7 +45,7 @@ from ..core import failsafe as fs
 from ..core.baselines import DifferentiatedGeometric
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
 from ..core.estimation import AngularRateEstimator
-from ..core.frames import reference_ros_to_paper
+from ..core.frames import reference_ros_to_paper_fast
 from ..core.gains import Gains, Vehicle, certificate
 from ..core.supervisor import Supervisor
 from ..core.trajectory import ReferenceClock, from_spec
@@ -102,6 +102,7 @@ class ControllerNode(ManagedNode):
         v = self.values
         self.mode = v['mode']
         self.lockstep = self.mode == 'lockstep'
+        self._system_clock = not self.get_parameter('use_sim_time').value
         self.raw = bool(v['raw_io'])
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
         self.control_rate = float(v['control_rate'])
@@ -263,9 +264,15 @@ class ControllerNode(ManagedNode):
                 )
             )
         else:
-            # realtime: keep cmd/wrench at control_rate when no pose answers (failsafe modes)
-            self._own_timers.append(self.create_timer(self.period, self._tick))
+            # realtime: keep cmd/wrench flowing when no pose answers (failsafe modes). A watchdog:
+            # every command resets it, so while the poses answer it never fires (a 500 Hz timer
+            # that returns at once still costs ~2 % of a core in rclpy)
+            self._tick_timer = self.create_timer(1.5 * self.period, self._tick)
+            self._own_timers.append(self._tick_timer)
+            self._tick_fast = False  # during an outage the watchdog ticks at control_rate
         self._own_timers.append(self.create_timer(1.0, self._check_graph, clock=steady))
+        if self.lockstep:
+            self._tick_timer = None
         self._own_services = []
         if self.internal:
             self._own_services = [
@@ -392,10 +399,14 @@ class ControllerNode(ManagedNode):
 
     # --- time ------------------------------------------------------------------------------------
     def _now_ns(self) -> int:
+        # without sim time the ROS clock is the system clock: time.time_ns() is the same clock
+        # at a fifth of Clock.now()'s cost (it is read two or three times a step)
+        if self._system_clock:
+            return time.time_ns()
         return self.get_clock().now().nanoseconds
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._now_ns() * 1e-9
 
     # --- inputs ----------------------------------------------------------------------------------
     def _inputs_ready(self, ns: int) -> bool:
@@ -484,7 +495,7 @@ class ControllerNode(ManagedNode):
             s = self.imu.lookup(ns) if self.lockstep else self.imu.latest()
             w = s[1] if s is not None else None
         if self.internal:
-            ref, ref_t = reference_ros_to_paper(self.clock_ref.sample(t)), t
+            ref, ref_t = reference_ros_to_paper_fast(self.clock_ref.sample_fast(t)), t
         else:
             found = self.refs.lookup(ns)
             ref, ref_t = (found[1], found[0] * 1e-9) if found is not None else (None, None)
@@ -512,15 +523,24 @@ class ControllerNode(ManagedNode):
             return
         now_ns = self._now_ns()
         now = now_ns * 1e-9
-        if now - self._last_pub < 1.5 * self.period:
+        if now - self._last_pub < 0.5 * self.period:
             return
-        self._publish(now_ns, self.sup.tick(now), now)
+        self._publish(now_ns, self.sup.tick(now), now, from_timer=True)
+        if not self._tick_fast:  # the poses stopped: fill in at the control rate
+            self._tick_fast = True
+            self._tick_timer.timer_period_ns = int(self.period * 1e9)
+            self._tick_timer.reset()
 
-    def _publish(self, ns: int, cmd, now: float) -> None:
+    def _publish(self, ns: int, cmd, now: float, from_timer: bool = False) -> None:
         vals = convert.wrench_values(cmd.thrust, cmd.tau)
         self.o_wrench.publish(ns, *vals)
         self._last_wrench = (ns, *vals)
         self._last_pub = now
+        if self._tick_timer is not None and not from_timer:
+            if self._tick_fast:  # the poses are back: the watchdog waits 1.5 periods again
+                self._tick_fast = False
+                self._tick_timer.timer_period_ns = int(1.5 * self.period * 1e9)
+            self._tick_timer.reset()
         self._log_transitions()
         out = cmd.out
         if self.o_target is not None:

@@ -26,35 +26,10 @@ from ..core.trajectory import Reference, extrapolate_fast, velocity_from_samples
 
 POSE, ACCEL, JERK, SNAP = range(4)
 _ZERO3 = (0.0, 0.0, 0.0)
-_r2p = frames.vec_ros_to_paper_fast
 
 
 def _floats3(v) -> tuple:
     return (float(v[0]), float(v[1]), float(v[2]))
-
-
-def paper_reference(t: float, p, v, a, j, s, yaw: float = 0.0) -> Reference:
-    """A REP-103 world reference sample (3-tuples of floats; t s, yaw rad about world z) ->
-    the paper-frame Reference, on floats: what :func:`frames.reference_ros_to_paper` does to
-    arrays, through frames' scalar maps."""
-    return Reference(
-        t,
-        _r2p(*p),
-        _r2p(*v),
-        _r2p(*a),
-        _r2p(*j),
-        _r2p(*s),
-        # the heading is the z component of a world rotation vector; D (proper) maps it so
-        _r2p(0.0, 0.0, yaw)[2],
-    )
-
-
-def reference_ros_to_paper_fast(ref: Reference) -> Reference:
-    """:func:`frames.reference_ros_to_paper` on floats (tuples out), e.g. for
-    :meth:`~vtol_tracking.core.trajectory.ReferenceClock.sample_fast` (``reference_source:
-    internal``)."""
-    f = _floats3
-    return paper_reference(ref.t, f(ref.p), f(ref.v), f(ref.a), f(ref.j), f(ref.s), float(ref.yaw))
 
 
 class ReferenceAssembler:
@@ -113,7 +88,9 @@ class ReferenceAssembler:
             v = _ZERO3
             self._no_v_ns = ns
         self._prev = (t, p)
-        self._ready.append((ns, paper_reference(t, p, v, a, j, s, float(yaw))))
+        self._ready.append(
+            (ns, frames.reference_values_ros_to_paper(t, p, v, a, j, s, float(yaw)))
+        )
         self.last_ns = ns
         self.completed += 1
         if self._partial:
