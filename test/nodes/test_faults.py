@@ -39,9 +39,14 @@ class FakeSensors:
         )
 
     def send(
-        self, ns: int, pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0), gyro=(0.0, 0.0, 0.0)
+        self,
+        ns: int,
+        pose=(-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        gyro=(0.0, 0.0, 0.0),
+        imu: bool = True,
     ) -> None:
-        self.p_imu.publish(self.k_imu.pack(ns, pose[3:], gyro, (0.0, 0.0, 9.8)))
+        if imu:
+            self.p_imu.publish(self.k_imu.pack(ns, pose[3:], gyro, (0.0, 0.0, 9.8)))
         self.p_pose.publish(self.k_pose.pack(ns, *pose))
         self.p_clock.publish(self.k_clock.pack(ns))  # the trajectory generator follows /clock
 
@@ -186,3 +191,70 @@ def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(
     for _, vals in poses:
         assert all(math.isfinite(v) for v in vals)
     assert 'rejected a non-finite wrench at stamp 0.004000 s' in sim.log_text()
+
+
+def test_a_resent_pose_gets_the_same_wrench_again(controller_alone):
+    fake = controller_alone
+    assert fake.answered(0, resend=lambda: fake.send(0))
+    first = fake.wrench.pop(0)
+    fake.send(0)  # the lockstep simulator re-publishes an unanswered sample: same stamp
+    assert fake.answered(0)
+    assert fake.wrench[0] == first
+    assert fake.c.spin_until(lambda: fake.c.status().get('resent') not in (None, '0'), 5.0)
+
+
+def test_a_pose_without_its_imu_sample_is_stepped_after_sync_timeout(controller_alone):
+    fake = controller_alone
+    assert fake.answered(0, resend=lambda: fake.send(0))
+    fake.send(2_000_000, imu=False)  # no gyro for this stamp, ever
+    # the controller waits for it (lockstep) up to sync_timeout (2 s), then uses the latest
+    assert fake.answered(2_000_000, timeout=20.0)
+    assert fake.c.spin_until(lambda: fake.c.status().get('sync_timeouts') == '1', 5.0), (
+        fake.c.status()
+    )
+
+
+def test_an_accepted_gain_change_changes_the_commands_as_the_offline_law(controller_alone):
+    """The node's torque after `ros2 param set gains.k_q` equals the offline law's with the
+    new gain (and differs from the old gain's)."""
+    import dataclasses
+
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    from vtol_tracking.config import load_scenario
+    from vtol_tracking.core import frames
+    from vtol_tracking.core.controller import VelocityFreeController
+
+    fake = controller_alone
+    ms = 1_000_000
+    pose = (-2.0, -5.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    assert fake.answered(0, resend=lambda: fake.send(0, pose))
+    for k in range(1, 4):
+        fake.send(2 * k * ms, pose)
+        assert fake.answered(2 * k * ms)
+    client = fake.c.node.create_client(SetParameters, '/controller/set_parameters')
+    req = SetParameters.Request(parameters=[Parameter('gains.k_q', value=60.0).to_parameter_msg()])
+    assert fake.c.call(client, req).results[0].successful
+    fake.send(8 * ms, pose)
+    assert fake.answered(8 * ms)
+
+    scen = load_scenario(CONFIG / 'paper.yaml')
+    traj = scen.make_trajectory()
+
+    def offline(gains_after):
+        law = VelocityFreeController(scen.gains, scen.vehicle)
+        p, Q = frames.vec_ros_to_paper(pose[:3]), frames.quat_ros_to_paper(pose[3:])
+        for k in range(5):
+            if k == 4:
+                law.set_gains(gains_after)
+            t = 2 * k * 1e-3
+            out = law.step(t, p, Q, (0.0, 0.0, 0.0), frames.reference_ros_to_paper(traj.sample(t)))
+        _, tau, _ = scen.supervisor.limits.saturate(out.thrust, out.tau)  # the node's limits
+        return frames.vec_paper_to_ros(tau)
+
+    node_tau = fake.wrench[8 * ms][3:]
+    new = offline(dataclasses.replace(scen.gains, k_q=60.0))
+    old = offline(scen.gains)
+    assert node_tau == pytest.approx(tuple(new), rel=1e-9, abs=1e-12)
+    assert not node_tau == pytest.approx(tuple(old), rel=1e-6)

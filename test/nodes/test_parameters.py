@@ -59,6 +59,17 @@ BAD = [
     ('simulator', _set('initial.position', 'up'), 'initial.position'),
     ('simulator', _set('imu_rate', 300.0), 'imu_rate'),  # lockstep needs n x control_rate
     ('simulator', _set('plant.max_torque', [1.0, -1.0, 1.0]), 'plant.max_torque'),
+    ('controller', _set('limits.max_thrust', -1.0), 'limits.max_thrust'),
+    ('controller', _set('limits.min_thrust', 80.0), 'limits.min_thrust'),  # above max_thrust
+    ('controller', _set('failsafe.action', 'drop'), 'failsafe.action'),
+    ('controller', _set('failsafe.pose_timeout', 0.0), 'failsafe.pose_timeout'),
+    ('controller', _set('checks.max_dt', 60.0), 'checks.max_dt'),
+    ('controller', _set('checks.quaternion_slack', 0.1), 'checks.quaternion_slack'),
+    ('controller', _set('angular_velocity_source', 'gps'), 'angular_velocity_source'),
+    ('controller', _set('controller_type', 'pid'), 'controller_type'),
+    ('controller', _set('reference_source', 'radio'), 'reference_source'),
+    ('simulator', _set('faults.pose_dropout_probability', 1.5), 'faults.pose_dropout_probability'),
+    ('simulator', _set('faults.gyro_bias', [0.1]), 'faults.gyro_bias'),
 ]
 
 
@@ -70,9 +81,41 @@ def test_bad_parameter_file_refuses_to_start_naming_the_parameter(
     p = subprocess.run(
         node_command(node, cfg), env=ros_env, capture_output=True, text=True, timeout=60
     )
-    assert p.returncode != 0, p.stderr
+    assert p.returncode == 2, (p.returncode, p.stderr)
     assert f"'{name}" in p.stderr or f'{name}:' in p.stderr, p.stderr
     assert 'Traceback' not in p.stderr, p.stderr
+
+
+@pytest.mark.parametrize('node', ['controller', 'simulator', 'trajectory_generator'])
+def test_a_malformed_yaml_file_refuses_to_start(node, ros_env, tmp_path):
+    bad = tmp_path / 'broken.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    gains: {k_p: [1, 2\n')
+    p = subprocess.run(
+        node_command(node, bad), env=ros_env, capture_output=True, text=True, timeout=60
+    )
+    assert p.returncode == 2 and 'Traceback' not in p.stderr, (p.returncode, p.stderr)
+    assert 'broken.yaml' in p.stderr and 'cannot be parsed' in p.stderr, p.stderr
+
+
+def test_without_require_certificate_an_invalid_certificate_only_warns(
+    ros_env, in_process_ros, tmp_path
+):
+    cfg = _bad_config(tmp_path, _set('gains.k_omega', 60.0))  # sampling broken at 500 Hz
+    argv = node_command('controller', cfg, params={'require_certificate': False})
+    proc = start_node('controller', argv, ros_env, tmp_path)
+    try:
+        c = Collector(topics=('controller/status',))
+        try:
+            assert c.spin_until(lambda: c.status().get('certificate_valid') == 'false', 30.0), (
+                proc.log_tail()
+            )
+            assert proc.poll() is None  # running, not refused
+        finally:
+            c.close()
+    finally:
+        codes = stop_processes({'controller': proc})
+    assert codes['controller'] == 0
+    assert 'the gain certificate is not valid' in proc.log_text()
 
 
 def test_integer_values_are_accepted_for_doubles(ros_env, tmp_path):

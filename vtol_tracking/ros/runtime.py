@@ -216,10 +216,19 @@ def run(node_cls, args=None, name: str | None = None) -> int:
     rc = EXIT_OK
     node = executor = None
     try:
-        rclpy.init(
-            args=sys.argv if args is None else args,
-            signal_handler_options=SignalHandlerOptions.NO,
-        )
+        try:
+            rclpy.init(
+                args=sys.argv if args is None else args,
+                signal_handler_options=SignalHandlerOptions.NO,
+            )
+        except Exception as exc:  # rcl refuses the arguments: a malformed --params-file
+            msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
+            print(
+                f'[{label}] error: the ROS arguments or the params file cannot be parsed: {msg}',
+                file=sys.stderr,
+                flush=True,
+            )
+            return EXIT_BAD_PARAMETER
         try:
             node = node_cls()
             node.start()
