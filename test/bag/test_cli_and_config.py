@@ -78,8 +78,12 @@ def test_rates_profiles_and_globs():
     assert (
         cfg.max_rate('reference/path', '/reference/path') == 0.0
     )  # the entry beats the profile's glob
-    assert cfg.max_rate('/clock') == 10.0
     assert cfg.max_rate('controller/status', '/controller/status') == 100.0
+    # replay keeps the controller's inputs and its command whole, and thins the rest
+    rp = RecorderConfig(rates=parse_rates([], 'replay'))
+    assert rp.max_rate('pose') == rp.max_rate('imu') == rp.max_rate('cmd/wrench') == 0.0
+    assert rp.max_rate('reference/snap') == 0.0 and rp.max_rate('controller/status') == 100.0
+    assert cfg.max_rate('/clock') == 10.0
     assert RecorderConfig().max_rate('pose') == 0.0  # full: unlimited
     assert TopicRequest.parse('imu').msgtype == 'sensor_msgs/msg/Imu'
     assert TopicRequest.parse('/uav1/cmd/wrench').msgtype == 'geometry_msgs/msg/WrenchStamped'

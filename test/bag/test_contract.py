@@ -24,6 +24,7 @@ def test_the_contract_is_every_topic_of_a_run_but_the_recorders_own_status():
         'controller/attitude_setpoint',
         'controller/angular_velocity_setpoint',
         'controller/position_error',
+        'controller/parameters',
         'controller/status',
         'simulator/status',
         'trajectory_generator/status',
@@ -32,7 +33,10 @@ def test_the_contract_is_every_topic_of_a_run_but_the_recorders_own_status():
     ]
     kinds = {t.name: t.record for t in contract.CONTRACT}
     assert {n for n, k in kinds.items() if k == 'sensor'} == {'pose', 'imu', '/clock'}
-    assert {n for n, k in kinds.items() if k == 'latched'} == {'reference/path'}
+    assert {n for n, k in kinds.items() if k == 'latched'} == {
+        'reference/path',
+        'controller/parameters',
+    }
 
 
 @pytest.mark.parametrize(

@@ -96,7 +96,10 @@ def test_recorded_messages_equal_what_was_published(ros_env, in_process_ros, tmp
         assert {c.topic for c in r.connections} == set(by_full)
         for conn, _t, raw in r.messages():
             msg = ts.deserialize_cdr(raw, conn.msgtype)
-            stamp = msg.clock if conn.msgtype == 'rosgraph_msgs/msg/Clock' else msg.header.stamp
+            stamp = {
+                'rosgraph_msgs/msg/Clock': lambda m: m.clock,
+                'rcl_interfaces/msg/ParameterEvent': lambda m: m.stamp,
+            }.get(conn.msgtype, lambda m: m.header.stamp)(msg)
             ns = stamp.sec * 1_000_000_000 + stamp.nanosec
             k, rem = divmod(ns - res['start_ns'], res['period_ns'])
             assert rem == 0

@@ -57,6 +57,14 @@ RATE_PROFILES: dict[str, dict[str, float]] = {
         'reference/*': 50.0,
         '/clock': 10.0,
     },
+    # the controller's inputs (pose, imu, reference/*) and its command whole, so that
+    # `vtol-tracking replay` reproduces every cmd/wrench of a lockstep run bit for bit; the
+    # outputs that are only looked at thinned as in compact
+    'replay': {
+        'ground_truth/odom': 100.0,
+        'controller/*': 100.0,
+        '/clock': 10.0,
+    },
 }
 
 

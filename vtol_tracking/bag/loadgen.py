@@ -60,6 +60,18 @@ def make_message(topic: str, k: int, stamp_ns: int):
     if spec.msgtype == 'rosgraph_msgs/msg/Clock':
         _set_stamp(msg.clock, stamp_ns)
         return msg
+    if spec.msgtype == 'rcl_interfaces/msg/ParameterEvent':
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+
+        _set_stamp(msg.stamp, stamp_ns)
+        msg.node = '/controller'
+        msg.new_parameters = [
+            Parameter(
+                name='gains.k_p',
+                value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=a),
+            )
+        ]
+        return msg
     _set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = 'base_link' if topic in ('imu', 'cmd/wrench') else 'world'
     t = spec.msgtype.rsplit('/', 1)[1]

@@ -55,10 +55,13 @@ def trace_messages(
     command_latency_s: float = 2e-4,
     status_period_s: float = 0.5,
     gravity: float = DEFAULT_GRAVITY,
+    parameters: dict | None = None,
 ):
     """Yield (topic, log time ns, stamp ns, rosbags message) for each recorded topic of a trace.
 
     gravity: g of the plant that made the trace (m/s^2), for the imu's specific force.
+    parameters: the controller's flat parameters (name -> float, int, bool, str or list of
+    floats), written once on controller/parameters as the controller node latches them.
     """
     if getattr(trace, 'frame', 'ros') != 'ros':
         raise ValueError(
@@ -121,6 +124,12 @@ def trace_messages(
         return Pose(Pt(float(p[0]), float(p[1]), float(p[2])), quat(qq))
 
     ident = np.array([0.0, 0.0, 0.0, 1.0])
+    yield (
+        'controller/parameters',
+        int(ns[0]),
+        int(ns[0]),
+        _parameter_event(ts, hdr(0, '').stamp, parameters or {}),
+    )
     path_idx = np.linspace(0, t.size - 1, min(t.size, 200)).astype(int)
     yield (
         'reference/path',
@@ -259,3 +268,40 @@ def write_trace_bag(
 
 
 __all__ = ['write_trace_bag', 'trace_messages', 'decimate_mask']
+
+
+def _parameter_event(ts, stamp, parameters: dict):
+    """An rcl_interfaces/ParameterEvent (rosbags) holding ``parameters`` for /controller."""
+    T = ts.types
+    Value, Param = T['rcl_interfaces/msg/ParameterValue'], T['rcl_interfaces/msg/Parameter']
+    empty = dict(
+        bool_value=False,
+        integer_value=0,
+        double_value=0.0,
+        string_value='',
+        byte_array_value=np.zeros(0, dtype=np.uint8),
+        bool_array_value=np.zeros(0, dtype=bool),
+        integer_array_value=np.zeros(0, dtype=np.int64),
+        double_array_value=np.zeros(0, dtype=float),
+        string_array_value=[],
+    )
+
+    def value(v):
+        # rcl_interfaces ParameterType: 1 bool, 2 integer, 3 double, 4 string, 8 double array
+        if isinstance(v, bool):
+            return Value(type=1, **{**empty, 'bool_value': v})
+        if isinstance(v, int):
+            return Value(type=2, **{**empty, 'integer_value': v})
+        if isinstance(v, float):
+            return Value(type=3, **{**empty, 'double_value': v})
+        if isinstance(v, str):
+            return Value(type=4, **{**empty, 'string_value': v})
+        return Value(type=8, **{**empty, 'double_array_value': np.asarray(v, dtype=float)})
+
+    return T['rcl_interfaces/msg/ParameterEvent'](
+        stamp=stamp,
+        node='/controller',
+        new_parameters=[Param(name=k, value=value(v)) for k, v in sorted(parameters.items())],
+        changed_parameters=[],
+        deleted_parameters=[],
+    )

@@ -288,9 +288,10 @@ def register(subparsers) -> None:
     )
     s.add_argument(
         '--profile',
-        choices=('compact', 'full'),
+        choices=('compact', 'replay', 'full'),
         default='compact',
-        help='recorder rate profile (compact: a 40 s paper run in a few MB)',
+        help='recorder rate profile (compact: a 40 s paper run in a few MB; replay: the '
+        "controller's inputs and commands whole, for `vtol-tracking replay`)",
     )
     s.add_argument(
         '--no-report', action='store_true', help='with --record: skip inspect and figures'

@@ -288,6 +288,12 @@ class ControllerNode(ManagedNode):
             status_period=float(v['status_period']),
             diagnostics_period=float(v['diagnostics_period']),
         )
+        self.p_params = self.create_publisher(
+            topics.CONTROLLER_PARAMETERS.msg_class(),
+            topics.CONTROLLER_PARAMETERS.name,
+            topics.CONTROLLER_PARAMETERS.qos.profile(),
+        )
+        self._publish_parameters()
         self._param_cb = self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._next = None
@@ -355,6 +361,9 @@ class ControllerNode(ManagedNode):
             self.destroy_timer(t)
         for s in getattr(self, '_own_services', ()):
             self.destroy_service(s)
+        if getattr(self, 'p_params', None) is not None:
+            self.destroy_publisher(self.p_params)
+            self.p_params = None
         if getattr(self, 'status', None) is not None:
             self.status.destroy()
         if getattr(self, 'scene', None) is not None:
@@ -659,6 +668,14 @@ class ControllerNode(ManagedNode):
             )
         self._next = (gains, cert)
         return SetParametersResult(successful=True)
+
+    def _publish_parameters(self) -> None:
+        """Every parameter, latched on controller/parameters: a bag keeps what the run used."""
+        msg = topics.CONTROLLER_PARAMETERS.msg_class()()
+        msg.stamp = self.get_clock().now().to_msg()
+        msg.node = self.get_fully_qualified_name()
+        msg.new_parameters = [p.to_parameter_msg() for _, p in sorted(self._parameters.items())]
+        self.p_params.publish(msg)
 
     def _after_set_parameters(self, changed) -> None:
         for p in changed:

@@ -389,7 +389,8 @@ RECORDER_PARAMETERS: tuple = (
     ParamSpec(
         'profile',
         'full',
-        "rate-limit profile: 'full' (everything) or 'compact' (a 40 s paper run in a few MB)",
+        "rate-limit profile: 'full' (everything), 'compact' (a 40 s paper run in a few MB) or "
+        "'replay' (the controller's inputs and commands whole, the rest thinned)",
         read_only=True,
         nodes=_REC,
     ),

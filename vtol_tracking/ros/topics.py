@@ -257,6 +257,17 @@ POSITION_ERROR = Topic(
     publisher='controller',
     what='e = p - p_d',
 )
+CONTROLLER_PARAMETERS = Topic(
+    name='controller/parameters',
+    msgtype='rcl_interfaces/msg/ParameterEvent',
+    qos=LATCHED,
+    frame='-',
+    rate='at configure and at every accepted change',
+    publisher='controller',
+    what='every parameter the controller runs with (what `vtol-tracking replay` reads back)',
+    record='latched',
+    stream=False,
+)
 CONTROLLER_STATUS = Topic(
     name='controller/status',
     msgtype='diagnostic_msgs/msg/DiagnosticArray',
@@ -395,6 +406,7 @@ TOPICS: tuple[Topic, ...] = (
     ATTITUDE_SETPOINT,
     ANGULAR_VELOCITY_SETPOINT,
     POSITION_ERROR,
+    CONTROLLER_PARAMETERS,
     CONTROLLER_STATUS,
     SIMULATOR_STATUS,
     TRAJECTORY_GENERATOR_STATUS,
