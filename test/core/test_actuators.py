@@ -205,3 +205,33 @@ def test_a_bad_lag_names_the_field():
         MotorLag(-0.01, 0.0)
     with pytest.raises(ValueError, match='motor_lag.dt'):
         MotorLag(0.01, 0.01).step(1.0, (0.0, 0.0, 0.0), -0.001)
+
+
+# --- the scalar forms (the bridge's and the simulated autopilot's hot path) ----------------------
+def test_a_level_vehicles_thrust_is_minus_z_in_frd_over_max_thrust():
+    thrust, torque, clipped = MODEL.to_px4_fast(10.0, 0.0, 0.0, 0.0)
+    assert thrust == (0.0, 0.0, -0.25) and torque == (0.0, 0.0, 0.0) and clipped == 0
+
+
+def test_scalar_forms_equal_the_array_forms():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        T = rng.uniform(-10.0, 60.0)
+        tau = rng.uniform(-4.0, 4.0, size=3)
+        ref = MODEL.to_px4(T, tau)
+        thrust, torque, clipped = MODEL.to_px4_fast(T, *tau)
+        assert list(thrust) == ref.thrust_frd.tolist()
+        assert list(torque) == ref.torque_frd.tolist()
+        assert clipped == ref.clipped
+        t = rng.uniform(-1.3, 1.3, size=3)
+        q = rng.uniform(-1.3, 1.3, size=3)
+        w = MODEL.from_px4(t, q)
+        T2, tau2, c2 = MODEL.from_px4_fast(tuple(t), tuple(q))
+        assert T2 == w.thrust and list(tau2) == w.torque_flu.tolist() and c2 == w.clipped
+
+
+def test_scalar_forms_refuse_non_finite_values():
+    with pytest.raises(ValueError, match='not finite'):
+        MODEL.to_px4_fast(float('nan'), 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match='not finite'):
+        MODEL.from_px4_fast((0.0, 0.0, -0.5), (0.0, float('inf'), 0.0))

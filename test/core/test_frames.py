@@ -1,5 +1,7 @@
 """The one conventions module: round trips, and the paper <-> REP-103 map as a symmetry."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -76,3 +78,39 @@ def test_fast_scalar_forms_equal_array_forms(rng):
     v, Q = rng.normal(size=3), rng.normal(size=4)
     assert frames.vec_paper_to_ros_fast(*v) == tuple(frames.vec_paper_to_ros(v))
     assert frames.quat_paper_to_ros_fast(*Q) == tuple(frames.quat_paper_to_ros(Q))
+
+
+# --- the scalar REP-103 <-> PX4 forms (the bridges' hot path) ------------------------------------
+def test_ned_scalar_forms_equal_the_array_forms(rng):
+    for _ in range(10):
+        v = rng.normal(size=3)
+        assert frames.enu_to_ned_fast(*v) == tuple(frames.enu_to_ned(v))
+        assert frames.flu_to_frd_fast(*v) == tuple(frames.flu_to_frd(v))
+        assert frames.ned_to_enu_fast(*frames.enu_to_ned_fast(*v)) == tuple(v)
+        q = rot.normalize(rng.normal(size=4))
+        fast = np.array(frames.quat_enu_flu_to_ned_frd_wxyz_fast(*q))
+        ref = frames.xyzw_to_wxyz(frames.quat_enu_flu_to_ned_frd(q))
+        assert np.allclose(fast, ref, atol=1e-12) or np.allclose(fast, -ref, atol=1e-12)
+        back = frames.quat_ned_frd_wxyz_to_enu_flu_fast(*fast)
+        np.testing.assert_allclose(back, q, atol=1e-12)
+
+
+def test_ned_frd_quaternion_literals():
+    c = math.sqrt(0.5)
+    # level, facing east (ENU/FLU identity) is a 90 deg yaw in NED (east is +90 from north)
+    assert frames.quat_enu_flu_to_ned_frd_wxyz_fast(0.0, 0.0, 0.0, 1.0) == pytest.approx(
+        (c, 0.0, 0.0, c)
+    )
+    # level, facing north (90 deg yaw in ENU) is the NED identity
+    q_north = (0.0, 0.0, c, c)
+    np.testing.assert_allclose(
+        frames.quat_enu_flu_to_ned_frd_wxyz_fast(*q_north), (1.0, 0.0, 0.0, 0.0), atol=1e-15
+    )
+    # and PX4's identity read back is ENU facing north
+    np.testing.assert_allclose(
+        frames.quat_ned_frd_wxyz_to_enu_flu_fast(1.0, 0.0, 0.0, 0.0), q_north, atol=1e-15
+    )
+    # the body's +x (forward) is the same line in FLU and FRD: a vehicle facing north in ENU
+    # has its nose along NED +x
+    R = hamilton_matrix(frames.wxyz_to_xyzw((1.0, 0.0, 0.0, 0.0)))
+    np.testing.assert_allclose(R @ frames.flu_to_frd([1.0, 0.0, 0.0]), [1.0, 0.0, 0.0])

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import flu_to_frd, frd_to_flu
+from .frames import flu_to_frd, flu_to_frd_fast, frd_to_flu, frd_to_flu_fast
 from .validate import finite_nonneg, finite_positive, require, vec3
 
 
@@ -177,6 +177,40 @@ class ActuatorModel:
         thrust = float(frd_to_flu(t)[2]) * self.max_thrust
         torque = frd_to_flu(q * np.asarray(self.max_torque))
         return Wrench(thrust=thrust, torque_flu=torque, clipped=n_t + n_q)
+
+    def to_px4_fast(self, thrust: float, tx: float, ty: float, tz: float) -> tuple:
+        """Scalar form of :meth:`to_px4` for a bridge's control path (Python floats in and out).
+
+        thrust : N along body FLU +z; tx, ty, tz : body torque, N m, FLU.
+        Returns ``(thrust_frd, torque_frd, clipped)``: two 3-tuples in [-1, 1] and the number
+        of clipped components, equal to :meth:`to_px4`'s. Raises ValueError if not finite.
+        """
+        s = thrust + tx + ty + tz
+        if s - s != 0.0:
+            raise ValueError(f'command is not finite: thrust {thrust!r}, torque {(tx, ty, tz)!r}')
+        mx, my, mz = self.max_torque
+        fz = flu_to_frd_fast(0.0, 0.0, thrust)[2]  # a multirotor's thrust is along its z axis
+        qx, qy, qz = flu_to_frd_fast(tx, ty, tz)
+        vals = (0.0, 0.0, fz / self.max_thrust, qx / mx, qy / my, qz / mz)
+        out = [min(max(v, -1.0), 1.0) for v in vals]
+        clipped = sum(1 for a, b in zip(out, vals) if a != b)
+        return (out[0], out[1], out[2]), (out[3], out[4], out[5]), clipped
+
+    def from_px4_fast(self, thrust_frd, torque_frd) -> tuple:
+        """Scalar form of :meth:`from_px4` (a simulated autopilot's input path).
+
+        Returns ``(thrust N along FLU +z, (tx, ty, tz) N m FLU, clipped)``; components outside
+        [-1, 1] are clipped first and counted. Raises ValueError if not finite.
+        """
+        vals = (*thrust_frd, *torque_frd)
+        s = sum(vals)
+        if s - s != 0.0:
+            raise ValueError(f'setpoint is not finite: {vals!r}')
+        out = [min(max(float(v), -1.0), 1.0) for v in vals]
+        clipped = sum(1 for a, b in zip(out, vals) if a != b)
+        mx, my, mz = self.max_torque
+        thrust = frd_to_flu_fast(out[0], out[1], out[2])[2] * self.max_thrust
+        return thrust, frd_to_flu_fast(out[3] * mx, out[4] * my, out[5] * mz), clipped
 
     # --- MAVROS AttitudeTarget.thrust -----------------------------------------------------------
     def to_attitude_target_thrust(self, thrust: float) -> tuple[float, bool]:

@@ -109,6 +109,44 @@ def quat_ned_frd_to_enu_flu(q_xyzw) -> np.ndarray:
     )
 
 
+# Scalar forms of the REP-103 <-> PX4 maps for the bridges' hot path (floats, no arrays).
+_C = math.sqrt(0.5)
+
+
+def enu_to_ned_fast(x: float, y: float, z: float) -> tuple:
+    """Scalar form of :func:`enu_to_ned` (its own inverse)."""
+    return (y, x, -z)
+
+
+ned_to_enu_fast = enu_to_ned_fast
+
+
+def flu_to_frd_fast(x: float, y: float, z: float) -> tuple:
+    """Scalar form of :func:`flu_to_frd` (its own inverse)."""
+    return (x, -y, -z)
+
+
+frd_to_flu_fast = flu_to_frd_fast
+
+
+def quat_enu_flu_to_ned_frd_wxyz_fast(x: float, y: float, z: float, w: float) -> tuple:
+    """Attitude body(FLU)->world(ENU) as geometry_msgs (x, y, z, w) -> body(FRD)->world(NED)
+    as PX4's (w, x, y, z): :func:`quat_enu_flu_to_ned_frd` then :func:`xyzw_to_wxyz`, on floats.
+
+    The product q_ned_enu (x) q (x) q_flu_frd in closed form; the sign is chosen so that a level
+    vehicle facing east (identity in ENU/FLU) gives w > 0.
+    """
+    c = _C
+    return (c * (w + z), c * (x + y), c * (x - y), c * (w - z))
+
+
+def quat_ned_frd_wxyz_to_enu_flu_fast(w: float, x: float, y: float, z: float) -> tuple:
+    """Inverse of :func:`quat_enu_flu_to_ned_frd_wxyz_fast`: PX4's (w, x, y, z) body FRD ->
+    world NED to geometry_msgs (x, y, z, w) body FLU -> world ENU."""
+    c = _C
+    return (c * (x + y), c * (x - y), c * (w - z), c * (w + z))
+
+
 # --- quaternion component order ------------------------------------------------------------------
 def xyzw_to_wxyz(q) -> np.ndarray:
     """(x, y, z, w) -> (w, x, y, z). Works on (4,) or (N, 4)."""
