@@ -31,6 +31,8 @@ setup(
             'controller = vtol_tracking.nodes.controller:main',
             'simulator = vtol_tracking.nodes.simulator:main',
             'recorder = vtol_tracking.nodes.recorder:main',
+            'px4_bridge = vtol_tracking.nodes.px4_bridge:main',
+            'mavros_bridge = vtol_tracking.nodes.mavros_bridge:main',
         ],
     },
 )

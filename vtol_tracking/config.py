@@ -42,6 +42,8 @@ class ParamSpec:
 
 _CTRL, _SIM, _TRAJ = 'controller', 'simulator', 'trajectory_generator'
 _ALL = (_CTRL, _SIM, _TRAJ)
+#: the bridges read the frames and the controller's mass and gravity from the same file
+_BRIDGES = ('px4_bridge', 'mavros_bridge')
 _G = Gains()
 _V = Vehicle()
 _P = PlantParams()
@@ -64,14 +66,25 @@ PARAMETERS: tuple = (
         'world_frame',
         'world',
         'frame_id of the world frame (REP-103, z up)',
-        nodes=_ALL,
+        nodes=(*_ALL, *_BRIDGES),
         read_only=True,
     ),
     ParamSpec(
-        'body_frame', 'base_link', 'frame_id of the body frame (FLU)', nodes=_ALL, read_only=True
+        'body_frame',
+        'base_link',
+        'frame_id of the body frame (FLU)',
+        nodes=(*_ALL, *_BRIDGES),
+        read_only=True,
     ),
     ParamSpec(
-        'vehicle.mass', _V.mass, "controller's model mass m", 'kg', 1e-3, 1e4, True, (_CTRL,)
+        'vehicle.mass',
+        _V.mass,
+        "controller's model mass m (the bridges: T = m (T/m) of cmd/attitude_target)",
+        'kg',
+        1e-3,
+        1e4,
+        True,
+        (_CTRL, *_BRIDGES),
     ),
     ParamSpec(
         'vehicle.inertia',
@@ -91,7 +104,7 @@ PARAMETERS: tuple = (
         0.1,
         100.0,
         True,
-        (_CTRL,),
+        (_CTRL, *_BRIDGES),
     ),
     ParamSpec('gains.k_p', _G.k_p, 'k_p of (17), (22)', '', 1e-9, 1e6, False, (_CTRL,)),
     ParamSpec('gains.k_d', _G.k_d, 'k_d of (17), (22)', '', 1e-9, 1e6, False, (_CTRL,)),

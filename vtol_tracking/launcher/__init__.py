@@ -7,6 +7,7 @@
 """
 
 from .processes import (  # noqa: F401
+    BRIDGES,
     NODE_NAMES,
     RECORDER,
     START_GATE,

@@ -23,6 +23,8 @@ from pathlib import Path
 
 NODE_NAMES = ('trajectory_generator', 'controller', 'simulator')
 RECORDER = 'recorder'
+#: The bridges start_vehicle can start between the controller and the simulator.
+BRIDGES = ('px4_bridge', 'mavros_bridge')
 #: The simulator waits for a subscriber here; the launcher subscribes once its monitor and (with
 #: --record) the recorder have matched the publishers they need (discovery is one-sided for a
 #: moment, and what a publisher sends before a reader matched it is lost to that reader).
@@ -161,17 +163,28 @@ def start_vehicle(
     record: str | None = None,
     record_profile: str = 'compact',
     gate: bool = False,
+    bridge: str | None = None,
 ) -> dict:
     """Start the nodes of one vehicle (trajectory generator, controller, then simulator).
 
     ``extra`` maps node name -> {param: value} (``'*'`` for all). ``executables`` maps node
     name -> installed console script. ``gate``: the simulator waits for START_GATE (the
-    launcher's monitor opens it). Returns name -> NodeProcess (in start order).
+    launcher's monitor opens it). ``bridge``: also start 'px4_bridge' or 'mavros_bridge' (after
+    the controller, before the simulator; every node then gets the vendored messages' paths,
+    :func:`vtol_tracking.interfaces.environment`). Returns name -> NodeProcess (in start order).
     """
     extra = extra or {}
     procs = {}
     tag = (normalize_namespace(namespace).strip('/').replace('/', '_') + '.') if namespace else ''
     names = list(nodes) + ([RECORDER] if record is not None else [])
+    if bridge is not None:
+        if bridge not in BRIDGES:
+            raise ValueError(f'bridge must be one of {BRIDGES}, got {bridge!r}')
+        from .. import interfaces
+
+        env = interfaces.environment(env) or env  # not built: the bridge says how, exit 2
+        at = names.index('simulator') if 'simulator' in names else len(names)
+        names.insert(at, bridge)
     for name in names:
         p = dict(extra.get('*', {}))
         if mode is not None and name in ('controller', 'simulator'):

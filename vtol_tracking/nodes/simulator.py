@@ -48,6 +48,7 @@ from ..core.plant import PlantParams, PlantState, RigidBodyPlant
 from ..errors import ParameterError
 from ..ros import cdr, convert, io, params, status, topics
 from ..ros.runtime import RuntimeNode, run
+from . import sim_autopilot
 
 EXIT_TIMEOUT = 3
 _NAN_POSE = (math.nan,) * 3, (math.nan,) * 4
@@ -87,15 +88,18 @@ class SimulatorNode(RuntimeNode):
             raise ParameterError(name, msg.strip()) from None
         self.plant = RigidBodyPlant(self.plant_params, init)
         P = self.plant_params
-        self.lag = (
-            MotorLag(
-                self.faults.motor_time_constant,
-                self.faults.motor_time_constant,
-                thrust0=P.mass * P.gravity,
-            )
-            if self.faults.lagged
-            else None
-        )
+        # --- autopilot front end (sim_autopilot): PX4 or MAVROS between the bridge and the plant
+        self.autopilot = sim_autopilot.make(self, v)
+        tau_m = self.faults.motor_time_constant
+        if self.autopilot is not None and self.autopilot.motor_time_constant > 0.0:
+            if tau_m > 0.0:
+                raise ParameterError(
+                    'autopilot.motor_time_constant',
+                    'set either it or faults.motor_time_constant, not both',
+                )
+            tau_m = self.autopilot.motor_time_constant
+        # --- end autopilot
+        self.lag = MotorLag(tau_m, tau_m, thrust0=P.mass * P.gravity) if tau_m > 0.0 else None
         self.h = 1.0 / rate
         self.substeps = max(1, int(math.ceil(float(v['plant_rate']) / rate - 1e-9)))
         self.h_sub = self.h / self.substeps
@@ -141,8 +145,9 @@ class SimulatorNode(RuntimeNode):
 
         self.raw = r = bool(v['raw_io'])
         wf, bf = self.world_frame, self.body_frame
-        self.o_pose = io.Output(self, topics.POSE, wf, r)
-        self.o_imu = io.Output(self, topics.IMU, bf, r)
+        ap = self.autopilot  # with an autopilot, it publishes the measurements the bridge reads
+        self.o_pose = io.Output(self, topics.POSE, wf, r) if not ap or ap.publishes_pose else None
+        self.o_imu = io.Output(self, topics.IMU, bf, r) if not ap or ap.publishes_imu else None
         self.m_odom = Odometry()
         self.m_odom.header.frame_id = wf
         self.m_odom.child_frame_id = bf
@@ -154,7 +159,7 @@ class SimulatorNode(RuntimeNode):
         )
         self.k_clock = cdr.ClockPacker() if r else None
         self.m_clock = ClockMsg()
-        self.i_wrench = io.Input(self, topics.CMD_WRENCH, self._on_wrench, r)
+        self.i_wrench = io.Input(self, topics.CMD_WRENCH, self._on_wrench, r) if not ap else None
 
         # state of the loop
         self.k = 0  # control step index; the plant is at t_k
@@ -213,6 +218,10 @@ class SimulatorNode(RuntimeNode):
         w = s[10:13]
         if self.sources.gyro is not None:
             w = self.sources.gyro.measure(w)
+        if self.autopilot is not None:
+            self.autopilot.publish_imu(ns, w)
+            if self.o_imu is None:
+                return
         self._last_imu = (
             ns,
             convert.quat_p2r(s[6:10]),
@@ -222,7 +231,10 @@ class SimulatorNode(RuntimeNode):
         self.o_imu.publish_imu(*self._last_imu)
 
     def _publish_pose(self, ns: int, p, Q) -> None:
-        self.o_pose.publish(ns, *convert.vec_p2r(p), *convert.quat_p2r(Q))
+        if self.autopilot is not None:
+            self.autopilot.publish_pose(ns, p, Q)
+        if self.o_pose is not None:
+            self.o_pose.publish(ns, *convert.vec_p2r(p), *convert.quat_p2r(Q))
         self._last_pose = (ns, p, Q)
         self._last_send = time.monotonic()
         if not self.lockstep:
@@ -250,6 +262,8 @@ class SimulatorNode(RuntimeNode):
         """Publish what belongs to the current stamp t_k: imu (if on its grid), pose (per the
         faults), clock, odom. Sets await_ns: the stamp lockstep waits for (None: none)."""
         ns = self.t_ns
+        if self.autopilot is not None:
+            self.autopilot.tick(ns)
         if self.imu_grid.due(ns):
             self._publish_imu(ns)
         sample = self._measure()
@@ -305,12 +319,15 @@ class SimulatorNode(RuntimeNode):
     # --- start -----------------------------------------------------------------------------------
     def _missing(self) -> list:
         missing = []
-        if self.o_pose.subscription_count() < 1:
-            missing.append('a pose subscriber')
-        if self.o_imu.subscription_count() < 1:
-            missing.append('an imu subscriber')
-        if self.i_wrench.publisher_count() < 1:
-            missing.append('a cmd/wrench publisher')
+        if self.autopilot is not None:
+            missing += self.autopilot.missing()
+        else:
+            if self.o_pose.subscription_count() < 1:
+                missing.append('a pose subscriber')
+            if self.o_imu.subscription_count() < 1:
+                missing.append('an imu subscriber')
+            if self.i_wrench.publisher_count() < 1:
+                missing.append('a cmd/wrench publisher')
         if self.wait_for_reference and self.count_publishers('reference/snap') < 1:
             missing.append('a reference/snap publisher')
         missing += [
@@ -382,11 +399,13 @@ class SimulatorNode(RuntimeNode):
         """Lockstep: publish the current imu and pose again (same stamps; the controller answers
         a stamp once, so this only recovers a best-effort sample that was lost)."""
         self.counts['resends'] += 1
-        if self._last_imu is not None:
+        if self._last_imu is not None and self.o_imu is not None:
             self.o_imu.publish_imu(*self._last_imu)
-        if self._last_pose is not None:
+        if self._last_pose is not None and self.o_pose is not None:
             ns, p, Q = self._last_pose
             self.o_pose.publish(ns, *convert.vec_p2r(p), *convert.quat_p2r(Q))
+        if self.autopilot is not None:
+            self.autopilot.resend()
         self._last_send = time.monotonic()
 
     # --- commands --------------------------------------------------------------------------------
@@ -492,7 +511,10 @@ class SimulatorNode(RuntimeNode):
             level, msg = status.WARN, self.last_error or f'exit code {self.exit_code}'
         else:
             level, msg = status.OK, f'{self.mode}: {self.state}'
-        return [status.Task('plant', level, msg, st)]
+        tasks = [status.Task('plant', level, msg, st)]
+        if self.autopilot is not None:
+            tasks += self.autopilot.tasks()
+        return tasks
 
     def _summary(self) -> str:
         s = self.stats()

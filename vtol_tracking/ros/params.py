@@ -24,8 +24,18 @@ from ..core import trajectory as traj_mod
 from ..errors import ParameterError
 
 CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR = 'controller', 'simulator', 'trajectory_generator'
-NODES = (CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR)
+PX4_BRIDGE, MAVROS_BRIDGE = 'px4_bridge', 'mavros_bridge'
+NODES = (CONTROLLER, SIMULATOR, TRAJECTORY_GENERATOR, PX4_BRIDGE, MAVROS_BRIDGE)
 _ALL = NODES
+_BRIDGES = (PX4_BRIDGE, MAVROS_BRIDGE)
+
+
+def _topic(key: str, default: str, what: str, nodes: tuple) -> ParamSpec:
+    return ParamSpec(key, default, f'topic name: {what}', read_only=True, nodes=nodes)
+
+
+_PX4_SIM = (PX4_BRIDGE, SIMULATOR)
+_MAVROS_SIM = (MAVROS_BRIDGE, SIMULATOR)
 
 #: Node-specific parameters (the shared ones are vtol_tracking.config.PARAMETERS).
 NODE_PARAMETERS: tuple = (
@@ -72,9 +82,9 @@ NODE_PARAMETERS: tuple = (
         True,
         'controller: configure and activate at start (lifecycle; false: wait for `ros2 '
         'lifecycle set`); trajectory_generator: start the trajectory at once (false: hold the '
-        'start point until ~/start)',
+        'start point until ~/start); bridges: configure and activate at start',
         read_only=True,
-        nodes=(CONTROLLER, TRAJECTORY_GENERATOR),
+        nodes=(CONTROLLER, TRAJECTORY_GENERATOR, *_BRIDGES),
     ),
     ParamSpec(
         'path_duration',
@@ -122,12 +132,12 @@ NODE_PARAMETERS: tuple = (
     ParamSpec(
         'status_period',
         0.5,
-        'controller/status and simulator/status period (wall clock)',
+        'controller/status, simulator/status and <bridge>/status period (wall clock)',
         's',
         0.05,
         3600.0,
         True,
-        (CONTROLLER, SIMULATOR),
+        (CONTROLLER, SIMULATOR, *_BRIDGES),
     ),
     ParamSpec(
         'require_certificate',
@@ -179,7 +189,7 @@ NODE_PARAMETERS: tuple = (
         0.05,
         3600.0,
         True,
-        (CONTROLLER, SIMULATOR),
+        (CONTROLLER, SIMULATOR, *_BRIDGES),
     ),
     ParamSpec(
         'reference_durability',
@@ -271,6 +281,260 @@ NODE_PARAMETERS: tuple = (
         True,
         (SIMULATOR,),
     ),
+    # --- the bridges (vtol_tracking.nodes.px4_bridge, mavros_bridge) ---
+    ParamSpec(
+        'output_mode',
+        'thrust_torque',
+        "px4_bridge: 'thrust_torque' (cmd/wrench -> normalized VehicleThrustSetpoint and "
+        "VehicleTorqueSetpoint: Theorem 1's loop, up to the actuator model) or 'attitude' "
+        '(cmd/attitude_target -> VehicleAttitudeSetpoint: PX4 flies the attitude)',
+        read_only=True,
+        nodes=(PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'pose_source',
+        'odometry',
+        "px4_bridge: 'odometry' (publish pose from vehicle_odometry) or 'external' (the "
+        'controller takes pose from mocap directly; the bridge publishes imu only)',
+        read_only=True,
+        nodes=(PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'imu_source',
+        'angular_velocity',
+        "px4_bridge: imu.angular_velocity from 'angular_velocity' (vehicle_angular_velocity, "
+        "the gyro; add it to PX4's dds_topics.yaml) or 'odometry' "
+        '(vehicle_odometry.angular_velocity, at the odometry rate)',
+        read_only=True,
+        nodes=(PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'measurement_stamp',
+        'sample',
+        "px4_bridge: stamp pose and imu with PX4's timestamp_sample ('sample': the agent's "
+        "clock when PX4's UXRCE_DDS_SYNCT timesync is on; exact in simulation) or with the "
+        "node's clock at receipt ('receipt')",
+        read_only=True,
+        nodes=(PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'timestamp_source',
+        'clock',
+        "px4_bridge: the timestamp of every message to PX4: 'clock' (the node's clock in us, "
+        "as PX4's ROS 2 examples; real vehicles) or 'command' (the stamp of the command, i.e. "
+        'of the pose it answers: exact in lockstep); timestamp_sample is always the command '
+        'stamp',
+        read_only=True,
+        nodes=(PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'offboard_rate',
+        20.0,
+        'px4_bridge: OffboardControlMode rate, sent with the setpoints while active (PX4 needs '
+        '> 2 Hz; COM_OF_LOSS_T after the last one it falls back)',
+        'Hz',
+        10.0,
+        1000.0,
+        True,
+        (PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'final_setpoint',
+        'hover',
+        'the last setpoint a bridge sends on deactivate, SIGINT or SIGTERM before it stops the '
+        "stream: 'hover' (hover thrust vehicle.mass * vehicle.gravity; zero torque, or the "
+        "level attitude at the last heading) or 'zero' (zero thrust)",
+        read_only=True,
+        nodes=_BRIDGES,
+    ),
+    ParamSpec(
+        'body_rates',
+        True,
+        'mavros_bridge: send omega_d in AttitudeTarget.body_rate (type_mask 0); false: ignore '
+        'the rates (type_mask 7)',
+        read_only=True,
+        nodes=(MAVROS_BRIDGE,),
+    ),
+    ParamSpec(
+        'px4.system_id',
+        1,
+        "px4_bridge: VehicleCommand.target_system (PX4's MAV_SYS_ID)",
+        '',
+        1,
+        255,
+        True,
+        (PX4_BRIDGE,),
+    ),
+    ParamSpec(
+        'actuators.max_thrust',
+        30.0,
+        "collective thrust at normalized thrust 1 (PX4: the allocator's thrust scale; "
+        'ArduPilot: full throttle); measure it (docs/flying.md)',
+        'N',
+        1e-3,
+        1e5,
+        True,
+        (*_BRIDGES, SIMULATOR),
+    ),
+    ParamSpec(
+        'actuators.max_torque',
+        [1.0, 1.0, 0.5],
+        'body torques about x, y, z at normalized torque 1; measure them (docs/flying.md)',
+        'N m',
+        1e-6,
+        1e5,
+        True,
+        (*_BRIDGES, SIMULATOR),
+    ),
+    ParamSpec(
+        'actuators.thr_mdl_fac',
+        0.0,
+        "PX4's THR_MDL_FAC (ArduPilot: MOT_THST_EXPO), the motors' thrust curve; PX4 applies "
+        'it after allocation, so the setpoints stay linear in thrust: set it equal to the '
+        "autopilot's (the status shows the motor signal it implies at hover)",
+        '',
+        0.0,
+        1.0,
+        True,
+        (*_BRIDGES, SIMULATOR),
+    ),
+    _topic('px4.vehicle_odometry', '/fmu/out/vehicle_odometry', 'VehicleOdometry', _PX4_SIM),
+    _topic(
+        'px4.vehicle_angular_velocity',
+        '/fmu/out/vehicle_angular_velocity',
+        'VehicleAngularVelocity',
+        _PX4_SIM,
+    ),
+    _topic(
+        'px4.vehicle_status',
+        '/fmu/out/vehicle_status_v1',
+        'VehicleStatus (PX4 1.16: _v1; 1.18: _v4)',
+        _PX4_SIM,
+    ),
+    _topic(
+        'px4.vehicle_command_ack', '/fmu/out/vehicle_command_ack', 'VehicleCommandAck', _PX4_SIM
+    ),
+    _topic(
+        'px4.vehicle_thrust_setpoint',
+        '/fmu/in/vehicle_thrust_setpoint',
+        'VehicleThrustSetpoint',
+        _PX4_SIM,
+    ),
+    _topic(
+        'px4.vehicle_torque_setpoint',
+        '/fmu/in/vehicle_torque_setpoint',
+        'VehicleTorqueSetpoint',
+        _PX4_SIM,
+    ),
+    _topic(
+        'px4.vehicle_attitude_setpoint',
+        '/fmu/in/vehicle_attitude_setpoint',
+        'VehicleAttitudeSetpoint (PX4 1.17+: _v1)',
+        _PX4_SIM,
+    ),
+    _topic(
+        'px4.offboard_control_mode',
+        '/fmu/in/offboard_control_mode',
+        'OffboardControlMode',
+        _PX4_SIM,
+    ),
+    _topic('px4.vehicle_command', '/fmu/in/vehicle_command', 'VehicleCommand', _PX4_SIM),
+    _topic(
+        'mavros.attitude_target',
+        'mavros/setpoint_raw/attitude',
+        'mavros_msgs/AttitudeTarget',
+        _MAVROS_SIM,
+    ),
+    _topic('mavros.state', 'mavros/state', 'mavros_msgs/State', _MAVROS_SIM),
+    # --- the simulated autopilot (vtol_tracking.nodes.sim_autopilot, core.autopilot) ---
+    ParamSpec(
+        'autopilot.type',
+        'none',
+        "'none' (the simulator takes cmd/wrench), 'px4' (it is PX4 behind uXRCE-DDS: "
+        'vehicle_odometry and vehicle_angular_velocity out, normalized setpoints through '
+        "actuators.* and OffboardControlMode in) or 'mavros' (PX4 behind MAVROS: pose and "
+        'imu out, AttitudeTarget in, a simple attitude loop)',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.start',
+        'offboard',
+        "'offboard': armed, Offboard selected (it engages once the stream is there: the "
+        "vehicle starts in the air); 'disarmed': waits for the arm and Offboard commands "
+        '(px4), the plant held at its initial state meanwhile',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.offboard_loss_timeout',
+        1.0,
+        "PX4's COM_OF_LOSS_T: Offboard needs an OffboardControlMode (MAVROS: a setpoint) "
+        'younger than this',
+        's',
+        0.01,
+        60.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.offboard_loss_action',
+        'position',
+        "PX4's COM_OBL_RC_ACT, by name: position (0), altitude (1), stabilized (2), land (4), "
+        'hold (5), terminate (6), disarm (7); flown with the sticks centred',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.land_speed',
+        0.7,
+        "PX4's MPC_LAND_SPEED (offboard_loss_action land)",
+        'm/s',
+        0.05,
+        10.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.motor_time_constant',
+        0.02,
+        'first-order lag of thrust and torque behind the decoded setpoints (faults.'
+        'motor_time_constant must then be 0)',
+        's',
+        0.0,
+        1.0,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.attitude_p',
+        [6.5, 6.5, 2.8],
+        "attitude loop gains (PX4's MC_ROLL_P, MC_PITCH_P, MC_YAW_P): body rate setpoint per "
+        'rad of attitude error (attitude mode, mavros, fallbacks)',
+        '1/s',
+        1e-3,
+        1e3,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.rate_bandwidth',
+        [25.0, 25.0, 12.0],
+        'rate loop bandwidth per body axis (torque = J k (omega_sp - omega))',
+        '1/s',
+        1e-3,
+        1e4,
+        True,
+        (SIMULATOR,),
+    ),
+    ParamSpec(
+        'autopilot.mocap_pose',
+        False,
+        'px4: also publish pose (REP-103, as a mocap system would), for px4_bridge '
+        'pose_source: external',
+        read_only=True,
+        nodes=(SIMULATOR,),
+    ),
 )
 
 #: Allowed values of string parameters.
@@ -282,6 +546,23 @@ CHOICES: dict = {
     'final_command': ('zero', 'hover'),
     'angular_velocity_source': ('imu', 'pose'),
     'failsafe.action': ('land', 'cut'),
+    'output_mode': ('thrust_torque', 'attitude'),
+    'pose_source': ('odometry', 'external'),
+    'imu_source': ('angular_velocity', 'odometry'),
+    'measurement_stamp': ('sample', 'receipt'),
+    'timestamp_source': ('clock', 'command'),
+    'final_setpoint': ('hover', 'zero'),
+    'autopilot.type': ('none', 'px4', 'mavros'),
+    'autopilot.start': ('offboard', 'disarmed'),
+    'autopilot.offboard_loss_action': (
+        'position',
+        'altitude',
+        'stabilized',
+        'land',
+        'hold',
+        'terminate',
+        'disarm',
+    ),
 }
 
 #: Key prefixes where an unknown key is almost certainly a typo: reject it.
@@ -296,6 +577,10 @@ STRICT_PREFIXES = (
     'failsafe.',
     'faults.',
     'angular_velocity.',
+    'actuators.',
+    'px4.',
+    'mavros.',
+    'autopilot.',
 )
 #: Parameters rclpy declares itself, or that belong to the ROS tooling.
 _BUILTIN_PREFIXES = ('qos_overrides.',)

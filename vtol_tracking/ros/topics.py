@@ -74,6 +74,12 @@ REFERENCE_VOLATILE = Qos(reliable=True, depth=10)
 LATCHED = Qos(reliable=True, depth=1, transient_local=True)
 #: */status and /diagnostics: reliable, shallow.
 STATUS = Qos(reliable=True, depth=10)
+#: PX4's uXRCE-DDS topics as PX4 publishes /fmu/out and subscribes /fmu/in: best effort,
+#: volatile, shallow. The bridges subscribe /fmu/out so.
+PX4_OUT = Qos(reliable=False, depth=5)
+#: What the bridges publish on /fmu/in (PX4's ROS 2 examples: reliable, depth 10; PX4's
+#: agent-side readers are best effort, which matches).
+PX4_IN = Qos(reliable=True, depth=10)
 
 
 @dataclass(frozen=True)
@@ -328,6 +334,154 @@ CLOCK = Topic(
     record='sensor',
 )
 
+# --- the bridges and the simulated autopilot (default names: the bridges take them as
+# parameters, px4.* and mavros.*; PX4 1.16 topic names, see interfaces/README.md) -------------
+_PX4 = 'simulator (autopilot: px4), or PX4 through the uXRCE-DDS agent'
+_FRD = 'NED world, body FRD'
+VEHICLE_ODOMETRY = Topic(
+    name='/fmu/out/vehicle_odometry',
+    msgtype='px4_msgs/msg/VehicleOdometry',
+    qos=PX4_OUT,
+    frame=f'{_FRD}; q (w, x, y, z) body -> world',
+    rate="EKF2's, at most 100 Hz with PX4's default dds_topics.yaml; the simulator: control_rate",
+    publisher=_PX4,
+    what='position, attitude (and velocity, which the bridge ignores); px4_bridge turns it into '
+    'pose',
+    record=None,
+)
+VEHICLE_ANGULAR_VELOCITY = Topic(
+    name='/fmu/out/vehicle_angular_velocity',
+    msgtype='px4_msgs/msg/VehicleAngularVelocity',
+    qos=PX4_OUT,
+    frame='body FRD',
+    rate="not in PX4's default dds_topics.yaml (add it); the simulator: imu_rate",
+    publisher=_PX4,
+    what='bias-corrected gyro; px4_bridge turns it into imu',
+    record=None,
+)
+VEHICLE_STATUS = Topic(
+    name='/fmu/out/vehicle_status_v1',
+    msgtype='px4_msgs/msg/VehicleStatus',
+    qos=PX4_OUT,
+    frame='-',
+    rate='5 Hz and on change',
+    publisher=_PX4,
+    what='arming_state, nav_state, failsafe (px4_bridge/status shows them)',
+    record=None,
+    stream=False,
+)
+VEHICLE_COMMAND_ACK = Topic(
+    name='/fmu/out/vehicle_command_ack',
+    msgtype='px4_msgs/msg/VehicleCommandAck',
+    qos=PX4_OUT,
+    frame='-',
+    rate='one per command',
+    publisher=_PX4,
+    what="the answer to px4_bridge's arm, disarm and offboard commands",
+    record=None,
+    stream=False,
+)
+VEHICLE_THRUST_SETPOINT = Topic(
+    name='/fmu/in/vehicle_thrust_setpoint',
+    msgtype='px4_msgs/msg/VehicleThrustSetpoint',
+    qos=PX4_IN,
+    frame='body FRD, normalized',
+    rate='one per cmd/wrench (output_mode thrust_torque)',
+    publisher='px4_bridge',
+    what='(0, 0, -T / actuators.max_thrust) in [-1, 1]; timestamp_sample = the pose it answers',
+    subscribe=PX4_OUT,
+    record=None,
+)
+VEHICLE_TORQUE_SETPOINT = Topic(
+    name='/fmu/in/vehicle_torque_setpoint',
+    msgtype='px4_msgs/msg/VehicleTorqueSetpoint',
+    qos=PX4_IN,
+    frame='body FRD, normalized',
+    rate='one per cmd/wrench (output_mode thrust_torque)',
+    publisher='px4_bridge',
+    what='tau_i / actuators.max_torque_i in [-1, 1]; timestamp_sample = the pose it answers',
+    subscribe=PX4_OUT,
+    record=None,
+)
+VEHICLE_ATTITUDE_SETPOINT = Topic(
+    name='/fmu/in/vehicle_attitude_setpoint',
+    msgtype='px4_msgs/msg/VehicleAttitudeSetpoint',
+    qos=PX4_IN,
+    frame=f'{_FRD}; q_d (w, x, y, z) body -> world',
+    rate='one per cmd/attitude_target (output_mode attitude)',
+    publisher='px4_bridge',
+    what='q_d = Q_d, thrust_body = (0, 0, -T / max_thrust), yaw_sp_move_rate from omega_d',
+    subscribe=PX4_OUT,
+    record=None,
+)
+OFFBOARD_CONTROL_MODE = Topic(
+    name='/fmu/in/offboard_control_mode',
+    msgtype='px4_msgs/msg/OffboardControlMode',
+    qos=PX4_IN,
+    frame='-',
+    rate='offboard_rate (20 Hz) of the node clock, with the setpoints, while active',
+    publisher='px4_bridge',
+    what='thrust_and_torque or attitude: the proof of life PX4 needs to stay in Offboard',
+    subscribe=PX4_OUT,
+    record=None,
+    stream=False,
+)
+VEHICLE_COMMAND = Topic(
+    name='/fmu/in/vehicle_command',
+    msgtype='px4_msgs/msg/VehicleCommand',
+    qos=PX4_IN,
+    frame='-',
+    rate='on ~/arm, ~/disarm, ~/offboard',
+    publisher='px4_bridge',
+    what='VEHICLE_CMD_COMPONENT_ARM_DISARM (400), VEHICLE_CMD_DO_SET_MODE (176) to Offboard',
+    subscribe=PX4_OUT,
+    record=None,
+    stream=False,
+)
+MAVROS_ATTITUDE_TARGET = Topic(
+    name='mavros/setpoint_raw/attitude',
+    msgtype='mavros_msgs/msg/AttitudeTarget',
+    qos=PX4_IN,
+    frame='body FLU -> world ENU (MAVROS converts to NED/FRD)',
+    rate='one per cmd/attitude_target',
+    publisher='mavros_bridge',
+    what='orientation = Q_d, body_rate = omega_d, thrust = T / max_thrust in [0, 1], '
+    'type_mask 0 (rates used); stamp = the pose it answers',
+    record=None,
+)
+MAVROS_STATE = Topic(
+    name='mavros/state',
+    msgtype='mavros_msgs/msg/State',
+    qos=STATUS,
+    frame='-',
+    rate='1 Hz and on change',
+    publisher='MAVROS, or the simulator (autopilot: mavros)',
+    what='armed, mode (OFFBOARD, POSCTL, AUTO.LAND, ...); mavros_bridge/status shows them',
+    record=None,
+    stream=False,
+)
+PX4_BRIDGE_STATUS = Topic(
+    name='px4_bridge/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STREAM,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='px4_bridge',
+    what='lifecycle, output mode, PX4 arming and nav_state, last command result, rates, '
+    'clipped setpoints',
+    stream=False,
+)
+MAVROS_BRIDGE_STATUS = Topic(
+    name='mavros_bridge/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STREAM,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='mavros_bridge',
+    what='lifecycle, MAVROS armed and mode, rates, clipped thrust',
+    stream=False,
+)
+
 #: Every topic, in recording order.
 TOPICS: tuple[Topic, ...] = (
     POSE,
@@ -350,6 +504,19 @@ TOPICS: tuple[Topic, ...] = (
     CLOCK,
     RECORDER_STATUS,
     DIAGNOSTICS,
+    VEHICLE_ODOMETRY,
+    VEHICLE_ANGULAR_VELOCITY,
+    VEHICLE_STATUS,
+    VEHICLE_COMMAND_ACK,
+    VEHICLE_THRUST_SETPOINT,
+    VEHICLE_TORQUE_SETPOINT,
+    VEHICLE_ATTITUDE_SETPOINT,
+    OFFBOARD_CONTROL_MODE,
+    VEHICLE_COMMAND,
+    MAVROS_ATTITUDE_TARGET,
+    MAVROS_STATE,
+    PX4_BRIDGE_STATUS,
+    MAVROS_BRIDGE_STATUS,
 )
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 
