@@ -459,8 +459,11 @@ def _system_spec(pkg: str):
         return None
     if spec is None:
         return None
-    where = spec.origin or next(iter(spec.submodule_search_locations or []), '')
-    return None if str(cache_root()) in str(where) else spec
+    where = str(spec.origin or next(iter(spec.submodule_search_locations or []), ''))
+    # a cache made importable in this process (_activate) is still the cache, whatever
+    # XDG_CACHE_HOME says now
+    ours = [str(cache_root())] + [str(p) for p in _ACTIVE]
+    return None if any(o in where for o in ours) else spec
 
 
 def origin(pkg: str) -> str | None:

@@ -22,10 +22,12 @@ def machine(**kw) -> ap.OffboardStateMachine:
 
 # --- commander -----------------------------------------------------------------------------------
 def test_no_stream_no_offboard():
-    sm = machine(start='offboard')  # armed, the pilot selected Offboard
-    assert sm.update(0) == 'position' and not sm.offboard and sm.failsafe
+    sm = machine(start='offboard')  # armed in Position; Offboard as soon as the stream is there
+    assert sm.update(0) == 'position' and not sm.offboard and not sm.failsafe
+    assert sm.armed and sm.intended == 'position'
     sm.offboard_control_mode(10, 10, 'thrust_and_torque')
     assert sm.update(20) == 'offboard' and sm.offboard and not sm.failsafe
+    assert [(t.before, t.after) for t in sm.transitions] == [('position', 'offboard')]
 
 
 def test_a_message_with_no_flag_set_is_no_stream():

@@ -88,8 +88,8 @@ class AutopilotConfig:
     position_gain, velocity_gain : 1/s [MPC_XY_P, MPC_XY_VEL_P_ACC]: the hold loop, acceleration
         setpoint = velocity_gain (position_gain (p_sp - p) - v).
     max_tilt : rad [MPC_TILTMAX_AIR, 45 deg]: the hold loop's tilt limit.
-    start : 'offboard' (armed, the pilot has selected Offboard: it engages once the stream is
-        there) or 'disarmed' (waits for the arm and Offboard commands).
+    start : 'offboard' (armed in Position mode; the pilot switches to Offboard as soon as the
+        stream is there) or 'disarmed' (waits for the arm and Offboard commands).
     """
 
     offboard_loss_timeout: float = 1.0
@@ -161,15 +161,19 @@ class OffboardStateMachine:
     ocm_us: int | None = None  # the last OffboardControlMode's timestamp (autopilot clock)
     ocm_kind: str | None = None  # 'thrust_and_torque', 'attitude', ... of the last one
     transitions: list = field(default_factory=list)
+    #: start 'offboard': the pilot switches to Offboard as soon as the stream is there
+    select_offboard: bool = False
 
     def __post_init__(self):
         if self.config.start == 'offboard':
-            self.armed, self.intended = True, 'offboard'
+            self.armed, self.select_offboard = True, True
 
     def offboard_control_mode(self, now_us: int, timestamp_us: int, kind: str | None) -> None:
         """An OffboardControlMode arrived (kind: the first flag set, None if none is)."""
         ts = now_us if timestamp_us == 0 else min(timestamp_us, now_us)
         self.ocm_us, self.ocm_kind = ts, kind
+        if self.select_offboard and kind is not None:
+            self.intended, self.select_offboard = 'offboard', False
 
     def signal_present(self, now_us: int) -> bool:
         """offboardCheck.cpp: a flag is set and ``now < timestamp + COM_OF_LOSS_T``."""

@@ -225,11 +225,12 @@ class Px4BridgeNode(BridgeNode):
             self.counts['resent'] += 1
             for pub, b in self._last_sent:
                 pub.publish(b)
+        if self.imu_from_odometry:
+            # imu first: a realtime controller steps on the pose with the latest gyro
+            self._publish_imu(ns, w)
         if self.o_pose is not None:
             # an invalid sample still goes out, as NaN with its stamp: every stamp is answered
             self.o_pose.publish(ns, *(pose or (*_NAN3, *_NAN4)))
-        if self.imu_from_odometry:
-            self._publish_imu(ns, w)
 
     def _on_angular_velocity(self, buf) -> None:
         ts, tss, xyz = px4_cdr.unpack_angular_velocity(buf)
@@ -251,8 +252,10 @@ class Px4BridgeNode(BridgeNode):
     def _on_ack(self, msg) -> None:
         res = sp.ACK_RESULTS.get(msg.result, str(msg.result))
         self.last_command = f'{msg.command}: {res}'
-        log = self.get_logger().info if msg.result == 0 else self.get_logger().warning
-        log(f'PX4 answered command {msg.command}: {res}')
+        if msg.result == 0:  # rclpy wants one severity per call site
+            self.get_logger().info(f'PX4 answered command {msg.command}: {res}')
+        else:
+            self.get_logger().warning(f'PX4 answered command {msg.command}: {res}')
 
     # --- setpoints -----------------------------------------------------------------------------
     def _times(self, ns: int) -> tuple:

@@ -123,10 +123,12 @@ class FrontEnd:
                 s = self.sim.plant.flat
                 self.hold.engage(nav, s[0:3])
                 tr = self.sm.transitions[-1]
-                log = self.sim.get_logger()
-                (log.info if nav == 'offboard' else log.warning)(
-                    f'autopilot: {tr.before} -> {tr.after} at t = {tr.t:.3f} s: {tr.why}'
-                )
+                text = f'autopilot: {tr.before} -> {tr.after} at t = {tr.t:.3f} s: {tr.why}'
+                # rclpy wants one severity per call site
+                if nav == 'offboard':
+                    self.sim.get_logger().info(text)
+                else:
+                    self.sim.get_logger().warning(text)
                 self.nav = nav
                 self.state_changed()
 
