@@ -25,6 +25,9 @@ Modes (``mode``):
   realtime  paced by the wall clock; the latest wrench is held (zero-order hold); a dropped pose
             is not published. Latency pose -> wrench and the fraction of late periods (no
             answer before the next step) are measured.
+With ``autopilot.type: px4 | mavros`` an autopilot front end (:mod:`.sim_autopilot`) stands
+between a bridge and the plant: PX4's uXRCE-DDS topics or MAVROS' AttitudeTarget instead of
+cmd/wrench (docs/flying.md).
 At start it waits (start_timeout) until the controller has matched pose, imu and cmd/wrench
 (and, with wait_for_reference, a reference/snap publisher exists). With stop_time > 0 it exits
 (code 0) when simulated time reaches it.
