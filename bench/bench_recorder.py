@@ -261,6 +261,7 @@ def main(argv=None) -> int:
     ap.add_argument('--skip-callback', action='store_true')
     a = ap.parse_args(argv)
 
+    from vtol_tracking.bag.loadgen import TOPICS
     from vtol_tracking.ros.domain import reserve_domain
 
     print(
@@ -278,11 +279,14 @@ def main(argv=None) -> int:
             f'(domain {lease.domain_id})'
         )
         run_recording(
-            '500 Hz x 17 topics', ['--rate', '500', '--duration', str(a.duration)], env, a.executor
+            f'500 Hz x {len(TOPICS)} topics',
+            ['--rate', '500', '--duration', str(a.duration)],
+            env,
+            a.executor,
         )
         print(f'== 20 k msg/s paced: every contract topic at 1200 Hz for {a.duration:g} s')
         run_recording(
-            '1200 Hz x 17 topics',
+            f'1200 Hz x {len(TOPICS)} topics',
             ['--rate', '1200', '--duration', str(a.duration)],
             env,
             a.executor,

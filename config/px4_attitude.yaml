@@ -72,7 +72,7 @@
     pose_source: odometry             # 'external': the controller takes a mocap pose directly
     imu_source: odometry              # 'angular_velocity' once dds_topics.yaml publishes it
     measurement_stamp: sample         # PX4's timestamp_sample (UXRCE_DDS_SYNCT = 1: agent clock)
-    timestamp_source: clock           # node clock in us, as PX4's ROS 2 examples
+    setpoint_timestamp: clock         # node clock in us, as PX4's ROS 2 examples
     offboard_rate: 20.0               # Hz, OffboardControlMode with the setpoints
     final_setpoint: hover             # on deactivate / Ctrl-C: level at the heading, hover thrust
     px4:

@@ -47,7 +47,7 @@ def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
     if sim and mode:
         common['mode'] = mode
     # in simulation a setpoint carries its pose's stamp: exact in lockstep, harmless in realtime
-    bridge_extra = {'timestamp_source': 'command'} if sim and bridge == 'px4_bridge' else {}
+    bridge_extra = {'setpoint_timestamp': 'command'} if sim and bridge == 'px4_bridge' else {}
     remaps = []
     if not sim:
         for name, topic in (('pose_topic', 'pose'), ('imu_topic', 'imu')):

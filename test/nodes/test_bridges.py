@@ -280,7 +280,7 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
             'px4_bridge',
             {
                 # in lockstep an attitude setpoint carries the stamp of the pose it answers
-                'px4_bridge': {'timestamp_source': 'command', 'status_period': 0.1},
+                'px4_bridge': {'setpoint_timestamp': 'command', 'status_period': 0.1},
                 'simulator': {**OFFSET, 'autopilot.start': 'disarmed'},
                 'trajectory_generator': {'autostart': True},
             },

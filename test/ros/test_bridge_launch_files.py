@@ -41,7 +41,7 @@ def test_px4_launch_in_simulation(monkeypatch):
     _, actions = _run(mod, sim='true', mode='lockstep', duration='12', namespace='uav2')
     nodes = _nodes(actions)
     assert set(nodes) == {'controller', 'px4_bridge', 'trajectory_generator', 'simulator'}
-    assert nodes['px4_bridge']['parameters'][1]['timestamp_source'] == 'command'
+    assert nodes['px4_bridge']['parameters'][1]['setpoint_timestamp'] == 'command'
     assert nodes['simulator']['parameters'][1]['stop_time'] == 12.0
     for n in nodes.values():
         assert n['parameters'][1]['use_sim_time'] is True and n['parameters'][1]['mode'] == (
@@ -64,7 +64,7 @@ def test_mavros_launch_remaps_the_controller_to_mavros(monkeypatch):
         ('pose', '/mavros/local_position/pose'),
         ('imu', '/mavros/imu/data'),
     }
-    assert 'timestamp_source' not in nodes['mavros_bridge']['parameters'][1]
+    assert 'setpoint_timestamp' not in nodes['mavros_bridge']['parameters'][1]
     _, actions = _run(mod, sim='true')
     nodes = _nodes(actions)
     assert 'simulator' in nodes and nodes['controller']['remappings'] == []

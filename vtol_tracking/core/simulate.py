@@ -193,6 +193,9 @@ def simulate(
         ceil(plant_rate / control_rate) RK4 sub-steps per control period (at least one).
     input_frame : 'ros' (scenario numbers in REP-103, as the YAML) or 'paper' (the paper's own)
     initial_state : plant state in paper frames (overrides scenario.initial)
+    controller : any object with VelocityFreeController's ``step``; one whose
+        ``needs_velocity`` is True (the full-state baseline, core.baselines) also gets the
+        true velocity as ``step(..., v=)``. The velocity-free controller never does.
     progress : called as progress(t, duration) about 100 times
     faults : a FaultConfig (in the scenario's frame; default: ``scenario.faults``) or ready
         FaultSources (paper frames, stepped at the control rate). A pose sample is stepped at
@@ -278,6 +281,11 @@ def simulate(
         if angular_velocity_source == 'pose':
             est = rate_estimator or AngularRateEstimator()
         sup = None
+        if supervisor is not None and getattr(ctrl, 'needs_velocity', False):
+            raise ValueError(
+                'a controller that needs the true velocity (the full-state baseline) runs on '
+                'the bare path: simulate(..., supervisor=False)'
+            )
         if supervisor is not None:
             sup = Supervisor(
                 ctrl,
@@ -308,6 +316,8 @@ def simulate(
             progress,
         )
 
+    kw = {}
+    needs_v = getattr(ctrl, 'needs_velocity', False)
     rows_x, rows_u, rows_d = [], [], []
     every = max(1, n // 100)
     wall0 = time.perf_counter()
@@ -319,8 +329,10 @@ def simulate(
             diverged_at = t
             break
         try:
+            if needs_v:
+                kw['v'] = s[3:6]
             out = ctrl.step(
-                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k])
+                t, s[0:3], s[6:10], s[10:13], _Ref(t, Pd[k], Vd[k], Ad[k], Jd[k], Sd[k]), **kw
             )
         except ValueError:  # condition (8) broken or attitude lost: the run has diverged
             diverged_at = t
@@ -418,6 +430,7 @@ def _simulate_faulty(
             else:
                 omega = gyro_now
             km = meas.k
+            kw = {'v': s[3:6]} if getattr(ctrl, 'needs_velocity', False) else {}
             try:
                 last = ctrl.step(
                     meas.t,
@@ -425,6 +438,7 @@ def _simulate_faulty(
                     meas.Q,
                     omega,
                     _Ref(meas.t, Pd[km], Vd[km], Ad[km], Jd[km], Sd[km]),
+                    **kw,
                 )
             except ValueError:  # condition (8) broken or attitude lost: the run has diverged
                 diverged_at = t

@@ -42,14 +42,15 @@ from std_srvs.srv import Trigger
 
 from ..config import supervisor_from_parameters
 from ..core import failsafe as fs
+from ..core.baselines import DifferentiatedGeometric
 from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
 from ..core.estimation import AngularRateEstimator
-from ..core.frames import reference_ros_to_paper
+from ..core.frames import reference_ros_to_paper_fast
 from ..core.gains import Gains, Vehicle, certificate
 from ..core.supervisor import Supervisor
 from ..core.trajectory import ReferenceClock, from_spec
 from ..errors import ParameterError
-from ..ros import convert, io, params, status, topics
+from ..ros import convert, io, markers, params, status, topics
 from ..ros.runtime import ManagedNode, run
 from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, LockstepGate, ReferenceAssembler
 
@@ -101,6 +102,7 @@ class ControllerNode(ManagedNode):
         v = self.values
         self.mode = v['mode']
         self.lockstep = self.mode == 'lockstep'
+        self._system_clock = not self.get_parameter('use_sim_time').value
         self.raw = bool(v['raw_io'])
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
         self.control_rate = float(v['control_rate'])
@@ -143,7 +145,10 @@ class ControllerNode(ManagedNode):
             estimator = AngularRateEstimator(
                 int(v['angular_velocity.window']), float(v['angular_velocity.max_gap'])
             )
-        law = VelocityFreeController(gains, self.vehicle)
+        if v['controller_type'] == 'geometric':
+            law = DifferentiatedGeometric(gains, self.vehicle)  # differentiates the pose
+        else:
+            law = VelocityFreeController(gains, self.vehicle)
         self.sup = Supervisor(law, self.vehicle, sup_cfg, rate_estimator=estimator)
         self.limits = sup_cfg.limits
         if self.limits.unlimited:
@@ -223,6 +228,15 @@ class ControllerNode(ManagedNode):
         self.o_att = io.Output(self, topics.ATTITUDE_SETPOINT, wf, r)
         self.o_rate = io.Output(self, topics.ANGULAR_VELOCITY_SETPOINT, bf, r)
         self.o_err = io.Output(self, topics.POSITION_ERROR, wf, r)
+        self.scene = None
+        if float(v['visualization_rate']) > 0.0:  # the ghost body at Q_d and p_d, for RViz
+            self.scene = markers.ScenePublisher(
+                self,
+                markers.SceneMarkers(wf, markers.CONTROLLER_PARTS),
+                topics.CONTROLLER_MARKERS,
+                float(v['visualization_rate']),
+            )
+        self._viz_p = None
         self.o_target = (
             io.Output(self, topics.ATTITUDE_TARGET, bf, r)
             if v['publish_attitude_target']
@@ -250,9 +264,15 @@ class ControllerNode(ManagedNode):
                 )
             )
         else:
-            # realtime: keep cmd/wrench at control_rate when no pose answers (failsafe modes)
-            self._own_timers.append(self.create_timer(self.period, self._tick))
+            # realtime: keep cmd/wrench flowing when no pose answers (failsafe modes). A watchdog:
+            # every command resets it, so while the poses answer it never fires (a 500 Hz timer
+            # that returns at once still costs ~2 % of a core in rclpy)
+            self._tick_timer = self.create_timer(1.5 * self.period, self._tick)
+            self._own_timers.append(self._tick_timer)
+            self._tick_fast = False  # during an outage the watchdog ticks at control_rate
         self._own_timers.append(self.create_timer(1.0, self._check_graph, clock=steady))
+        if self.lockstep:
+            self._tick_timer = None
         self._own_services = []
         if self.internal:
             self._own_services = [
@@ -272,7 +292,8 @@ class ControllerNode(ManagedNode):
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._next = None
         self.get_logger().info(
-            f'{self.mode} control at {self.control_rate:g} Hz, executor {self.executor_kind}, '
+            f'{v["controller_type"]} {self.mode} control at {self.control_rate:g} Hz, '
+            f'executor {self.executor_kind}, '
             f'reference {"internal" if self.internal else "topics"}, omega from '
             f'{"pose" if self.pose_source else "imu"}; certificate '
             f'{"valid" if self.cert.ok else "NOT valid"} '
@@ -336,6 +357,9 @@ class ControllerNode(ManagedNode):
             self.destroy_service(s)
         if getattr(self, 'status', None) is not None:
             self.status.destroy()
+        if getattr(self, 'scene', None) is not None:
+            self.scene.destroy()
+            self.scene = None
         if getattr(self, '_param_cb', None) is not None:
             self.remove_on_set_parameters_callback(self._param_cb)
         self.inputs, self._own_timers, self._own_services, self.status, self._param_cb = (
@@ -375,10 +399,14 @@ class ControllerNode(ManagedNode):
 
     # --- time ------------------------------------------------------------------------------------
     def _now_ns(self) -> int:
+        # without sim time the ROS clock is the system clock: time.time_ns() is the same clock
+        # at a fifth of Clock.now()'s cost (it is read two or three times a step)
+        if self._system_clock:
+            return time.time_ns()
         return self.get_clock().now().nanoseconds
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._now_ns() * 1e-9
 
     # --- inputs ----------------------------------------------------------------------------------
     def _inputs_ready(self, ns: int) -> bool:
@@ -431,6 +459,7 @@ class ControllerNode(ManagedNode):
             self.o_wrench.publish(*self._last_wrench)
             return
         self.win.pose += 1
+        self._viz_p = vals[0:3]
         payload = (convert.pose_values_to_paper(vals), frame_id)
         if self.gate is None:
             self._step(ns, payload)
@@ -466,7 +495,7 @@ class ControllerNode(ManagedNode):
             s = self.imu.lookup(ns) if self.lockstep else self.imu.latest()
             w = s[1] if s is not None else None
         if self.internal:
-            ref, ref_t = reference_ros_to_paper(self.clock_ref.sample(t)), t
+            ref, ref_t = reference_ros_to_paper_fast(self.clock_ref.sample_fast(t)), t
         else:
             found = self.refs.lookup(ns)
             ref, ref_t = (found[1], found[0] * 1e-9) if found is not None else (None, None)
@@ -494,21 +523,41 @@ class ControllerNode(ManagedNode):
             return
         now_ns = self._now_ns()
         now = now_ns * 1e-9
-        if now - self._last_pub < 1.5 * self.period:
+        if now - self._last_pub < 0.5 * self.period:
             return
-        self._publish(now_ns, self.sup.tick(now), now)
+        self._publish(now_ns, self.sup.tick(now), now, from_timer=True)
+        if not self._tick_fast:  # the poses stopped: fill in at the control rate
+            self._tick_fast = True
+            self._tick_timer.timer_period_ns = int(self.period * 1e9)
+            self._tick_timer.reset()
 
-    def _publish(self, ns: int, cmd, now: float) -> None:
+    def _publish(self, ns: int, cmd, now: float, from_timer: bool = False) -> None:
         vals = convert.wrench_values(cmd.thrust, cmd.tau)
         self.o_wrench.publish(ns, *vals)
         self._last_wrench = (ns, *vals)
         self._last_pub = now
+        if self._tick_timer is not None and not from_timer:
+            if self._tick_fast:  # the poses are back: the watchdog waits 1.5 periods again
+                self._tick_fast = False
+                self._tick_timer.timer_period_ns = int(1.5 * self.period * 1e9)
+            self._tick_timer.reset()
         self._log_transitions()
         out = cmd.out
         if self.o_target is not None:
             self._publish_target(ns, cmd)
         if out is None:
             return
+        if self.scene is not None and self._viz_p is not None and self.scene.due(ns):
+            d = out.diag.raw_values()
+            e = convert.vec_p2r(d[_I_E])
+            p = self._viz_p
+            self.scene.publish(
+                ns,
+                position=p,
+                p_d=(p[0] - e[0], p[1] - e[1], p[2] - e[2]),
+                Q_d=convert.quat_p2r(d[_I_QD]),
+                text=f'{cmd.mode} |e| = {math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2):.2f} m',
+            )
         k = self._k = self._k + 1
         if (k - 1) % self.decimation == 0:
             d = out.diag.raw_values()
@@ -533,8 +582,12 @@ class ControllerNode(ManagedNode):
         if len(tr) == self._logged_transitions:
             return
         for now, a, b, why in tr[self._logged_transitions :]:
-            log = self.get_logger().info if b == fs.TRACKING else self.get_logger().warning
-            log(f'{a} -> {b} at t = {now:.3f} s: {why}')
+            # one call site per severity: rclpy refuses a severity change at one site
+            text = f'{a} -> {b} at t = {now:.3f} s: {why}'
+            if b == fs.TRACKING:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
         self._logged_transitions = len(tr)
 
     # --- graph checks --------------------------------------------------------------------------

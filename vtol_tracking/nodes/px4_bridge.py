@@ -24,7 +24,7 @@ Setpoints (while active), one per command:
 * OffboardControlMode (thrust_and_torque, or attitude) goes out with the setpoints every
   1 / ``offboard_rate`` of the node's clock: when commands stop, the stream stops, and PX4's
   offboard-loss failsafe takes over (COM_OF_LOSS_T, then COM_OBL_RC_ACT).
-* Timestamps (``timestamp_source``): the node's clock in us, as PX4's ROS 2 examples
+* Timestamps (``setpoint_timestamp``): the node's clock in us, as PX4's ROS 2 examples
   (``clock``), or the command's stamp (``command``: exact in lockstep). ``timestamp_sample`` of
   the thrust and torque setpoints is always the command's stamp, i.e. the pose it answers.
 
@@ -84,7 +84,7 @@ class Px4BridgeNode(BridgeNode):
         self.pose_out = v['pose_source'] == 'odometry'
         self.imu_from_odometry = v['imu_source'] == 'odometry'
         self.sample_stamp = v['measurement_stamp'] == 'sample'
-        self.command_stamp = v['timestamp_source'] == 'command'
+        self.command_stamp = v['setpoint_timestamp'] == 'command'
         self.ocm_period_ns = int(round(1e9 / float(v['offboard_rate'])))
         self.system_id = int(v['px4.system_id'])
         self._last_ocm_ns = None
@@ -176,7 +176,7 @@ class Px4BridgeNode(BridgeNode):
         v = self.values
         return (
             f'output {v["output_mode"]}, pose {v["pose_source"]}, imu {v["imu_source"]}, '
-            f'timestamps {v["timestamp_source"]}, OffboardControlMode at '
+            f'timestamps {v["setpoint_timestamp"]}, OffboardControlMode at '
             f'{float(v["offboard_rate"]):g} Hz'
         )
 

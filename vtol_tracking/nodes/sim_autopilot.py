@@ -23,8 +23,8 @@ The motors lag the decoded command by ``autopilot.motor_time_constant`` (the sim
 Time is the simulator's (PX4 with uXRCE-DDS timesync and a zero offset, as in SITL).
 
 Lockstep: a setpoint answers the odometry sample whose stamp it carries - timestamp_sample of
-the thrust and torque setpoints (always the command's stamp, so any ``timestamp_source`` of the
-bridge works), the timestamp of an attitude setpoint (so px4_bridge needs ``timestamp_source:
+the thrust and torque setpoints (always the command's stamp, so any ``setpoint_timestamp`` of the
+bridge works), the timestamp of an attitude setpoint (so px4_bridge needs ``setpoint_timestamp:
 command``), the header stamp of an AttitudeTarget - and steps the plant, as cmd/wrench does
 without an autopilot. The plant starts once Offboard is engaged (held at its initial state
 meanwhile: the vehicle on the pad); after that, a setpoint that arrives while the autopilot flies
@@ -396,7 +396,7 @@ class Px4FrontEnd(FrontEnd):
             self.warn_once(
                 'stamp',
                 'autopilot: an attitude setpoint does not carry the stamp of the odometry it '
-                'answers; in lockstep px4_bridge needs timestamp_source: command',
+                'answers; in lockstep px4_bridge needs setpoint_timestamp: command',
             )
             return
         self.answer(ns, ('attitude', q_d, T, yaw_up))

@@ -74,6 +74,10 @@ REFERENCE_VOLATILE = Qos(reliable=True, depth=10)
 LATCHED = Qos(reliable=True, depth=1, transient_local=True)
 #: */status and /diagnostics: reliable, shallow.
 STATUS = Qos(reliable=True, depth=10)
+#: visualization/markers, controller/markers: reliable, shallow (RViz asks reliable, depth 5).
+VISUALIZATION = Qos(reliable=True, depth=10)
+#: /tf: what tf2_ros' TransformBroadcaster offers (DynamicBroadcasterQoS).
+TF_QOS = Qos(reliable=True, depth=100)
 #: PX4's uXRCE-DDS topics as PX4 publishes /fmu/out and subscribes /fmu/in: best effort,
 #: volatile, shallow. The bridges subscribe /fmu/out so.
 PX4_OUT = Qos(reliable=False, depth=5)
@@ -279,6 +283,16 @@ SIMULATOR_STATUS = Topic(
     what='state, real-time factor, latency, counters',
     stream=False,
 )
+TRAJECTORY_GENERATOR_STATUS = Topic(
+    name='trajectory_generator/status',
+    msgtype='diagnostic_msgs/msg/DiagnosticArray',
+    qos=STATUS,
+    frame='-',
+    rate='status_period (2 Hz)',
+    publisher='trajectory_generator',
+    what='running or held, samples published',
+    stream=False,
+)
 RECORDER_STATUS = Topic(
     name='recorder/status',
     msgtype='diagnostic_msgs/msg/DiagnosticArray',
@@ -320,6 +334,43 @@ DIAGNOSTICS = Topic(
     rate='diagnostics_period (1 Hz)',
     publisher='every node',
     what="'<node>: <task>' statuses for rqt_robot_monitor and the diagnostic aggregator",
+    record=None,
+    stream=False,
+)
+MARKERS = Topic(
+    name='visualization/markers',
+    msgtype='visualization_msgs/msg/MarkerArray',
+    qos=VISUALIZATION,
+    frame='`world_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='simulator',
+    what=(
+        'the vehicle (X frame, front rotors orange), its thrust arrow (length T/(m g) x 0.5 m), '
+        'the trail flown, the reference path; needs no TF (vtol_tracking/ros/markers.py)'
+    ),
+    record=None,
+    stream=False,
+)
+CONTROLLER_MARKERS = Topic(
+    name='controller/markers',
+    msgtype='visualization_msgs/msg/MarkerArray',
+    qos=VISUALIZATION,
+    frame='`world_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='controller',
+    what='p_d (sphere), the error line p_d -> p, Q_d as a translucent ghost body at p, a label',
+    record=None,
+    stream=False,
+)
+TF = Topic(
+    name='/tf',
+    msgtype='tf2_msgs/msg/TFMessage',
+    qos=TF_QOS,
+    frame='`world_frame` -> `body_frame`',
+    rate='visualization_rate (25 Hz, sim time)',
+    publisher='simulator, where tf2_msgs is importable (`make interfaces`)',
+    what="the true pose as tf2_ros' TransformBroadcaster sends it; RViz needs it for body-frame "
+    'messages (imu, cmd/wrench)',
     record=None,
     stream=False,
 )
@@ -469,6 +520,7 @@ PX4_BRIDGE_STATUS = Topic(
     publisher='px4_bridge',
     what='lifecycle, output mode, PX4 arming and nav_state, last command result, rates, '
     'clipped setpoints',
+    record=None,
     stream=False,
 )
 MAVROS_BRIDGE_STATUS = Topic(
@@ -479,6 +531,7 @@ MAVROS_BRIDGE_STATUS = Topic(
     rate='status_period (2 Hz)',
     publisher='mavros_bridge',
     what='lifecycle, MAVROS armed and mode, rates, clipped thrust',
+    record=None,
     stream=False,
 )
 
@@ -500,10 +553,14 @@ TOPICS: tuple[Topic, ...] = (
     POSITION_ERROR,
     CONTROLLER_STATUS,
     SIMULATOR_STATUS,
+    TRAJECTORY_GENERATOR_STATUS,
     GROUND_TRUTH_ODOM,
     CLOCK,
     RECORDER_STATUS,
     DIAGNOSTICS,
+    MARKERS,
+    CONTROLLER_MARKERS,
+    TF,
     VEHICLE_ODOMETRY,
     VEHICLE_ANGULAR_VELOCITY,
     VEHICLE_STATUS,
