@@ -37,14 +37,6 @@ PAPER_ACTUATORS = {'actuators.max_thrust': 60.0, 'actuators.max_torque': [5.0, 5
 LAG = 0.02  # s, the simulated autopilot's default motor time constant
 
 
-class BridgeCollector(Collector):
-    TOPICS = {
-        **Collector.TOPICS,
-        'px4_bridge/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
-        'mavros_bridge/status': ('diagnostic_msgs.msg', 'DiagnosticArray', 'RELIABLE'),
-    }
-
-
 @pytest.fixture(scope='module')
 def built():
     """The vendored px4_msgs / mavros_msgs (`make interfaces`; built here if missing)."""
@@ -156,7 +148,7 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
     """The paper scenario (20 s) and the figure-eight (10 s: CI time) side by side, each through
     its own px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 5, 10 (and
     20) s within 2 % of core.simulate with the same motors - the direct loop's reference."""
-    c = BridgeCollector(
+    c = Collector(
         namespaces=('/uav1', '/uav2'),
         topics=(
             'cmd/wrench',
@@ -243,9 +235,7 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
     vehicle_command_ack; then the flight equals the offline attitude path."""
     from std_srvs.srv import Trigger
 
-    c = BridgeCollector(
-        topics=('controller/position_error', 'simulator/status', 'px4_bridge/status')
-    )
+    c = Collector(topics=('controller/position_error', 'simulator/status', 'px4_bridge/status'))
     horizon, answers = 8.0, []
 
     def arm_and_switch(_procs):
@@ -299,9 +289,7 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
 def test_mavros_path_converges(env, in_process_ros, tmp_path):
     """mavros.yaml (100 Hz): cmd/attitude_target -> AttitudeTarget -> the simulated PX4 behind
     MAVROS (attitude, thrust, body yaw rate): equal to the offline path, converging."""
-    c = BridgeCollector(
-        topics=('controller/position_error', 'simulator/status', 'mavros_bridge/status')
-    )
+    c = Collector(topics=('controller/position_error', 'simulator/status', 'mavros_bridge/status'))
     horizon = 8.0
     try:
         fly_chain(
@@ -340,7 +328,7 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     px4 = interfaces.import_msgs('px4_msgs')
-    c = BridgeCollector(topics=('controller/position_error', 'px4_bridge/status'))
+    c = Collector(topics=('controller/position_error', 'px4_bridge/status'))
     node = c.node
     be = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
     rel = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
