@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.vtol_tracking-installed
 # For the tests only: mcap-ros2-support (Foxglove's MCAP ROS 2 decoder, an independent reader of
 # the bags' embedded message definitions) and scipy (an independent rotation implementation).
 DEPS   := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy pyyaml mcap rosbags matplotlib \
-          pytest colcon-core colcon-ros mcap-ros2-support scipy ruff
+          pytest pytest-xdist colcon-core colcon-ros mcap-ros2-support scipy ruff
 # What `make interfaces` needs to colcon-build the vendored px4_msgs, mavros_msgs and tf2_msgs
 # (interfaces/, not on PyPI) once into ~/.cache/vtol_tracking/interfaces (vtol_tracking/interfaces.py).
 BUILD_DEPS := colcon-cmake colcon-package-selection colcon-parallel-executor "empy>=4,<5" lark catkin_pkg \
@@ -37,8 +37,11 @@ simulate: $(STAMP)
 interfaces: $(STAMP)
 	$(PY) -m vtol_tracking.interfaces_cli build
 
+# Two workers (pytest-xdist) by default: most ROS tests wait on discovery and processes, so two
+# share the cores well; TEST_WORKERS=1 runs serially, TEST_WORKERS=auto one per core.
+TEST_WORKERS ?= 2
 test: $(STAMP) interfaces
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .

@@ -49,6 +49,9 @@
 
     control_rate: 500.0
     plant_rate: 1000.0
-    reference_rate: 500.0
+    reference_rate: 100.0             # Hz: between samples the controller evaluates the
+                                      # reference by its Taylor polynomial to snap (1e-9 m off)
+    lookahead: 0.02                   # s: >= one reference period + clock_decimation periods
+    clock_decimation: 5               # /clock every 5th step (the nodes only need it for timers)
     imu_rate: 500.0
     duration: 30.0

@@ -27,7 +27,7 @@
     raw_io: true
     require_certificate: true
     reference_durability: transient_local
-    diagnostics_decimation: 5         # controller/* at 50 Hz
+    diagnostics_decimation: 25        # controller/* at 10 (250 Hz) or 8 Hz: off the hot path
 
     vehicle:
       mass: 1.5                       # kg: weigh it
@@ -57,10 +57,10 @@
       omega: 0.3                      # rad/s
       start_time: 0.0
     autostart: false                  # hold p_d(0) until: ros2 service call /uav1/trajectory_generator/start std_srvs/srv/Trigger
-    lookahead: 0.01                   # s
+    lookahead: 0.02                   # s: >= one reference period
 
     control_rate: 250.0               # Hz: the mocap rate (used by the certificate's sampling check)
-    reference_rate: 250.0             # Hz
+    reference_rate: 100.0             # Hz: the controller evaluates it in between (Taylor)
 
     # offline rehearsal only (no simulator runs with this file)
     plant:

@@ -84,7 +84,12 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
         '/clock',
     } <= set(streams)
     ends = {k: float(s.t[-1]) for k, s in streams.items()}
-    assert all(t == pytest.approx(10.0, abs=1e-9) for t in ends.values()), ends
+    # the generator previews the reference lookahead seconds beyond the clock
+    import yaml
+
+    lookahead = yaml.safe_load(PAPER.read_text())['/**']['ros__parameters']['lookahead']
+    want = {k: 10.0 + (lookahead if k.startswith('/reference/') else 0.0) for k in ends}
+    assert all(t == pytest.approx(want[k], abs=1e-9) for k, t in ends.items()), ends
     assert 'never got the end' not in out
 
 

@@ -372,7 +372,7 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
         seen['fallback'] = next(s for s in statuses[before:] if s.nav_state == 18)
         seen['last_ocm'] = ocm[-1].timestamp
         seen['last_thrust'], seen['last_torque'] = thrust[-1], torque[-1]
-        c.spin(1.5)  # landing, on the wall clock
+        c.spin(2.5)  # landing, on the wall clock
         seen['odom'] = list(odom)
         res = c.call(
             change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))
@@ -409,11 +409,17 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     # landing: descending at MPC_LAND_SPEED = 0.7 m/s, x and y held
     t_fb = fb.timestamp * 1e-6
     late = [
-        o for o in seen['odom'] if o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 > t_fb + 1.0
+        o for o in seen['odom'] if o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 > t_fb + 1.5
     ]
-    assert late, 'no ground truth a second after the fallback'
-    v = late[-1].twist.twist.linear  # body frame, nearly level: z is up
-    assert v.z == pytest.approx(-0.7, abs=0.15) and math.hypot(v.x, v.y) < 0.3, v
+    assert len(late) >= 5, 'no ground truth 1.5 s after the fallback'
+    # body frame, nearly level: z is up; the mean over the tail (a loaded machine's realtime
+    # loop jitters the samples)
+    vz = sum(o.twist.twist.linear.z for o in late) / len(late)
+    assert vz == pytest.approx(-0.7, abs=0.15), vz
+    # x and y held: the horizontal speed left from the approach (how much depends on when the
+    # stream was lost) brakes away
+    vxy = [math.hypot(o.twist.twist.linear.x, o.twist.twist.linear.y) for o in late]
+    assert vxy[-1] < 0.15 and vxy[-1] < 0.5 * vxy[0], vxy
 
 
 # --- refusals ------------------------------------------------------------------------------------

@@ -131,7 +131,7 @@ def test_a_pose_outage_goes_to_hold_and_land_on_the_watchdog_and_recovers(realti
     t_hold, t_land = tr[1][2], tr[2][2]
     # failsafe.pose_timeout 0.1 s, hold_time 1.0 s (the defaults), after the last pose; a
     # transition happens at the first watchdog tick after its time (late on a loaded machine)
-    assert 0.1 <= t_hold - t_stop * 1e-9 <= 0.4
+    assert 0.1 - 1.5 / RATE <= t_hold - t_stop * 1e-9 <= 0.4  # (the last pose left just before)
     assert 1.0 <= t_land - t_hold <= 1.3
     # commands kept coming through the outage, from the watchdog, within the limits
     outage = [v for ns, v in mocap.wrench.items() if t_stop + 2e8 < ns < t_back]

@@ -62,12 +62,15 @@ class FakeSensors:
 
 @pytest.fixture
 def controller_alone(ros_env, in_process_ros, tmp_path):
-    """controller + trajectory_generator (lockstep, sim time); the test plays the simulator."""
+    """controller + trajectory_generator (lockstep, sim time); the test plays the simulator.
+    The reference is sampled on the pose grid (500 Hz), so no step extrapolates it."""
     procs = {
         n: start_node(
             n,
             node_command(
-                n, CONFIG / 'paper.yaml', params={'lookahead': 0.05} if n[0] == 't' else {}
+                n,
+                CONFIG / 'paper.yaml',
+                params={'reference_rate': 500.0, **({'lookahead': 0.05} if n[0] == 't' else {})},
             ),
             ros_env,
             tmp_path,

@@ -35,8 +35,10 @@ def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tm
     # and the commands themselves: thrust and torque of the same step agree closely
     k = trace.at(10.0)
     _, (fx, fy, fz, tx, ty, tz) = cdr.unpack_wrench_stamped(wrenches[10_000_000_000])
+    # (the node evaluates the 100 Hz reference by its Taylor polynomial between samples, the
+    # offline loop exactly: the torques differ by ~2e-8 N m, bench/bench_reference_rate.py)
     assert fz == pytest.approx(trace.thrust[k], rel=1e-6)
-    assert np.allclose([tx, ty, tz], trace.tau[k], rtol=1e-5, atol=1e-9)
+    assert np.allclose([tx, ty, tz], trace.tau[k], rtol=1e-4, atol=1e-7)
 
 
 #: every fault source on (one seed): pose noise, latency, dropout bursts, outliers, gyro noise
@@ -73,10 +75,14 @@ def test_lockstep_with_every_fault_on_repeats_bit_for_bit(ros_env, in_process_ro
                 2.5,
                 c,
                 extra={'simulator': FAULTS},
+                # the controller's status is on a wall-clock timer: read it while it lives
+                on_running=lambda: c.spin_until(
+                    lambda: float(c.status().get('sim_time_s', 0) or 0) >= 2.4, 10.0
+                ),
             )
             assert rc == 0
             runs.append(c.wrenches())
-            assert c.spin_until(lambda: c.status().get('sim_time_s', '').startswith('2.4'), 10.0)
+            assert float(c.status().get('sim_time_s', 0) or 0) >= 2.4, c.status()
             statuses.append(c.status())
         finally:
             c.close()

@@ -73,7 +73,9 @@ def test_pose_only_mode_subscribes_to_no_imu_and_flies_as_offline(ros_env, colle
         rate_estimator=AngularRateEstimator(scen_window(cfg)),
     )
     errors = collector.errors()
-    for t in (1.0, 3.0):
+    t_last = max(errors) * 1e-9  # controller/* every diagnostics_decimation steps (8 Hz)
+    assert t_last >= 2.85, t_last
+    for t in (1.0, t_last):
         offline = float(np.linalg.norm(trace.e[trace.at(t)]))
         assert value_at(errors, t) == pytest.approx(offline, rel=0.05, abs=2e-3), t
     log = procs['controller'].log_text()
@@ -91,10 +93,12 @@ def test_internal_and_topic_references_give_the_same_commands(ros_env, in_proces
     """Reference samples on the pose stamps (reference_rate = control_rate): the controller's
     own trajectory evaluation and the generator's topics give bit-identical wrenches."""
     runs = []
+    on_grid = {'reference_rate': 500.0}  # paper.yaml's control_rate
     for name, extra in (
-        ('topics', {}),
-        ('internal', {'controller': {'reference_source': 'internal'}}),
+        ('topics', {'controller': on_grid}),
+        ('internal', {'controller': {**on_grid, 'reference_source': 'internal'}}),
     ):
+        extra.update(trajectory_generator=on_grid, simulator=on_grid)
         c = Collector()
         try:
             rc, _ = run_lockstep(

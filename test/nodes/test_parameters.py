@@ -73,10 +73,52 @@ BAD = [
 ]
 
 
+NODE_CLASSES = {
+    'controller': ('vtol_tracking.nodes.controller', 'ControllerNode'),
+    'simulator': ('vtol_tracking.nodes.simulator', 'SimulatorNode'),
+    'trajectory_generator': (
+        'vtol_tracking.nodes.trajectory_generator',
+        'TrajectoryGeneratorNode',
+    ),
+}
+
+
 @pytest.mark.parametrize('node,edit,name', BAD, ids=[f'{n}-{k}' for n, _, k in BAD])
-def test_bad_parameter_file_refuses_to_start_naming_the_parameter(
-    node, edit, name, ros_env, tmp_path
+def test_a_bad_parameter_file_is_refused_naming_the_parameter(
+    node, edit, name, in_process_ros, tmp_path
 ):
+    """The node's own start-up path (parameters, configs, certificate), run in this process:
+    the ParameterError names the parameter. (The exit code 2 of the process is the next test.)"""
+    import importlib
+
+    import rclpy
+
+    from vtol_tracking.errors import ParameterError
+
+    cfg = _bad_config(tmp_path, edit)
+    mod, cls = NODE_CLASSES[node]
+    node_cls = getattr(importlib.import_module(mod), cls)
+    ctx_args = ['--ros-args', '--params-file', cfg]
+    rclpy.init(args=ctx_args)
+    try:
+        with pytest.raises((ParameterError, ValueError)) as err:
+            n = node_cls()
+            try:
+                n.start()
+            finally:
+                n.destroy_node()
+        text = str(err.value)
+        assert f"'{name}" in text or f'{name}:' in text, text
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize(
+    'node,edit,name',
+    [BAD[0], BAD[4], BAD[6], BAD[11]],
+    ids=['controller', 'certificate', 'trajectory_generator', 'simulator'],
+)
+def test_a_bad_parameter_file_exits_2_with_one_line_naming_it(node, edit, name, ros_env, tmp_path):
     cfg = _bad_config(tmp_path, edit)
     p = subprocess.run(
         node_command(node, cfg), env=ros_env, capture_output=True, text=True, timeout=60

@@ -33,7 +33,10 @@ def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
         assert errors, 'no controller/position_error received'
         first = errors[min(errors)]
         assert first > 0.5
-        assert value_at(errors, 4.0) < 0.9 * first  # Table-1-like k_p: slow but steady
+        # controller/* every diagnostics_decimation steps (10 Hz): the last sample near the end
+        t_last = max(errors) * 1e-9
+        assert t_last >= 3.85, t_last
+        assert value_at(errors, t_last) < 0.9 * first  # Table-1-like k_p: slow but steady
         # close to the offline loop (realtime holds a late wrench for a period now and then)
         import dataclasses
 
@@ -45,7 +48,8 @@ def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
         scen = load_scenario(CONFIG / 'mocap.yaml')
         scen = dataclasses.replace(scen, initial=InitialState(position=(0.6, -0.6, 0.8)))
         trace = simulate(scen, duration=4.0)
-        assert value_at(errors, 4.0) == pytest.approx(float(np.linalg.norm(trace.e[-1])), rel=0.1)
+        offline = float(np.linalg.norm(trace.e[trace.at(t_last)]))
+        assert value_at(errors, t_last) == pytest.approx(offline, rel=0.1)
         st = c.status()
         assert st['law_errors'] == '0' and st['rejected_nonfinite'] == '0', st
         assert 'stop_time reached' in procs['simulator'].log_text()

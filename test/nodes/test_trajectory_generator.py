@@ -12,6 +12,15 @@ from vtol_tracking.ros import cdr, topics
 
 from .harness import CONFIG, Collector
 
+
+def _grid(config) -> tuple[int, int]:
+    """(reference period, lookahead) of a config file, in ns."""
+    import yaml
+
+    v = yaml.safe_load(config.read_text())['/**']['ros__parameters']
+    return round(1e9 / v['reference_rate']), round(v['lookahead'] * 1e9)
+
+
 TOPICS = {
     'pose': 'PoseStamped',
     'twist': 'TwistStamped',
@@ -66,6 +75,8 @@ class RefListener:
 def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_ros, tmp_path):
     from rosgraph_msgs.msg import Clock
 
+    period, lookahead = _grid(CONFIG / 'paper.yaml')
+
     proc = start_node(
         'trajectory_generator',
         node_command('trajectory_generator', CONFIG / 'paper.yaml'),
@@ -77,17 +88,18 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
         refs = RefListener(c)
         pub = c.node.create_publisher(Clock, '/clock', topics.CLOCK.qos.profile())
         assert c.spin_until(
-            lambda: len(refs.got['snap']) >= 1 and refs.path, 30.0
-        )  # t = 0, before /clock
+            lambda: all(refs.got.values()) and refs.path, 30.0
+        )  # t = 0 on every topic, before /clock
         assert c.spin_until(lambda: pub.get_subscription_count() >= 1, 20.0)
         assert sorted(refs.got['pose']) == [0]  # nothing ahead of /clock but t = 0
-        for k in range(0, 51):
+        for k in range(0, 51):  # 0.1 s of a 500 Hz simulator's /clock
             m = Clock()
             m.clock.sec, m.clock.nanosec = divmod(k * 2_000_000, 1_000_000_000)
             pub.publish(m)
             c.spin(0.005)
         assert c.spin_until(
-            lambda: all(max(d, default=-1) >= 110_000_000 for d in refs.got.values()), 10.0
+            lambda: all(max(d, default=-1) >= 100_000_000 + lookahead for d in refs.got.values()),
+            10.0,
         )  # 0.1 s + lookahead, on every topic
     finally:
         c.close()
@@ -96,11 +108,12 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
     stamps = {t: set(d) for t, d in refs.got.items()}
     assert all(s == stamps['pose'] for s in stamps.values())  # one stamp per tick on all topics
     grid = sorted(stamps['pose'])
-    assert grid[0] == 0 and all(b - a == 2_000_000 for a, b in zip(grid, grid[1:]))  # k / 500 Hz
+    assert grid[0] == 0 and all(b - a == period for a, b in zip(grid, grid[1:]))  # k / rate
+    assert grid[-1] == 100_000_000 + lookahead  # never beyond the preview
     from vtol_tracking.core.trajectory import from_spec
 
     helix = from_spec({'type': 'helix'})
-    for ns in grid[::10]:
+    for ns in grid[::2]:
         r = helix.sample(ns * 1e-9)
         assert refs.got['pose'][ns][:3] == pytest.approx(tuple(r.p), abs=1e-12)
         assert refs.got['twist'][ns] == pytest.approx(tuple(r.v), abs=1e-12)
@@ -111,7 +124,7 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
 
 
 def test_wall_clock_hold_and_start(ros_env, in_process_ros, tmp_path):
-    # mocap.yaml: no sim time, 250 Hz, autostart false (held at p_d(0) until ~/start)
+    # mocap.yaml: no sim time, autostart false (held at p_d(0) until ~/start)
     proc = start_node(
         'trajectory_generator',
         node_command('trajectory_generator', CONFIG / 'mocap.yaml', use_sim_time=False),
@@ -140,7 +153,7 @@ def test_wall_clock_hold_and_start(ros_env, in_process_ros, tmp_path):
         assert all(p == last[0] for p in last)
         assert refs.call('hold')[0] is False
         grid = sorted(refs.got['pose'])
-        assert all(ns % 4_000_000 == 0 for ns in grid)  # on the k / 250 Hz grid
+        assert all(ns % _grid(CONFIG / 'mocap.yaml')[0] == 0 for ns in grid)  # the k / rate grid
     finally:
         c.close()
         codes = stop_processes({'t': proc})
