@@ -40,19 +40,14 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from std_srvs.srv import Trigger
 
-from ..config import supervisor_from_parameters
 from ..core import failsafe as fs
-from ..core.baselines import DifferentiatedGeometric
-from ..core.controller import DIAGNOSTIC_FIELDS, VelocityFreeController
-from ..core.estimation import AngularRateEstimator
-from ..core.frames import reference_ros_to_paper_fast
-from ..core.gains import Gains, Vehicle, certificate
-from ..core.supervisor import Supervisor
-from ..core.trajectory import ReferenceClock, from_spec
+from ..core.controller import DIAGNOSTIC_FIELDS
+from ..core.gains import Gains
 from ..errors import ParameterError
 from ..ros import convert, io, markers, params, status, topics
+from ..ros.pipeline import build_control
 from ..ros.runtime import ManagedNode, run
-from ..ros.sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, LockstepGate, ReferenceAssembler
+from ..ros.sync import ACCEL, JERK, POSE, SNAP, LockstepGate
 
 _DIAG_INDEX = {name: i for i, (name, _) in enumerate(DIAGNOSTIC_FIELDS)}
 _I_E, _I_QD, _I_WD, _I_VHAT = (_DIAG_INDEX[n] for n in ('e', 'Q_d', 'omega_d', 'v_hat'))
@@ -101,37 +96,27 @@ class ControllerNode(ManagedNode):
     def configure(self) -> None:
         v = self.values
         self.mode = v['mode']
-        self.lockstep = self.mode == 'lockstep'
         self._system_clock = not self.get_parameter('use_sim_time').value
         self.raw = bool(v['raw_io'])
         self.world_frame, self.body_frame = v['world_frame'], v['body_frame']
-        self.control_rate = float(v['control_rate'])
-        self.period = 1.0 / self.control_rate
+        self.period = 1.0 / float(v['control_rate'])
         self.decimation = int(v['diagnostics_decimation'])
-        self.require_certificate = bool(v['require_certificate'])
-        self.internal = v['reference_source'] == 'internal'
-        try:
-            gains = Gains.from_dict(params.section(v, 'gains'))
-            self.vehicle = Vehicle.from_dict(params.section(v, 'vehicle'))
-            sup_cfg = supervisor_from_parameters(v, self.control_rate, self.require_certificate)
-        except ValueError as exc:
-            name, _, msg = str(exc).partition(':')
-            raise ParameterError(name, msg.strip()) from None
-        self.pose_source = sup_cfg.angular_velocity_source == 'pose'
-        self.rate_window = int(v['angular_velocity.window'])
-        self.trajectory = None
-        if 'trajectory.type' in v:
-            self.trajectory = from_spec(params.trajectory_from_values(v))
-        elif self.internal:
-            raise ParameterError(
-                'reference_source', "'internal' needs the trajectory.* parameters"
-            )
-        else:
-            self.get_logger().warning(
-                'no trajectory.* parameters: the gain certificate cannot check Assumption 1 '
-                'and uses sup|p_ddot_d| = 0 in (36)'
-            )
-        self.cert = self._certificate(gains)
+        # law, supervisor and input buffers: the one ROS-free construction replay shares
+        ctl = self.ctl = build_control(
+            v, 0 if self.get_parameter('use_sim_time').value else self._now_ns()
+        )
+        self.lockstep, self.control_rate = ctl.lockstep, ctl.control_rate
+        self.require_certificate, self.internal = ctl.require_certificate, ctl.internal
+        self.pose_source, self.vehicle, self.trajectory = (
+            ctl.pose_source,
+            ctl.vehicle,
+            ctl.trajectory,
+        )
+        self.sup, self.limits = ctl.sup, ctl.limits
+        self.refs, self.imu, self.clock_ref = ctl.refs, ctl.imu, ctl.clock_ref
+        for w in ctl.warnings:
+            self.get_logger().warning(w)
+        self.cert = ctl.certificate()
         if not self.cert.ok:
             msg = 'the gain certificate is not valid:\n' + self.cert.text()
             if self.require_certificate:
@@ -139,43 +124,10 @@ class ControllerNode(ManagedNode):
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
-        estimator = None
-        if self.pose_source:
-            # Theorem 1 assumes a measured omega: this estimate and its delay are outside it
-            estimator = AngularRateEstimator(
-                int(v['angular_velocity.window']), float(v['angular_velocity.max_gap'])
-            )
-        if v['controller_type'] == 'geometric':
-            law = DifferentiatedGeometric(gains, self.vehicle)  # differentiates the pose
-        else:
-            law = VelocityFreeController(gains, self.vehicle)
-        self.sup = Supervisor(law, self.vehicle, sup_cfg, rate_estimator=estimator)
-        self.limits = sup_cfg.limits
-        if self.limits.unlimited:
-            self.get_logger().warning(
-                'no limits.* set: commands are not clipped to what the vehicle can give'
-            )
         self.final_hover = v['final_command'] == 'hover'
         self.refuse_multiple = bool(v['refuse_multiple_publishers'])
 
-        # inputs, in the order the step needs them
-        self.refs = ReferenceAssembler()
-        self.imu = ImuBuffer()
-        self.clock_ref = None
-        if self.internal:
-            base = 0 if self.get_parameter('use_sim_time').value else self._now_ns()
-            start = convert.grid_ns(
-                convert.grid_index_at_or_after(base, self.control_rate), self.control_rate
-            )
-            self.clock_ref = ReferenceClock(
-                self.trajectory,
-                start * 1e-9,
-                # as the generator: autostart false holds the start point until ~/start
-                bool(v['autostart']),
-            )
-        self.gate = (
-            LockstepGate(self._inputs_ready, float(v['sync_timeout'])) if self.lockstep else None
-        )
+        self.gate = LockstepGate(ctl.ready, float(v['sync_timeout'])) if self.lockstep else None
         self.inputs = []
         self.inputs.append(
             io.Input(
@@ -244,7 +196,6 @@ class ControllerNode(ManagedNode):
         )
 
         self._k = 0
-        self._last_ns = -1  # stamp of the last answered pose
         self._last_wrench = None  # (ns, values) of the last command
         self._last_pub = -math.inf  # now (s) of the last published command
         self.last_e = float('nan')
@@ -306,16 +257,6 @@ class ControllerNode(ManagedNode):
             + ', '.join(f'{k} {m:+.3g}' for k, m in self.cert.margins.items())
         )
 
-    def _certificate(self, gains: Gains):
-        return certificate(
-            gains,
-            self.vehicle,
-            self.trajectory,
-            control_rate=self.control_rate,
-            angular_velocity_source='pose' if self.pose_source else 'imu',
-            rate_window=self.rate_window,
-        )
-
     def _qos_events(self, topic, qos=None):
         from rclpy.event_handler import SubscriptionEventCallbacks
 
@@ -337,9 +278,8 @@ class ControllerNode(ManagedNode):
 
     # --- lifecycle -------------------------------------------------------------------------------
     def activate(self) -> None:
-        self.sup.reset(self._now(), 'activated')
+        self.ctl.activate(self._now())
         self.gate and self.gate.clear()
-        self._last_ns = -1
         self.active = True
         self.get_logger().info('active: commands flow')
 
@@ -418,39 +358,20 @@ class ControllerNode(ManagedNode):
         return self._now_ns() * 1e-9
 
     # --- inputs ----------------------------------------------------------------------------------
-    def _inputs_ready(self, ns: int) -> bool:
-        """Lockstep: the imu and reference answers for stamp ns can no longer change."""
-        return (self.pose_source or self.imu.last_ns >= ns) and (
-            self.internal or self.refs.last_ns >= ns
-        )
-
     def _on_imu(self, ns: int, w, _frame) -> None:
         if not self.active:
             return
-        w = convert.values3_to_paper(*w)
-        if w is None:
-            self.sup.imu(ns * 1e-9, 0.0, (math.nan, 0.0, 0.0))  # counted there
-            return
-        if self.imu.add(ns, w):
+        if self.ctl.imu_sample(ns, w, ns * 1e-9 if self.lockstep else self._now):
             self.win.imu += 1
-            self.sup.imu(ns * 1e-9, ns * 1e-9 if self.lockstep else self._now(), w)
             if self.gate is not None and len(self.gate):
                 self._run(self.gate.poll(time.monotonic()))
 
     def _on_ref(self, slot: int):
-        add = self.refs.add
-        if slot == POSE:
+        add = self.ctl.reference_handler(slot)
 
-            def handler(ns, v, _frame):
-                value = convert.finite3(v[:3])
-                if value is not None and add(ns, POSE, value, convert.yaw_of_values(*v[3:])):
-                    self._ref_done()
-        else:
-
-            def handler(ns, v, _frame):
-                value = convert.finite3(v)
-                if value is not None and add(ns, slot, value):
-                    self._ref_done()
+        def handler(ns, v, _frame):
+            if add(ns, v):
+                self._ref_done()
 
         return handler
 
@@ -462,14 +383,14 @@ class ControllerNode(ManagedNode):
     def _on_pose(self, ns: int, vals, frame_id) -> None:
         if not self.active:
             return
-        if ns == self._last_ns and self._last_wrench is not None:
+        if ns == self.ctl.last_ns and self._last_wrench is not None:
             # the same sample again (a lockstep resend): the answer is the one already sent
             self.counts['resent'] += 1
             self.o_wrench.publish(*self._last_wrench)
             return
         self.win.pose += 1
         self._viz_p = vals[0:3]
-        payload = (convert.pose_values_to_paper(vals), frame_id)
+        payload = self.ctl.pose_input(vals, frame_id)
         if self.gate is None:
             self._step(ns, payload)
             return
@@ -494,26 +415,11 @@ class ControllerNode(ManagedNode):
     # --- one control step ------------------------------------------------------------------------
     def _step(self, ns: int, payload) -> None:
         c0 = time.perf_counter()
-        (p, Q), frame_id = payload
         t = ns * 1e-9
         now = t if self.lockstep else self._now()
-        w = None
-        if not self.pose_source:
-            # lockstep: the imu sample of this stamp (deterministic); realtime: the freshest one
-            # (a flight controller's gyro may be stamped by another clock than the pose source)
-            s = self.imu.lookup(ns) if self.lockstep else self.imu.latest()
-            w = s[1] if s is not None else None
-        if self.internal:
-            ref, ref_t = reference_ros_to_paper_fast(self.clock_ref.sample_fast(t)), t
-        else:
-            found = self.refs.lookup(ns)
-            ref, ref_t = (found[1], found[0] * 1e-9) if found is not None else (None, None)
-        # lockstep answers every new stamp (a rejected sample gets the held or safe command)
-        answer = self.lockstep and ns > self._last_ns
-        cmd = self.sup.pose(t, now, p, Q, w, ref, ref_t, frame_id, answer=answer)
+        cmd = self.ctl.step(ns, payload, now)
         if cmd is None:
             return
-        self._last_ns = ns
         self._publish(ns, cmd, now)
         dt = time.perf_counter() - c0
         win = self.win
@@ -630,7 +536,7 @@ class ControllerNode(ManagedNode):
 
     def _next_stamp(self) -> float:
         """The next pose stamp on the control grid (s): where a start or hold takes effect."""
-        last = self._last_ns if self._last_ns >= 0 else self._now_ns()
+        last = self.ctl.last_ns if self.ctl.last_ns >= 0 else self._now_ns()
         return (
             convert.grid_ns(
                 convert.grid_index_at_or_after(last + 1, self.control_rate), self.control_rate
@@ -658,7 +564,7 @@ class ControllerNode(ManagedNode):
             gains = Gains.from_dict(cur)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        cert = self._certificate(gains)
+        cert = self.ctl.certificate(gains)
         if not cert.ok and self.require_certificate:
             failed = ', '.join(cert.errors + cert.warnings)
             return SetParametersResult(
@@ -683,7 +589,7 @@ class ControllerNode(ManagedNode):
                 self.decimation = int(p.value)
         if any(p.name.startswith('gains.') for p in changed) and self._next:
             gains, self.cert = self._next
-            self.sup.set_gains(gains)
+            self.ctl.set_gains(gains)
             self._next = None
             self.get_logger().info(
                 'gains changed: '
@@ -691,6 +597,8 @@ class ControllerNode(ManagedNode):
                 + '; certificate '
                 + ('valid' if self.cert.ok else 'NOT valid')
             )
+        if getattr(self, 'p_params', None) is not None:
+            self._publish_parameters()  # a bag keeps the change at its stamp (replay applies it)
 
     # --- status -----------------------------------------------------------------------------
     def _tasks(self) -> list:

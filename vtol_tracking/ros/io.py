@@ -38,6 +38,24 @@ LAYOUTS: dict = {
 }
 
 
+def raw_decoder(msgtype: str, n: int | None = None, frame: bool = False):
+    """``decode(buf) -> (stamp ns, values, frame_id or None)`` of CDR bytes of ``msgtype``
+    (a :data:`LAYOUTS` type): the first ``n`` fields (default all) with one struct call. What a
+    raw :class:`Input` hands its handler, and what ``vtol-tracking replay`` reads a bag with.
+    Raises :class:`vtol_tracking.errors.CdrError` on bytes that are not little-endian XCDR1."""
+    fields, skip = LAYOUTS[msgtype]
+    n = len(fields) if n is None else n
+    unpack = struct.Struct(f'<{n}d').unpack_from
+    off = 8 * skip
+    header, frame_id = cdr.header, cdr.frame_id
+
+    def decode(buf):
+        ns, o = header(buf)
+        return ns, unpack(buf, o + off), frame_id(buf) if frame else None
+
+    return decode
+
+
 class Input:
     """A subscription that calls ``handler(ns, values, frame_id)``.
 
@@ -58,17 +76,14 @@ class Input:
         event_callbacks=None,
         name: str | None = None,
     ):
-        fields, skip = LAYOUTS[topic.msgtype]
+        fields, _ = LAYOUTS[topic.msgtype]
         n = len(fields) if n is None else n
         self.topic = topic
         if raw:
-            unpack = struct.Struct(f'<{n}d').unpack_from
-            off = 8 * skip
-            header, frame_id = cdr.header, cdr.frame_id
+            decode = raw_decoder(topic.msgtype, n, frame)
 
             def callback(buf):
-                ns, o = header(buf)
-                handler(ns, unpack(buf, o + off), frame_id(buf) if frame else None)
+                handler(*decode(buf))
         else:
             get = operator.attrgetter(*fields[:n])
 
