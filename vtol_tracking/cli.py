@@ -4,7 +4,7 @@ vtol-tracking simulate --config config/paper.yaml --duration 40 --rate 1000
                        --out run.csv --plot run.png
 vtol-tracking check-gains config/paper.yaml [--rate 500] [--angular-velocity-source pose]
 vtol-tracking sim ...            (ROS nodes as processes; vtol_tracking.launcher)
-vtol-tracking inspect|plot|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
+vtol-tracking inspect|plot|replay|bag   (rosbag2 MCAP tools; vtol_tracking.bag.cli)
 """
 
 from __future__ import annotations
@@ -192,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _missing(sub, mod: str, exc: Exception) -> None:
     names = {
         'vtol_tracking.launcher': ['sim'],
-        'vtol_tracking.bag.cli': ['inspect', 'plot', 'bag'],
+        'vtol_tracking.bag.cli': ['inspect', 'plot', 'replay', 'bag'],
         'vtol_tracking.studies.cli': ['montecarlo', 'compare'],
         'vtol_tracking.interfaces_cli': ['interfaces'],
     }[mod]

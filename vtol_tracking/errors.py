@@ -58,3 +58,8 @@ class InterfacesError(VtolTrackingError, RuntimeError):
 class InterfacesMissing(VtolTrackingError, ImportError):
     """A message package (px4_msgs, ...) is neither installed (ROS) nor built in the cache; the
     text says how to get it. A bridge node exits 2 on it."""
+
+
+class ReplayError(VtolTrackingError, ValueError):
+    """A bag that cannot be replayed as asked (no parameters and no --config, no pose topic, a
+    topic of the wrong type); the message says what to give."""

@@ -1,4 +1,4 @@
-"""Bag subcommands of ``vtol-tracking``: inspect, plot, bag {info, repair, record}.
+"""Bag subcommands of ``vtol-tracking``: inspect, plot, replay, bag {info, repair, record}.
 
 ``vtol_tracking.cli`` calls :func:`register` with its subparsers; every parser sets ``func``
 to a callable taking the argparse Namespace and returning the exit code:
@@ -14,6 +14,8 @@ to a callable taking the argparse Namespace and returning the exit code:
     vtol-tracking bag repair BAG [--keep-original] [--force] [--json]
     vtol-tracking bag record [-o DIR] [--scenario NAME] [--profile compact] [--sim-time]
                              [TOPIC ...]
+    vtol-tracking replay BAG [--config CFG] [-p NAME:=VALUE ...] [--out DIR]
+                             (vtol_tracking.bag.replay)
 """
 
 from __future__ import annotations
@@ -319,7 +321,10 @@ def register(subparsers) -> None:
     )
     v.add_argument('--scenario', default='run', help='name used in the default directory')
     v.add_argument(
-        '--profile', choices=('full', 'compact'), default='full', help='rate-limit profile'
+        '--profile',
+        choices=('full', 'compact', 'replay'),
+        default='full',
+        help='rate-limit profile',
     )
     v.add_argument(
         '--sim-time', action='store_true', help='use_sim_time: receive times are /clock time'
@@ -332,6 +337,10 @@ def register(subparsers) -> None:
         help='any other recorder parameter',
     )
     v.set_defaults(func=cmd_record)
+
+    from . import replay
+
+    replay.register(subparsers)
 
 
 def main(argv=None) -> int:

@@ -334,7 +334,79 @@ def paper_figure(
     return path
 
 
+def wrench_comparison(
+    recorded: dict,
+    runs,
+    path,
+    frame: str = 'ros',
+    title: str = '',
+    window: tuple | None = None,
+    figures: dict | None = None,
+) -> Path:
+    """Recorded vs replayed cmd/wrench (``vtol-tracking replay``): thrust and the three torques
+    over time (left), and each replay minus the recorded command at the recorded stamps (right).
+
+    recorded : {'t' (s), 'thrust' (N,), 'tau' (N, 3) N m body FLU}. runs : [(label, t, thrust,
+    tau)] replays (same units and frame). window : (t0, t1) s to draw (default: all).
+    ``frame='paper'`` draws the torques in the paper's body frame (FRD). ``figures``: as in
+    :func:`plot_series` (key 'wrench_comparison'). Returns the PNG path.
+    """
+    plt = pyplot()
+    if frame not in FRAMES:
+        raise ValueError(f'frame must be one of {FRAMES}, got {frame!r}')
+    conv = frames.vec_ros_to_paper if frame == 'paper' else (lambda x: np.asarray(x, float))
+    axes_names = ('x', 'y', 'z') if frame == 'ros' else ('1', '2', '3')
+    t_r = np.asarray(recorded['t'], dtype=float)
+    rec = np.column_stack((recorded['thrust'], conv(np.asarray(recorded['tau']).reshape(-1, 3))))
+    fig, axs = plt.subplots(
+        4, 2, figsize=(13, 9), sharex=True, constrained_layout=True, squeeze=False
+    )
+    ylab = ['thrust T (N)'] + [rf'$\tau_{a}$ (N m)' for a in axes_names]
+    dlab = [r'$\Delta T$ (N)'] + [rf'$\Delta\tau_{a}$ (N m)' for a in axes_names]
+    lo, hi = window if window is not None else (-np.inf, np.inf)
+    m_r = (t_r >= lo) & (t_r <= hi)
+    for i in range(4):
+        axs[i, 0].plot(t_r[m_r], rec[m_r, i], color='0.6', lw=3.0, label='recorded')
+    styles = [dict(color='k', ls='--', lw=1.2)] + [
+        dict(color=f'C{k}', lw=1.1) for k in range(len(runs))
+    ]
+    for k, (label, t, thrust, tau) in enumerate(runs):
+        t = np.asarray(t, dtype=float)
+        x = np.column_stack((thrust, conv(np.asarray(tau).reshape(-1, 3))))
+        m = (t >= lo) & (t <= hi)
+        st = styles[min(k, len(styles) - 1)]
+        # the difference at the stamps both have (replayed stamps are a superset in lockstep)
+        idx = np.searchsorted(t, t_r)
+        ok = (idx < t.size) & m_r
+        ok[ok] &= t[idx[ok]] == t_r[ok]
+        for i in range(4):
+            axs[i, 0].plot(t[m], x[m, i], label=label, **st)
+            axs[i, 1].plot(t_r[ok], x[idx[ok], i] - rec[ok, i], label=label, **st)
+    for i in range(4):
+        axs[i, 0].set_ylabel(ylab[i])
+        axs[i, 1].set_ylabel(dlab[i])
+        for j in range(2):
+            axs[i, j].grid(True, alpha=0.3)
+    axs[0, 0].set_title('the commands', fontsize=9)
+    axs[0, 1].set_title('replayed - recorded, at the recorded stamps', fontsize=9)
+    axs[0, 0].legend(loc='upper right', fontsize=8)
+    axs[0, 1].legend(loc='upper right', fontsize=8)
+    axs[-1, 0].set_xlabel('t (s)')
+    axs[-1, 1].set_xlabel('t (s)')
+    where = 'body FLU' if frame == 'ros' else 'paper body frame (FRD)'
+    fig.suptitle(f'{title}  ({where})' if title else where, fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    if figures is None:
+        plt.close(fig)
+    else:
+        figures['wrench_comparison'] = fig
+    return path
+
+
 __all__ = [
+    'wrench_comparison',
     'plot_series',
     'paper_figure',
     'plot_bag',

@@ -219,10 +219,12 @@ def write_trace_bag(
     options: WriterOptions | None = None,
     namespace: str = '',
     gravity: float = DEFAULT_GRAVITY,
+    parameters: dict | None = None,
 ) -> Path:
     """Write ``trace`` as a bag (see the module docstring); ``profile``/``rates`` rate-limit
-    topics exactly as the recorder does (on header stamps); ``gravity``: the plant's g (m/s^2).
-    Returns the bag path."""
+    topics exactly as the recorder does (on header stamps); ``gravity``: the plant's g (m/s^2);
+    ``parameters``: the controller's flat parameters for controller/parameters (see
+    :func:`trace_messages`). Returns the bag path."""
     ts = jazzy_typestore()
     table = contract.parse_rates(rates or {}, profile)
     specs = {s.name: s for s in contract.CONTRACT}
@@ -242,7 +244,9 @@ def write_trace_bag(
     }
     with BagWriter(path, options, custom) as w:
         conns = {}
-        for topic, log_ns, stamp_ns, msg in trace_messages(trace, gravity=gravity):
+        for topic, log_ns, stamp_ns, msg in trace_messages(
+            trace, gravity=gravity, parameters=parameters
+        ):
             per = periods[topic]
             if per:
                 b = stamp_ns // per
