@@ -62,12 +62,13 @@ def test_every_contract_type_decodes_identically_from_the_embedded_definitions(t
 
 def test_the_committed_sample_bag_decodes_identically():
     topics, _types = _compare(SAMPLE)
-    assert len(topics) == 17
+    assert len(topics) == 19 and '/controller/parameters' in topics
 
 
 def test_the_committed_sample_bag_is_in_log_time_order():
     """What `mcap info` checks: in file order, no message's log time is below one before it
-    (read with the mcap library, CRCs checked); the sample is the paper's 40 s compact run."""
+    (read with the mcap library, CRCs checked); the sample is the paper's first 20 s, recorded
+    with the replay profile (the reference runs 10 ms ahead of the poses)."""
     from mcap.records import Message
     from mcap.stream_reader import StreamReader
 
@@ -77,6 +78,6 @@ def test_the_committed_sample_bag_is_in_log_time_order():
             for r in StreamReader(f, validate_crcs=True).records
             if isinstance(r, Message)
         ]
-    assert len(logs) == 42503
+    assert len(logs) == 90355
     assert all(a <= b for a, b in zip(logs, logs[1:]))
-    assert logs[0] == 0 and logs[-1] == 40 * 10**9
+    assert logs[0] == 0 and logs[-1] == 20 * 10**9 + 10**7
