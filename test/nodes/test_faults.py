@@ -233,9 +233,19 @@ def test_an_accepted_gain_change_changes_the_commands_as_the_offline_law(control
     for k in range(1, 4):
         fake.send(2 * k * ms, pose)
         assert fake.answered(2 * k * ms)
+    events = []  # controller/parameters: latched at configure, published again on a change
+    P = topics.CONTROLLER_PARAMETERS
+    fake.c.node.create_subscription(P.msg_class(), P.name, events.append, P.qos.profile())
+
+    def k_q(event):
+        return next(p.value.double_value for p in event.new_parameters if p.name == 'gains.k_q')
+
+    assert fake.c.spin_until(lambda: events and k_q(events[-1]) == 40.0, 10.0)
     client = fake.c.node.create_client(SetParameters, '/controller/set_parameters')
     req = SetParameters.Request(parameters=[Parameter('gains.k_q', value=60.0).to_parameter_msg()])
     assert fake.c.call(client, req).results[0].successful
+    # what a bag records of the change, and `vtol-tracking replay` applies at its stamp
+    assert fake.c.spin_until(lambda: k_q(events[-1]) == 60.0, 10.0)
     fake.send(8 * ms, pose)
     assert fake.answered(8 * ms)
 

@@ -1007,7 +1007,7 @@ def format_summary(res: ReplayResult) -> str:
     for w in res.warnings:
         lines.append(f'warning   : {w}')
     for a in res.approximate:
-        lines.append(f'{"note" if c.get("bit_identical") else "approx."}   : {a}')
+        lines.append(f'{"note" if c.get("bit_identical") else "approx.":<10}: {a}')
     return '\n'.join(lines)
 
 
