@@ -46,6 +46,7 @@ class Mocap:
             raw=True,
         )
         self.sent = 0
+        self.last_pose_ns = None  # stamp (wall clock) of the last pose sent
 
     def _on_wrench(self, buf):
         ns, vals = cdr.unpack_wrench_stamped(buf)
@@ -65,6 +66,7 @@ class Mocap:
             if pose:
                 self.p_pose.publish(self.k_pose.pack(ns, 0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 1.0))
                 self.sent += 1
+                self.last_pose_ns = ns
             nxt += period
             self.c.spin_until(lambda: time.monotonic() >= nxt, max(0.0, nxt - time.monotonic()))
 
@@ -116,6 +118,7 @@ def test_a_pose_outage_goes_to_hold_and_land_on_the_watchdog_and_recovers(realti
     c, mocap, procs = realtime
     mocap.fly(1.0)
     t_stop = time.time_ns()
+    t_last = mocap.last_pose_ns  # up to a period before t_stop
     mocap.fly(1.6, pose=False)  # the gyro lives on
     t_back = time.time_ns()
     mocap.fly(1.0)
@@ -130,8 +133,9 @@ def test_a_pose_outage_goes_to_hold_and_land_on_the_watchdog_and_recovers(realti
     ], log
     t_hold, t_land = tr[1][2], tr[2][2]
     # failsafe.pose_timeout 0.1 s, hold_time 1.0 s (the defaults), after the last pose; a
-    # transition happens at the first watchdog tick after its time (late on a loaded machine)
-    assert 0.1 <= t_hold - t_stop * 1e-9 <= 0.4
+    # transition happens at the first watchdog tick after its time (late on a loaded machine);
+    # the log prints ms (rounded)
+    assert 0.1 - 5e-4 <= t_hold - t_last * 1e-9 <= 0.4
     assert 1.0 <= t_land - t_hold <= 1.3
     # commands kept coming through the outage, from the watchdog, within the limits
     outage = [v for ns, v in mocap.wrench.items() if t_stop + 2e8 < ns < t_back]
