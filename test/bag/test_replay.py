@@ -40,9 +40,14 @@ def fresh(tmp_path_factory):
     """A 3 s lockstep paper run recorded through the real nodes with the replay profile (~10 s
     wall: three node processes and the recorder start and stop)."""
     bag = tmp_path_factory.mktemp('replay') / 'paper'
+    # the reference on the pose grid, so the independent stepping below needs no extrapolation
+    text = PAPER.read_text()
+    assert 'reference_rate: 100.0 ' in text
+    config = bag.parent / 'paper.yaml'
+    config.write_text(text.replace('reference_rate: 100.0 ', 'reference_rate: 500.0 '))
     exe = Path(sys.executable).parent / 'vtol-tracking'
     p = subprocess.run(
-        [str(exe), 'sim', '--config', str(PAPER), '--duration', '3', '--record', str(bag)]
+        [str(exe), 'sim', '--config', str(config), '--duration', '3', '--record', str(bag)]
         + ['--profile', 'replay', '--no-report'],
         capture_output=True,
         text=True,

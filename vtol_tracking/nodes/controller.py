@@ -323,7 +323,7 @@ class ControllerNode(ManagedNode):
         if getattr(self, 'active', False):
             self._final_command('shutting down')
             self.active = False
-        if getattr(self, 'sup', None) is not None and self._k:
+        if getattr(self, 'sup', None) is not None and getattr(self, '_k', 0):
             s = self.sup
             self.get_logger().info(
                 f'{self._k} steps; last t = {self.last_t:.3f} s, |e| = {self.last_e:.4g} m, '
