@@ -89,7 +89,8 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
 
     lookahead = yaml.safe_load(PAPER.read_text())['/**']['ros__parameters']['lookahead']
     want = {k: 10.0 + (lookahead if k.startswith('/reference/') else 0.0) for k in ends}
-    assert all(t == pytest.approx(want[k], abs=1e-9) for k, t in ends.items()), ends
+    short = {k: t for k, t in ends.items() if t != pytest.approx(want[k], abs=1e-9)}
+    assert not short, short
     assert 'never got the end' not in out
 
 

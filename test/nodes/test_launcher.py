@@ -144,20 +144,33 @@ def test_record_starts_the_recorder_and_writes_the_bag(tmp_path):
 
 
 def test_the_drain_waits_for_every_stream_topic_to_reach_the_end():
-    """The end of the run is in the bag once every stream's latest stamp is within 0.1 s of it;
-    status topics and the latched path do not count."""
+    """A stream is complete once its next sample (latest stamp + its last interval) would be
+    past the end; without an interval, or with a slack, once its latest stamp is within the
+    slack. Status topics and the latched path do not count."""
     from vtol_tracking.launcher.monitor import streams_behind
 
-    end = 39_900_000_000
+    end = 40_000_000_000
     status = {
         'count:/pose': '4001',
         'last_stamp:/pose': '40000000000',
-        'last_stamp:/controller/position_error': '37760000000',
+        'last_interval:/pose': '2000000',
+        # 100 Hz, one sample short of the end
+        'last_stamp:/controller/position_error': '39990000000',
+        'last_interval:/controller/position_error': '10000000',
+        # 8 Hz decimation: the next sample (40.005 s) would be past the end
+        'last_stamp:/controller/v_hat': '39880000000',
+        'last_interval:/controller/v_hat': '125000000',
+        'last_stamp:/reference/snap': '40020000000',  # the preview runs ahead
+        'last_interval:/reference/snap': '10000000',
         'last_stamp:/controller/status': '39000000000',
         'last_stamp:/reference/path': '0',
         'last_stamp:/uav1/simulator/status': '1',
         'publishers:/pose': '1',
     }
-    assert streams_behind(status, end) == {'/controller/position_error': pytest.approx(37.76)}
-    status['last_stamp:/controller/position_error'] = '39990000000'
+    assert streams_behind(status, end) == {'/controller/position_error': pytest.approx(39.99)}
+    assert streams_behind(status, end, slack_ns=100_000_000) == {}
+    status['last_stamp:/controller/position_error'] = '40000000000'
     assert streams_behind(status, end) == {}
+    del status['last_interval:/pose']
+    status['last_stamp:/pose'] = '39000000000'  # no interval yet: the slack rule (0 by default)
+    assert streams_behind(status, end) == {'/pose': pytest.approx(39.0)}

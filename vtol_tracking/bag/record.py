@@ -213,7 +213,8 @@ class TopicState:
     subscribe before discovery) describe it; ``conn`` is its bag connection (None until its
     first message); ``count`` messages written, ``skipped`` dropped by the rate limit
     (``period_ns``, ``bucket``), ``polled`` taken by the node's poll, ``last_stamp`` the header
-    stamp (ns) of the latest one. ``msg_cls``, ``sub``, ``qos``, ``adapted``, ``callback``
+    stamp (ns) of the latest one, ``last_interval`` its distance to the one before (ns; 0 until
+    two stamps have risen). ``msg_cls``, ``sub``, ``qos``, ``adapted``, ``callback``
     belong to the node (class, subscription, its QoS, whether that QoS follows the publishers).
     """
 
@@ -231,6 +232,7 @@ class TopicState:
         'use_header',
         'polled',
         'last_stamp',
+        'last_interval',
         'msg_cls',
         'sub',
         'qos',
@@ -252,6 +254,7 @@ class TopicState:
         self.use_header = False
         self.polled = 0
         self.last_stamp = 0
+        self.last_interval = 0
         self.msg_cls = None
         self.sub = None
         self.qos = None
@@ -308,7 +311,10 @@ class Recording:
         def on_message(data) -> None:
             hs = stamp(data) if stamped else 0
             t = hs if use_header else now()
-            st.last_stamp = hs
+            if hs > st.last_stamp:  # a late resent sample leaves the tail as it is
+                if st.last_stamp:
+                    st.last_interval = hs - st.last_stamp
+                st.last_stamp = hs
             if period:
                 # Keep the first message of each period bucket of the *header stamp* (receive
                 # time if there is none): topics stamped alike (pose and the wrench answering
@@ -343,7 +349,8 @@ class Recording:
     def status_values(self, publishers: Mapping[str, int], waiting=()) -> dict:
         """The key/values of ``recorder/status``: output, messages, bytes, pending_bytes,
         late_messages, waiting_for_type, then per topic ``count:``, ``rate_limited:``,
-        ``polled:``, ``last_stamp:`` (header stamp, ns) and ``publishers:`` (what the node
+        ``polled:``, ``last_stamp:`` (highest header stamp, ns), ``last_interval:`` (ns from
+        the one before) and ``publishers:`` (what the node
         reports as matched, by resolved name; 0 until its QoS is settled)."""
         w = self.writer
         vals = {
@@ -362,6 +369,8 @@ class Recording:
                 vals[f'polled:{st.resolved}'] = str(st.polled)
             if st.stamped and (st.count or st.skipped):
                 vals[f'last_stamp:{st.resolved}'] = str(st.last_stamp)
+                if st.last_interval:
+                    vals[f'last_interval:{st.resolved}'] = str(st.last_interval)
             vals[f'publishers:{st.resolved}'] = str(int(publishers.get(st.resolved, 0)))
         return vals
 

@@ -15,9 +15,14 @@ from ..ros.private import PrivateNode
 from .processes import START_GATE, normalize_namespace
 
 
-def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
-    """Stream topics (:func:`vtol_tracking.bag.contract.is_stream`) of a recorder status whose
-    latest header stamp is before stamp_ns: {topic: s}."""
+def streams_behind(rec_status: dict, end_ns: int, slack_ns: int | None = None) -> dict:
+    """Stream topics (:func:`vtol_tracking.bag.contract.is_stream`) of a recorder status that
+    have not reached end_ns: {topic: latest header stamp, s}.
+
+    Without ``slack_ns`` a topic is behind while its next sample (latest stamp + the interval
+    between its last two) is due at or before end_ns: exact on a fixed grid, whatever the
+    topic's rate or decimation. With it: while its latest stamp is before end_ns - slack_ns.
+    """
     from ..bag.contract import is_stream
 
     out = {}
@@ -27,8 +32,14 @@ def streams_behind(rec_status: dict, stamp_ns: int) -> dict:
         topic = key.split(':', 1)[1]
         if not is_stream(topic) or not v.isdigit():
             continue
-        if int(v) < stamp_ns:
-            out[topic] = int(v) * 1e-9
+        last = int(v)
+        interval = rec_status.get(f'last_interval:{topic}', '')
+        if slack_ns is None and interval.isdigit():
+            short = last + int(interval) <= end_ns
+        else:
+            short = last < end_ns - (slack_ns or 0)
+        if short:
+            out[topic] = last * 1e-9
     return out
 
 
@@ -103,8 +114,8 @@ class Monitor(PrivateNode):
         if getattr(self, '_gate', None) is None:
             self._gate = self.node.create_subscription(Empty, START_GATE, lambda _m: None, 1)
 
-    def recorder_behind(self, stamp_ns: int) -> dict:
-        return streams_behind(self.rec_status, stamp_ns)
+    def recorder_behind(self, end_ns: int, slack_ns: int | None = None) -> dict:
+        return streams_behind(self.rec_status, end_ns, slack_ns)
 
     def recorded_count(self) -> int:
         """Messages the recorder has written so far (sum of its count:<topic> values)."""

@@ -230,15 +230,20 @@ def cmd_sim(args) -> int:
     return rc or (1 if bad else 0)
 
 
-def drain_recorder(monitor: Monitor, proc, end_s: float | None, timeout: float = 10.0) -> dict:
+def drain_recorder(
+    monitor: Monitor, proc, end_s: float | None, timeout: float = 10.0, exact_s: float = 4.0
+) -> dict:
     """Wait until the recorder holds the end of the run; return the topics still short of it.
 
-    With ``end_s`` (the simulator reached its stop time): until every stream topic's latest
-    header stamp is within 0.1 s of it. A reliable sample lost on the way is resent only at its
-    writer's next heartbeat (Fast DDS: every 3 s) and holds back every later one, so counts can
-    stand still for seconds before the tail arrives. Without: until counts stop growing.
+    With ``end_s`` (the simulator reached its stop time): until no stream topic has a sample
+    due at or before it (:func:`streams_behind`). A reliable sample lost on the way is resent
+    only at its writer's next heartbeat (Fast DDS: every 3 s) and holds back every later one, so
+    counts can stand still for seconds before the tail arrives. A best-effort sample lost is
+    never resent: after ``exact_s`` a stream within 0.1 s of the end is taken as complete.
+    Without ``end_s``: until counts stop growing.
     """
-    end = time.monotonic() + timeout
+    t0 = time.monotonic()
+    end = t0 + timeout
     last, seen, stable = -1, monitor.rec_updates, 0
     behind: dict = {}
     while time.monotonic() < end and proc.poll() is None:
@@ -247,7 +252,10 @@ def drain_recorder(monitor: Monitor, proc, end_s: float | None, timeout: float =
             continue
         seen = monitor.rec_updates
         if end_s is not None:
-            behind = monitor.recorder_behind(int(round((end_s - 0.1) * 1e9)))
+            end_ns = int(round(end_s * 1e9))
+            behind = monitor.recorder_behind(end_ns)
+            if behind and time.monotonic() - t0 > exact_s:
+                behind = monitor.recorder_behind(end_ns, slack_ns=100_000_000)
             if not behind:
                 return {}
         else:

@@ -41,7 +41,8 @@ bag (summary, footer, metadata.yaml). After SIGKILL, ``vtol-tracking bag repair 
 The recorder publishes ``recorder/status`` (diagnostic_msgs/DiagnosticArray: per-topic
 ``count:<topic>``, ``rate_limited:<topic>``, ``publishers:<topic>`` = publishers matched on the
 recorder's side, 0 until its QoS is settled, ``polled:<topic>`` = messages taken by
-the poll below, ``last_stamp:<topic>`` = header stamp (ns) of the latest message received,
+the poll below, ``last_stamp:<topic>`` = the highest header stamp (ns) received,
+``last_interval:<topic>`` = its distance to the stamp before (ns),
 ``pending_bytes``, ``late_messages``) every ``status_period`` s; it never records that
 topic.
 Start a run's publishers once ``publishers:`` is >= 1 for the topics that matter: DDS discovery
