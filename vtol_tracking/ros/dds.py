@@ -1,4 +1,5 @@
-"""The middleware profile of a run: Fast DDS heartbeats fast enough for 500 Hz reliable streams.
+"""The middleware profile of a run: Fast DDS participants seen within 0.25 s of their start, and
+heartbeats fast enough for 500 Hz reliable streams.
 
 No rclpy import: the launcher sets this in the environment of the node processes it starts.
 See config/fastdds_profile.xml for why.
