@@ -101,21 +101,20 @@ class Collector(PrivateNode):
                 f'no reply from {client.srv_name} within {timeout} s'
             )
 
-    def wait_for_end(
-        self, end_ns: int, namespace: str = '', slack_ns: int = 20_000_000, timeout: float = 10.0
-    ) -> bool:
-        """Spin until every stream topic of ``namespace`` (cmd/wrench, controller/*) has a
-        message stamped within ``slack_ns`` of ``end_ns`` (decimated topics) - the run's tail."""
+    def wait_for_end(self, end_ns: int, namespace: str = '', timeout: float = 10.0) -> bool:
+        """Spin until no stream topic of ``namespace`` (cmd/wrench, controller/*) has a sample
+        still due at or before ``end_ns``: its latest stamp plus the interval between its last
+        two is past the end (decimated topics end short of it) - the run's tail. Stamps that
+        lag the clock (a pose latency) need an earlier ``end_ns``."""
         keys = [k for k in self.data if k[0] == namespace and k[1] in self.RAW]
 
-        def done():
-            return all(
-                self.data[k]
-                and max(cdr.header(b)[0] for b in self.data[k][-5:]) >= end_ns - slack_ns
-                for k in keys
-            )
+        def complete(k) -> bool:
+            stamps = sorted(cdr.header(b)[0] for b in self.data[k][-5:])
+            if len(stamps) < 2:
+                return False
+            return stamps[-1] >= end_ns or stamps[-1] + (stamps[-1] - stamps[-2]) > end_ns
 
-        return self.spin_until(done, timeout)
+        return self.spin_until(lambda: all(complete(k) for k in keys), timeout)
 
     def wrenches(self, ns: str = '') -> dict:
         """stamp ns -> raw CDR bytes of the cmd/wrench answering it."""
@@ -213,11 +212,13 @@ def run_lockstep(
     mode: str = 'lockstep',
     executables: dict | None = None,
     on_running=None,
+    stamp_lag: float = 0.0,
 ):
     """Start one vehicle, wait for its simulator to reach ``duration`` and exit; stop the rest.
 
     ``on_running()`` is called once the run is over, while the other nodes still live (to read
-    the graph). Returns (simulator exit code, processes). The processes are always stopped.
+    the graph). ``stamp_lag`` (s): how far the last command's stamp lags the clock (the
+    simulator's pose latency). Returns (simulator exit code, processes). The processes are always stopped.
     """
     procs = start_matched(
         collector, config, env, log_dir, namespace, mode, duration, extra, executables
@@ -227,7 +228,7 @@ def run_lockstep(
         collector.spin_until(lambda: sim.poll() is not None, timeout)
         rc = sim.poll()
         if rc == 0 and duration > 0:  # the last messages in flight
-            collector.wait_for_end(int(round(duration * 1e9)), namespace)
+            collector.wait_for_end(int(round((duration - stamp_lag) * 1e9)), namespace)
         if on_running is not None:
             on_running()
     finally:

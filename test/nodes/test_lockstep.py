@@ -75,6 +75,7 @@ def test_lockstep_with_every_fault_on_repeats_bit_for_bit(ros_env, in_process_ro
                 2.5,
                 c,
                 extra={'simulator': FAULTS},
+                stamp_lag=FAULTS['faults.pose_latency'],
                 # the controller's status is on a wall-clock timer: read it while it lives
                 on_running=lambda: c.spin_until(
                     lambda: float(c.status().get('sim_time_s', 0) or 0) >= 2.4, 10.0
