@@ -9,7 +9,14 @@ import pytest
 
 from vtol_tracking.config import load_scenario, parameters_from_yaml, scenario_from_parameters
 from vtol_tracking.core import rotation as rot
-from vtol_tracking.core.faults import FaultConfig, FaultSources, GyroSensor, PoseSensor, Wind
+from vtol_tracking.core.faults import (
+    FaultConfig,
+    FaultSources,
+    GyroSensor,
+    PoseOutage,
+    PoseSensor,
+    Wind,
+)
 from vtol_tracking.core.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[2]
@@ -320,3 +327,44 @@ def test_the_yaml_faults_section_reaches_the_scenario_and_is_validated():
         bad = dict(flat, **{key: value})
         with pytest.raises(ValueError, match=key.replace('.', r'\.')):
             scenario_from_parameters(bad)
+
+
+# --- scheduled outages ---------------------------------------------------------------------------
+def test_an_outage_loses_exactly_the_samples_captured_in_its_windows():
+    rate = 200.0
+    out = PoseOutage([(0.1, 0.05), (0.3, 0.1)])
+    got = [out.measure(k / rate, P_TRUE, Q_TRUE) for k in range(100)]
+    # captures at 20..29 (0.100 .. 0.145 s) and 60..79 (0.300 .. 0.395 s) are lost
+    lost = [k for k, o in enumerate(got) if o is None]
+    assert lost == list(range(20, 30)) + list(range(60, 80))
+    assert all(o.k == k and o.t == k / rate and o.p == P_TRUE for k, o in enumerate(got) if o)
+    assert out.counts == {'delivered': 70, 'outage': 30} and out.latency == 0.0
+
+
+def test_an_outage_over_a_noisy_late_sensor_cuts_by_capture_stamp_and_keeps_the_noise():
+    rate = 200.0
+    cfg = FaultConfig(seed=8, pose_position_noise=0.001, pose_latency=0.015)  # 3 periods late
+    plain, cut = PoseSensor(cfg, rate), PoseOutage([(0.2, 0.1)], PoseSensor(cfg, rate))
+    a = [plain.measure(k / rate, P_TRUE, Q_TRUE) for k in range(120)]
+    b = [cut.measure(k / rate, P_TRUE, Q_TRUE) for k in range(120)]
+    # the samples captured in [0.2, 0.3) s would have arrived at 0.215 .. 0.31 s: steps 43 .. 62
+    assert [k for k, o in enumerate(b) if o is None] == [0, 1, 2] + list(range(43, 63))
+    for x, y in zip(a, b):
+        assert y is None or y == x  # the others are the same samples, noise and all
+    assert cut.counts['outage'] == 20 and cut.counts['delivered'] == 117 - 20
+    assert cut.latency == pytest.approx(0.015)
+
+
+@pytest.mark.parametrize(
+    'windows,needle',
+    [
+        ([(-0.1, 1.0)], r'outage\.windows\[0\]: start'),
+        ([(0.0, 0.0)], r'outage\.windows\[0\]: duration'),
+        ([(1.0, math.inf)], r'outage\.windows\[0\]: duration'),
+        ([(0.0, 1.0), (0.5, 1.0)], r'outage\.windows\[1\]: starts at 0\.5 s'),
+        ([(1.0,)], r'outage\.windows\[0\]: expected'),
+    ],
+)
+def test_bad_outage_windows_are_refused_naming_them(windows, needle):
+    with pytest.raises(ValueError, match=needle):
+        PoseOutage(windows)

@@ -8,6 +8,8 @@
   bursts, outliers, position and attitude noise. ``None`` means no new sample at this step.
 * :class:`GyroSensor` - white noise, a constant bias and an optional random-walk bias.
 * :class:`Wind` - a constant world force plus a first-order Gauss-Markov gust.
+* :class:`PoseOutage` - scheduled pose outages (a marker occluded from t0 for d s) over a
+  :class:`PoseSensor` or the exact pose: the deterministic dropout of a recovery figure.
 
 Plant-controller mismatch in mass and inertia needs no fault: give ``plant.*`` other values than
 ``vehicle.*``. First-order motor lag is :class:`vtol_tracking.core.actuators.MotorLag` (separate
@@ -419,11 +421,99 @@ class Wind:
         return out
 
 
+class PoseOutage:
+    """The pose stream with scheduled outages: a sample *captured* in any window
+    [start, start + duration) is lost; the others come through as from ``sensor``.
+
+    Parameters
+    ----------
+    windows : sequence of (start, duration)
+        s; start >= 0, duration > 0, windows in increasing order and not overlapping.
+    sensor : PoseSensor or None
+        The stream to cut (its noise, latency and rate stay as they are; it is stepped at every
+        call, so its random draws do not depend on the outages). None: the exact pose at every
+        control step.
+
+    Same interface as :class:`PoseSensor` (``measure``, ``status``, ``counts``, ``latency``), so
+    it goes into :class:`FaultSources` as ``pose``. ``counts['outage']`` counts the samples the
+    windows removed. The outage is on the capture stamp: with a capture every control step, the
+    last sample before it arrives ``latency`` s after ``start - 1/control_rate``, and the first
+    one after it ``latency`` s after ``start + duration``.
+    """
+
+    #: s; a stamp this close to a window's edge counts as on it (float sums of grid times).
+    EDGE_TOLERANCE = 1e-9
+
+    def __init__(self, windows, sensor: PoseSensor | None = None):
+        w = []
+        for i, item in enumerate(windows):
+            try:
+                start, duration = (float(x) for x in item)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f'outage.windows[{i}]: expected (start s, duration s), got {item!r}'
+                ) from None
+            require(
+                math.isfinite(start) and start >= 0.0,
+                f'outage.windows[{i}]',
+                f'start must be a finite number >= 0 s, got {start!r}',
+            )
+            require(
+                math.isfinite(duration) and duration > 0.0,
+                f'outage.windows[{i}]',
+                f'duration must be a finite number > 0 s, got {duration!r}',
+            )
+            if w and start < w[-1][1]:
+                raise ValueError(
+                    f'outage.windows[{i}]: starts at {start:g} s, before the previous window '
+                    f'ends ({w[-1][1]:g} s)'
+                )
+            w.append((start, start + duration))
+        self.windows = tuple(w)  # (start, end) s
+        self.sensor = sensor
+        self._k = 0
+        self._outage = 0
+        self.counts = {'delivered': 0, 'outage': 0}
+        if sensor is not None:
+            self.counts = {**sensor.counts, 'outage': 0}
+        self.status = 'none'
+
+    @property
+    def latency(self) -> float:
+        """s: the latency of the underlying stream (0 for the exact pose)."""
+        return self.sensor.latency if self.sensor is not None else 0.0
+
+    def lost(self, t: float) -> bool:
+        """True if a sample captured at t (s) falls in an outage window (edges to within
+        EDGE_TOLERANCE, so that start + duration on a grid of control periods is exact)."""
+        eps = self.EDGE_TOLERANCE
+        return any(a - eps <= t < b - eps for a, b in self.windows)
+
+    def measure(self, t: float, p, Q) -> PoseSample | None:
+        """As :meth:`PoseSensor.measure`: the sample available at this step, or None."""
+        if self.sensor is not None:
+            sample = self.sensor.measure(t, p, Q)
+            base, status = self.sensor.counts, self.sensor.status
+        else:
+            sample = PoseSample(self._k, t, tuple(p[0:3]), tuple(Q[0:4]))
+            base, status = {'delivered': self._k + 1}, 'ok'
+        self._k += 1
+        lost = sample is not None and self.lost(sample.t)
+        self._outage += lost
+        self.counts = {**base, 'delivered': base['delivered'] - self._outage}
+        self.counts['outage'] = self._outage
+        if lost:
+            self.status = 'dropped'
+            return None
+        self.status = status
+        return sample
+
+
 @dataclass
 class FaultSources:
     """The three sources of one run, built for the loop's frames (None where a source is off)."""
 
-    pose: PoseSensor | None = None
+    pose: PoseSensor | PoseOutage | None = None
     gyro: GyroSensor | None = None
     wind: Wind | None = None
 
