@@ -11,7 +11,7 @@ figures). Each figure is held against a closed form or an independent linear mod
 * a dropout: HOLD after failsafe.pose_timeout, during which the last command is held.
 
 The position loop is slow (slowest mode 0.23 1/s), so four runs last 22-25 s: at 200 Hz that
-is 5000 steps (about a second each).
+is 5000 steps, with one RK4 step each (about a second).
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ SENSORS = FaultConfig(
 )
 HOVER = {'type': 'hover', 'position': [0.0, 0.0, 1.2]}  # the figure eight's centre (ROS, m)
 K_Q = G.k_q + G.k_Omega * G.k_beta  # attitude stiffness of the linearized loop, per q~
+# one RK4 step per control period (the config's 1 kHz takes 5): the torque is held over the
+# period, so the plant's ODE is smooth there and RK4 at h = 5 ms is exact to ~(h w_n)^5 / 120
+PLANT_RATE = RATE
 
 
 def k_w(J: float) -> float:
@@ -69,14 +72,15 @@ WINDOW = 10.0
 @pytest.fixture(scope='module')
 def noisy_run():
     """The figure eight of the config with the section 6 sensors (true mass)."""
-    return simulate(SCEN, duration=DURATION, faults=sources(SENSORS))
+    return simulate(SCEN, duration=DURATION, plant_rate=PLANT_RATE, faults=sources(SENSORS))
 
 
 @pytest.fixture(scope='module')
 def late_run():
     """The same with the pose latency alone: the deterministic part of the noisy run (the figure
     eight's start from rest, and the first 5 ms without a pose, at zero thrust)."""
-    return simulate(SCEN, duration=DURATION, faults=sources(FaultConfig(pose_latency=LATENCY)))
+    late = FaultConfig(pose_latency=LATENCY)
+    return simulate(SCEN, duration=DURATION, plant_rate=PLANT_RATE, faults=sources(late))
 
 
 def position_floor() -> float:
@@ -194,7 +198,8 @@ def test_a_mass_error_leaves_the_closed_form_offset_the_law_has_no_integral_acti
         trajectory=HOVER,
         plant=dataclasses.replace(SCEN.plant, mass=ratio * SCEN.vehicle.mass),
     )
-    tr = simulate(sc, duration=22.0, supervisor=False)  # the law's property: the bare law
+    # the law's property: the bare law
+    tr = simulate(sc, duration=22.0, plant_rate=PLANT_RATE, supervisor=False)
     D = SCEN.plant.gravity * (ratio - 1.0)
     e_z = -(D / G.k_p + math.atanh(D / G.k_theta1))  # ROS z up
     assert abs(e_z) == pytest.approx(4.05, abs=0.01)  # 10 % of m g costs metres at k_p = 0.3
@@ -213,7 +218,9 @@ T_D, DROP = 2.0, 0.5  # s: the outage of the captures in [T_D, T_D + DROP)
 @pytest.fixture(scope='module')
 def dropout_run():
     sc = dataclasses.replace(SCEN, trajectory=HOVER)
-    return simulate(sc, duration=T_D + DROP + 11.0, faults=sources(SENSORS, (T_D, DROP)))
+    return simulate(
+        sc, duration=T_D + DROP + 11.0, plant_rate=PLANT_RATE, faults=sources(SENSORS, (T_D, DROP))
+    )
 
 
 def test_a_500_ms_dropout_holds_at_pose_timeout_and_tracks_again_when_the_pose_is_back(
