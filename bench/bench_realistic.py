@@ -383,8 +383,8 @@ def figure(path, runs, t_d: float, sc, after: float = 15.0) -> None:
     zoom[0].set_ylabel('tilt from level (deg)')
     zoom[0].legend(loc='upper right', fontsize=8)
     zoom[0].set_title(
-        'zoom: from the last pose until HOLD (pose_timeout) the last command, torque included, '
-        'is held; HOLD levels the vehicle on the gyro',
+        "zoom: from the last pose until HOLD (pose_timeout) the last thrust and the law's last "
+        'attitude are held on the gyro; HOLD levels the vehicle',
         fontsize=9,
     )
     sel = (main.t - t_d >= z_lo) & (main.t - t_d <= z_hi)

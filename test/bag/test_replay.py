@@ -285,8 +285,8 @@ def test_a_foreign_bag_replays_with_config_and_topic_options_as_the_offline_run(
 
 def test_a_realtime_run_replays_on_receive_times_with_the_watchdog(paper_second, tmp_path):
     """mode: realtime replays in log-time order with the log time as the clock; a 20 ms pose
-    outage gets the watchdog's commands, which hold the last one (TRACKING: within
-    failsafe.pose_timeout)."""
+    outage gets the watchdog's commands, which hold the last thrust (TRACKING: within
+    failsafe.pose_timeout) and the law's attitude, on the gyro."""
     names = rp.ReplayTopics(pose='/mocap/pose', imu='/mavros/imu/data')
     bag = tmp_path / 'mocap'
     _write_foreign(bag, paper_second)
@@ -306,7 +306,9 @@ def test_a_realtime_run_replays_on_receive_times_with_the_watchdog(paper_second,
     assert t_ticks[0] == pytest.approx(199 * 2e6 + 1000 + 3e6, abs=2)
     assert ticks.sum() == 10 and np.all(np.diff(t_ticks) == pytest.approx(2e6, abs=2))
     last = g.wrench[(g.source == 'pose') & (g.stamp_ns == T0_NS + 199 * 2_000_000)][0]
-    assert np.all(g.wrench[ticks] == last) and set(g.mode[ticks]) == {'TRACKING'}
+    assert np.all(g.wrench[ticks][:, :3] == last[:3]) and set(g.mode[ticks]) == {'TRACKING'}
+    tau = g.wrench[ticks][:, 3:]
+    assert np.all(np.isfinite(tau)) and not np.all(tau == last[3:])
 
 
 def _paper_parameters() -> dict:

@@ -225,19 +225,45 @@ def test_one_source_does_not_change_another_sources_draws():
     assert 300 < len(kept) < 480 and all(x[k].p == y[k].p for k in kept)
 
 
-def test_a_dropped_pose_holds_the_last_command():
+def test_a_dropped_pose_holds_the_last_thrust_and_the_laws_last_attitude():
+    """A dropped pose is answered with the last thrust and the torque that holds the law's last
+    Q_d on the gyro: tau = -k_R q~ - k_w w + w x J w with Q~ = Q_d^-1 Q, Q the last pose's
+    attitude propagated by the gyro samples since (each held over its period). Written out
+    here with scipy rotations, not the package's quaternions."""
+    from scipy.spatial.transform import Rotation
+
+    from vtol_tracking.core.failsafe import level_gains
+
     scen = load_scenario(PAPER)
     tr = simulate(
         scen,
         duration=1.0,
         control_rate=500.0,
         faults=FaultConfig(seed=1, pose_dropout_probability=0.05, pose_dropout_burst=4),
+        output_frame='paper',
     )
     miss = np.flatnonzero(tr.pose_missing)
     assert len(miss) > 20 and miss[0] > 0
-    np.testing.assert_array_equal(tr.thrust[miss], tr.thrust[miss - 1])
-    np.testing.assert_array_equal(tr.tau[miss], tr.tau[miss - 1])
-    assert np.all(np.isnan(tr.omega_measured[miss]))
+    assert np.all(np.isnan(tr.omega_measured[miss]))  # no rate went to the law
+    h = 1.0 / 500.0
+    J = np.array(scen.vehicle.inertia)
+    k_R, k_w = (np.array(k) for k in level_gains(J, scen.supervisor.failsafe))
+    lim = scen.supervisor.limits
+    for k in miss:
+        j = k - 1
+        while tr.pose_missing[j]:
+            j -= 1  # the last answered sample of the burst
+        assert tr.thrust[k] == tr.thrust[j]
+        # exact sensors: the pose and gyro samples are the true attitude and rate
+        R = Rotation.from_quat(tr.q[j])
+        for i in range(j, k):
+            R = R * Rotation.from_rotvec(tr.omega[i] * h)
+        w = tr.omega[k]
+        qt = (Rotation.from_quat(tr.q_d[j]).inv() * R).as_quat()
+        qt = qt if qt[3] >= 0.0 else -qt
+        tau = -k_R * qt[:3] - k_w * w + np.cross(w, J * w)
+        tau = np.clip(tau, -np.array(lim.max_torque), np.array(lim.max_torque))
+        np.testing.assert_allclose(tr.tau[k], tau, rtol=1e-9, atol=1e-12)
 
 
 def test_latency_in_the_loop_steps_the_controller_on_the_delayed_pose():

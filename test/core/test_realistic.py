@@ -8,7 +8,8 @@ figures). Each figure is held against a closed form or an independent linear mod
   attitude), and the linearized position loop filters g times that tilt;
 * the torque noise: the linearized sampled attitude loop driven by the pose and gyro noise;
 * a mass error: the law has no integral action, its steady offset solves (21), (22), (34);
-* a dropout: HOLD after failsafe.pose_timeout, during which the last command is held.
+* a dropout: HOLD after failsafe.pose_timeout; until then the last thrust is held and the
+  attitude the law last asked for, with the body rate damped on the gyro.
 
 The position loop is slow (slowest mode 0.23 1/s), so four runs last 22-25 s: at 200 Hz that
 is 5000 steps, with one RK4 step each (about a second).
@@ -242,27 +243,30 @@ def test_a_500_ms_dropout_holds_at_pose_timeout_and_tracks_again_when_the_pose_i
     assert np.all(np.abs(tr.tau) <= np.array(lim.max_torque))
     n = norms(tr.e)
     back = changes[1][0]
+    before = n[(tr.t > T_D - 1.0) & (tr.t < T_D)].max()
+    # hovering, the vehicle coasts through the outage on a held or level attitude: the 0.2 deg
+    # attitude noise tilts it by ~4 mm in 0.5 s (g tan(0.2 deg) t^2 / 2); 3 cm is a wide bound
+    # (holding the law's last torque instead spun it up and cost ~1 m)
     peak = n[tr.t >= T_D].max()
-    assert peak > 3.0 * n[(tr.t > T_D - 1.0) & (tr.t < T_D)].max()  # the dropout costs
-    # ... and the loop recovers: its slowest mode (0.23 1/s) shrinks the peak ~10 x in the 11 s
+    assert peak < before + 0.03, (peak, before)
+    # ... and the loop takes it back to its noise floor (~1 cm; slowest mode 0.23 1/s)
     end = n[tr.t >= back + 10.0]
-    assert end.max() < min(0.1, peak / 3.0), (end.max(), peak)
+    assert end.max() < 0.05, end.max()
 
 
-def test_until_hold_the_last_command_is_held_and_its_torque_spins_the_vehicle(dropout_run):
-    """Between the last pose and HOLD the timer path repeats the last command: the body rate
-    then changes by tau n h / J (n held periods; the gyroscopic term is ~3 % here)."""
+def test_until_hold_the_thrust_is_held_and_the_body_rate_damped(dropout_run):
+    """Between the last pose and HOLD the timer path holds the last thrust and the law's last
+    desired attitude on the gyro, the body rate damped: the rate does not run away. Holding
+    the last torque (noise of ~0.1 N m) instead would change it by tau n h / J (~0.8 rad/s)."""
     tr = dropout_run
     i_last = int(np.nonzero(~tr.pose_missing & (tr.t < T_D + DROP))[0][-1])
     i_hold = int(np.nonzero(tr.mode == 'HOLD')[0][0])
     n_held = i_hold - i_last
     f = SCEN.supervisor.failsafe
     assert n_held == pytest.approx(f.pose_timeout * RATE, abs=1)
-    assert (
-        np.all(tr.tau[i_last:i_hold] == tr.tau[i_last])
-        and tr.thrust[i_hold - 1] == (tr.thrust[i_last])
-    )
-    dw = tr.omega[i_hold] - tr.omega[i_last]
-    pred = tr.tau[i_last] * n_held * H / np.array(SCEN.plant.inertia)
-    assert np.linalg.norm(pred) > 0.1  # rad/s: a noise torque of ~0.1 N m held for 0.1 s
-    np.testing.assert_allclose(dw, pred, atol=0.05 * np.linalg.norm(pred))
+    assert np.all(tr.thrust[i_last:i_hold] == tr.thrust[i_last])
+    assert not np.all(tr.tau[i_last + 1 : i_hold] == tr.tau[i_last])
+    held_torque_dw = np.linalg.norm(tr.tau[i_last] * n_held * H / np.array(SCEN.plant.inertia))
+    assert held_torque_dw > 0.1  # rad/s: what the held torque would have done
+    w = np.linalg.norm(tr.omega[i_last:i_hold], axis=1)
+    assert w.max() < w[0] + 0.25 * held_torque_dw, (w.max(), w[0], held_torque_dw)

@@ -218,7 +218,8 @@ def run_lockstep(
 
     ``on_running()`` is called once the run is over, while the other nodes still live (to read
     the graph). ``stamp_lag`` (s): how far the last command's stamp lags the clock (the
-    simulator's pose latency). Returns (simulator exit code, processes). The processes are always stopped.
+    simulator's pose latency). Returns (simulator exit code, processes). The processes are
+    always stopped.
     """
     procs = start_matched(
         collector, config, env, log_dir, namespace, mode, duration, extra, executables

@@ -112,11 +112,13 @@ def test_nan_pose_is_rejected_and_backward_stamps_ignored(controller_alone):
     fake.send(10 * ms)
     assert fake.answered(10 * ms)
     fake.c.spin_until(lambda: len(fake.wrench) >= 6, 5.0)
-    # lockstep answers every new stamp: 2 ms (NaN) and 4 ms (degenerate) got the held command
-    # of 0; 6 ms waited for an imu sample at or after its stamp (its own was dropped) and was
-    # computed with the last good gyro (4 ms); 7 ms (backwards) got nothing
+    # lockstep answers every new stamp: 2 ms (NaN) and 4 ms (degenerate) got the thrust of 0
+    # held, with the torque that holds the law's attitude goal of 0 (the vehicle still, the
+    # gyro zero: the same for both); 6 ms waited for an imu sample at or after its stamp (its
+    # own was dropped) and was computed with the last good gyro (4 ms); 7 ms got nothing
     assert sorted(fake.wrench) == [0, 2 * ms, 4 * ms, 6 * ms, 8 * ms, 10 * ms]
-    assert fake.wrench[2 * ms] == fake.wrench[4 * ms] == fake.wrench[0]
+    assert fake.wrench[2 * ms] == fake.wrench[4 * ms]
+    assert fake.wrench[2 * ms][:3] == fake.wrench[0][:3]
     for vals in fake.wrench.values():
         assert all(math.isfinite(v) for v in vals)
     assert fake.c.spin_until(lambda: fake.c.status().get('rejected_stale') == '1', 5.0), (

@@ -293,12 +293,16 @@ class VelocityFreeController:
     def reinitialize(self, t: float, p, ref) -> None:
         """Restart the states from the current pose (after a failsafe, docs/derivation.md §6).
 
-        theta = theta_dot = 0, psi = xi_hat = xi = e, upsilon = 0: the observer error xi~ and
-        psi_dot start at zero and F = p_ddot_d, so the command does not jump with stale states.
-        p (m) and ref (a Reference at t) in the paper world frame.
+        theta is kept, theta_dot = 0, psi = xi_hat = xi = e - theta (15), upsilon = 0: the
+        observer error xi~ and psi_dot start at zero, so the command does not jump with stale
+        states. theta is what holds a steady model error (a mass off by D/g needs
+        k_theta1 tanh theta = D, (21)-(22)); restarting it at zero would make the vehicle sink
+        or climb until it is rebuilt. It acts through tanh only, so it is bounded whatever its
+        age. p (m) and ref (a Reference at t) in the paper world frame.
         """
-        e = [float(p[i]) - float(ref.p[i]) for i in range(3)]
-        self._x = [0.0] * 6 + e + e + [0.0, 0.0, 0.0]
+        theta = [float(v) for v in self._x[0:3]]
+        xi = [float(p[i]) - float(ref.p[i]) - theta[i] for i in range(3)]
+        self._x = theta + [0.0, 0.0, 0.0] + xi + xi + [0.0, 0.0, 0.0]
         self._x_dot = None
         self._t_prev = None
         self._Q_prev = None

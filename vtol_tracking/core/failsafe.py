@@ -143,13 +143,20 @@ def level_attitude(Q) -> tuple:
 
 
 def level_torque(Q, omega, inertia, k_R, k_w) -> tuple:
-    """Torque (N m, paper body) that levels the body and keeps its heading.
+    """Torque (N m, paper body) that levels the body and keeps its heading:
+    :func:`hold_torque` towards the yaw-only attitude with Q's heading."""
+    return hold_torque(Q, omega, level_attitude(Q), inertia, k_R, k_w)
 
-    Q_d is the yaw-only attitude with Q's heading; Q~ = Q_d^-1 (.) Q as in (11); the shortest
-    rotation is taken (eta~ >= 0). tau = -k_R q~ - k_w omega + omega x J omega.
+
+def hold_torque(Q, omega, Q_d, inertia, k_R, k_w) -> tuple:
+    """Torque (N m, paper body) that brings the attitude Q to Q_d and the body rate to zero.
+
+    Q~ = Q_d^-1 (.) Q as in (11), the shortest rotation taken (eta~ >= 0);
+    tau = -k_R q~ - k_w omega + omega x J omega. Q, Q_d : (q, eta); omega : rad/s, paper body;
+    inertia : (3,) kg m^2; k_R (N m), k_w (N m s) per body axis (:func:`level_gains`).
     """
-    _, _, s, c = level_attitude(Q)
-    t1, t2, t3, te = multiply_scalar((0.0, 0.0, -s, c), tuple(Q))
+    x, y, z, w = Q_d
+    t1, t2, t3, te = multiply_scalar((-x, -y, -z, w), tuple(Q))
     if te < 0.0:
         t1, t2, t3 = -t1, -t2, -t3
     w1, w2, w3 = omega

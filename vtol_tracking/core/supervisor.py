@@ -16,7 +16,9 @@ control step:
 3. **the mode** (:class:`vtol_tracking.core.failsafe.Failsafe`): WAITING / TRACKING / HOLD /
    LAND / CUT from the inputs' age (``now`` minus the time each last arrived);
 4. **the command**: the law in TRACKING (re-initialized from the current pose when TRACKING
-   resumes after HOLD/LAND/CUT), the safe command otherwise; then the limits (``Limits``).
+   resumes after HOLD/LAND/CUT); for a TRACKING sample the law skips (rejected, or missed
+   before pose_timeout) the last thrust and the law's last attitude held on the gyro; the safe
+   command otherwise; then the limits (``Limits``).
 
 Each rejection, gap and saturated step is counted (:attr:`counts`), each mode change is kept
 with its reason (:attr:`Failsafe.transitions`). Paper frames throughout; times in s.
@@ -31,7 +33,7 @@ from typing import NamedTuple
 
 from . import failsafe as fs
 from .gains import Limits, Vehicle, sampling_periods
-from .law_types import ControlOutput
+from .law_types import DIAGNOSTIC_FIELDS, ControlOutput
 from .rotation import exp_scalar, multiply_scalar
 from .trajectory import Reference, extrapolate
 from .validate import finite_nonneg, finite_positive, require
@@ -99,6 +101,18 @@ class SupervisorConfig:
     def gap(self) -> float:
         """The largest integrated pose interval (s)."""
         return self.max_dt if self.max_dt > 0.0 else 3.0 / self.control_rate
+
+
+def _attitude_goal(out, Q) -> tuple:
+    """The law's desired attitude Q_d (q, eta) of a step, or Q if its diagnostics lack one."""
+    try:
+        q = out.diag.raw_values()[_Q_D]
+        return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+    except (AttributeError, IndexError, TypeError):
+        return tuple(Q)
+
+
+_Q_D = [n for n, _ in DIAGNOSTIC_FIELDS].index('Q_d')
 
 
 def _distance_to_taylor(p, ref, d: float) -> float:
@@ -262,6 +276,7 @@ class Supervisor:
         self.imu_t = None  # its stamp
         self.omega = None  # last gyro sample (paper body)
         self.Q_hat = None  # attitude for the safe loops (pose, then gyro-propagated)
+        self.Q_hold = None  # attitude held while the law skips a sample (its last Q_d)
         self.Q_hat_t = None
         self.good_ref = None  # last accepted reference (paper Reference)
         self.ref_now = None
@@ -481,13 +496,15 @@ class Supervisor:
             self._reject('law_errors', f'control law failed at t = {t:.6f} s: {exc}')
             return self._safe(t, now, fs.HOLD)
         T, tau, sat = self.config.limits.saturate(out.thrust, out.tau)
+        self.Q_hold = _attitude_goal(out, Q)
         return self._emit(Command(t, T, tau, mode, sat, out))
 
     def tick(self, now: float) -> Command:
         """The timer path, when no pose has been answered for a while: the command for ``now``.
 
-        In TRACKING (a pose arrived less than pose_timeout ago) it is the last command again (the
-        zero-order hold the actuators would apply anyway); otherwise the mode's safe command.
+        In TRACKING (a pose arrived less than pose_timeout ago) it is the last thrust with the
+        torque that holds the law's last attitude (:meth:`_hold_torque`); otherwise the mode's
+        safe command.
         """
         return self._safe(now, now)
 
@@ -497,12 +514,14 @@ class Supervisor:
             mode = self.failsafe.update(now, self._stale(now))
         last = self.last_command
         if mode == fs.TRACKING:
-            # a sample without its command (rejected, or no gyro/reference/rate estimate for it):
-            # hold the last one - none from the law yet: still the waiting command
+            # a sample without its command (rejected, missed, or no gyro/reference/rate estimate
+            # for it): hold the last thrust - none from the law yet: still the waiting command
             if last is not None and last.mode != fs.WAITING:
-                return self._emit(Command(t, last.thrust, last.tau, mode, last.saturated, None))
+                T, tau, sat = self.config.limits.saturate(last.thrust, self._hold_torque(now))
+                return self._emit(Command(t, T, tau, mode, sat, None))
             return self._emit(Command(t, 0.0, (0.0, 0.0, 0.0), fs.WAITING, False, None))
         self.need_reinit = self.law.t_prev is not None or self.need_reinit
+        self.Q_hold = None  # the law's last goal is stale now
         self.counts['failsafe_steps'] += 1
         if mode in (fs.WAITING, fs.CUT):
             return self._emit(Command(t, 0.0, (0.0, 0.0, 0.0), mode, False, None))
@@ -520,6 +539,19 @@ class Supervisor:
             tau = fs.level_torque(Q, w, self.vehicle.inertia, self.k_R, self.k_w)
         T, tau, sat = self.config.limits.saturate(T, tau)
         return self._emit(Command(t, T, tau, mode, sat, None))
+
+    def _hold_torque(self, now: float) -> tuple:
+        """Torque (N m, paper body) while the law skips a sample in TRACKING: hold the attitude
+        the law last asked for (its Q_d), the body rate damped, on the
+        gyro-propagated attitude; level (as HOLD) right after a failsafe mode. The law's last
+        torque held instead integrates its sensor noise into body rate: 0.1-0.3 N m for 0.1 s
+        spun a 1.5 kg quadrotor up to 1-2 rad/s (docs/realistic.md). Zero torque without a
+        usable rate."""
+        Q, w = self._attitude(now)
+        if Q is None or w is None:
+            return (0.0, 0.0, 0.0)
+        Q_d = self.Q_hold if self.Q_hold is not None else fs.level_attitude(Q)
+        return fs.hold_torque(Q, w, Q_d, self.vehicle.inertia, self.k_R, self.k_w)
 
     def _attitude(self, now: float):
         """(Q, omega) for the safe loops: the gyro-propagated attitude while the gyro lives; the
