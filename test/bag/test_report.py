@@ -33,6 +33,15 @@ def paper_trace():
     return simulate(scen, duration=40.0, control_rate=500.0, plant_rate=1000.0)
 
 
+@pytest.fixture(scope='module')
+def paper_full_bag(tmp_path_factory, paper_trace):
+    """The 40 s paper run as a full bag (every contract topic at 500 Hz) and its metrics."""
+    from vtol_tracking.bag.trace import write_trace_bag
+
+    bag = write_trace_bag(paper_trace, tmp_path_factory.mktemp('full') / 'paper')
+    return bag, bag_report(bag)['metrics']
+
+
 def test_metrics_of_a_synthetic_run_are_the_known_ones(synthetic):
     bag, s = synthetic
     out = bag_report(bag, tol=0.05, max_thrust_N=30.9)
@@ -103,13 +112,13 @@ def test_a_plain_pose_and_reference_bag_gives_what_it_can_and_says_why_not_the_r
     assert out['signals']['pose'] == '/mocap/uav/pose' and out['signals']['odom'] is None
 
 
-def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(tmp_path, paper_trace):
-    from vtol_tracking.bag.trace import write_trace_bag
+def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(
+    paper_full_bag, paper_trace
+):
     from vtol_tracking.core.simulate import summarize as offline
 
     off = offline(paper_trace)
-    bag = write_trace_bag(paper_trace, tmp_path / 'paper')
-    M = bag_report(bag)['metrics']
+    _, M = paper_full_bag
     assert M['settle_time_s'] == pytest.approx(off['settle_time_s'], abs=1e-9)
     for k in ('final_e_m', 'final_ev_mps', 'peak_thrust_N', 'peak_torque_Nm'):
         assert M[k] == pytest.approx(off[k], rel=1e-9, abs=1e-12), k
@@ -121,14 +130,14 @@ def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(tmp_pat
     )  # paper: e(0)
 
 
-def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace):
+def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace, paper_full_bag):
     """Every contract topic at 500 Hz for 40 s, rate-limited as by the compact profile."""
     from vtol_tracking.bag.trace import write_trace_bag
 
-    full = write_trace_bag(paper_trace, tmp_path / 'full')
+    full, a = paper_full_bag
     compact = write_trace_bag(paper_trace, tmp_path / 'compact', profile='compact')
     assert dir_size(compact) <= 5e6 < dir_size(full)
-    a, b = bag_report(full)['metrics'], bag_report(compact)['metrics']
+    b = bag_report(compact)['metrics']
     assert b['settle_time_s'] == pytest.approx(a['settle_time_s'], abs=0.01)  # one 100 Hz sample
     assert b['final_e_m'] == pytest.approx(a['final_e_m'], rel=1e-9)
     assert b['commands_missing'] == 0  # pose and wrench kept the same stamps

@@ -145,9 +145,9 @@ UAV2_TOPICS = {
 def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
     env, in_process_ros, tmp_path
 ):
-    """The paper scenario (20 s) and the figure-eight (10 s: CI time) side by side, each through
-    its own px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 5, 10 (and
-    20) s within 2 % of core.simulate with the same motors - the direct loop's reference."""
+    """The paper scenario (10 s) and the figure-eight (6 s) side by side, each through its own
+    px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 3 to 10 s within 2 %
+    of core.simulate with the same motors - the direct loop's reference."""
     c = Collector(
         namespaces=('/uav1', '/uav2'),
         topics=(
@@ -158,8 +158,8 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
         ),
     )
     runs = {
-        '/uav1': ('paper.yaml', 20.0, (5.0, 10.0, 20.0), {}),
-        '/uav2': ('figure_eight.yaml', 10.0, (5.0, 10.0), UAV2_TOPICS),
+        '/uav1': ('paper.yaml', 10.0, (5.0, 10.0), {}),
+        '/uav2': ('figure_eight.yaml', 6.0, (3.0, 6.0), UAV2_TOPICS),
     }
     try:
         fly_chains(

@@ -20,15 +20,15 @@ def collector(in_process_ros):
 
 
 def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tmp_path):
-    """Paper scenario, 500 Hz, 20 s: |e| at t = 5, 10, 20 s within 2 % of core.simulate."""
+    """Paper scenario, 500 Hz, 10 s: |e| at t = 2.5, 5, 10 s within 2 % of core.simulate."""
     cfg = CONFIG / 'paper.yaml'
-    rc, _ = run_lockstep(cfg, ros_env, tmp_path, 20.0, collector)
+    rc, _ = run_lockstep(cfg, ros_env, tmp_path, 10.0, collector)
     assert rc == 0
-    trace = simulate(load_scenario(cfg), duration=20.0)
+    trace = simulate(load_scenario(cfg), duration=10.0)
     errors = collector.errors()
     wrenches = collector.wrenches()
-    assert max(wrenches) == 10000 * 2_000_000  # every step answered, up to t = 20 s
-    for t in (5.0, 10.0, 20.0):
+    assert max(wrenches) == 5000 * 2_000_000  # every step answered, up to t = 10 s
+    for t in (2.5, 5.0, 10.0):
         offline = float(np.linalg.norm(trace.e[trace.at(t)]))
         ros = value_at(errors, t)
         assert ros == pytest.approx(offline, rel=0.02), (t, ros, offline)

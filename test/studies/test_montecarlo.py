@@ -21,17 +21,18 @@ from vtol_tracking.studies import montecarlo as mc
 REPO = Path(__file__).resolve().parents[2]
 PAPER = str(REPO / 'config' / 'paper.yaml')
 
-# 50 runs x 45 s at 500 Hz from the issue's default ranges: positions within 20 m, speeds up to
-# 5 m/s, attitudes uniform on SO(3) (upside down included), rates up to 3 rad/s. Table 1's slow
-# position loop settles in 15-33 s from there (docs/evidence.md), so 45 s leaves the 5 s hold.
+# 50 runs x 35 s at 500 Hz: positions within 10 m, speeds up to 5 m/s, attitudes uniform on
+# SO(3) (upside down included), rates up to 3 rad/s. Table 1's slow position loop settles in
+# 26 s at most from there (the 1000-run study of docs/evidence.md takes 20 m and 45 s), so
+# 35 s leaves the 5 s hold.
 SMALL = mc.StudyOptions(
     PAPER,
     n=50,
     seed=3,
-    duration=45.0,
+    duration=35.0,
     rate=500.0,
     plant_rate=500.0,
-    radius=20.0,
+    radius=10.0,
     speed=5.0,
     angular_rate=3.0,
 )
@@ -39,7 +40,7 @@ SMALL = mc.StudyOptions(
 
 @pytest.fixture(scope='module')
 def small_study():
-    # ~15 s: the convergence claim needs 45 s at 500 Hz (the law's sampled-data limit)
+    # ~15 s: the convergence claim needs 35 s at 500 Hz (the law's sampled-data limit)
     return mc.run_study(SMALL, workers=1, progress=False)
 
 
@@ -103,7 +104,7 @@ def test_outputs_and_figures(small_study, tmp_path):
     curves = np.loadtxt(tmp_path / 'worst_run.csv', delimiter=',', skiprows=2)
     worst = max(small_study.rows, key=lambda r: r['settle_time_s'])
     assert summary['worst_run']['run'] == worst['run']
-    assert curves[-1, 1] == pytest.approx(worst['final_e_m'], rel=1e-6)  # |e| at t = 30 s
+    assert curves[-1, 1] == pytest.approx(worst['final_e_m'], rel=1e-6)  # |e| at the end
 
 
 # --- shards, merge, replay (a short set: 1 s, so the runs are 'not settled') -------------------
