@@ -90,7 +90,8 @@ def _assert_bit_identical(bag):
 
 
 def test_the_sample_bag_replays_bit_for_bit():
-    """bags/sample: 20 s at 500 Hz, recorded with the replay profile."""
+    """bags/sample: 20 s, pose and imu at 500 Hz, the reference at 100 Hz (taken to each pose
+    stamp by its Taylor polynomial), recorded with the replay profile."""
     res = _assert_bit_identical(SAMPLE)
     assert res.stamp_ns.size == 10001
 

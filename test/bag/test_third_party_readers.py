@@ -68,7 +68,7 @@ def test_the_committed_sample_bag_decodes_identically():
 def test_the_committed_sample_bag_is_in_log_time_order():
     """What `mcap info` checks: in file order, no message's log time is below one before it
     (read with the mcap library, CRCs checked); the sample is the paper's first 20 s, recorded
-    with the replay profile (the reference runs 10 ms ahead of the poses)."""
+    with the replay profile (the 100 Hz reference runs 20 ms ahead of the poses)."""
     from mcap.records import Message
     from mcap.stream_reader import StreamReader
 
@@ -78,6 +78,6 @@ def test_the_committed_sample_bag_is_in_log_time_order():
             for r in StreamReader(f, validate_crcs=True).records
             if isinstance(r, Message)
         ]
-    assert len(logs) == 90355
+    assert len(logs) == 50318
     assert all(a <= b for a, b in zip(logs, logs[1:]))
-    assert logs[0] == 0 and logs[-1] == 20 * 10**9 + 10**7
+    assert logs[0] == 0 and logs[-1] == 20 * 10**9 + 2 * 10**7
