@@ -82,14 +82,14 @@ class Collector(PrivateNode):
         Fast DDS drops a reply when the server has not matched the client's reply reader within
         100 ms of the request (ros2/rmw_fastrtps#390, #467), which a loaded machine can hit just
         after ``service_is_ready()``. An idempotent request is re-sent when its reply is lost;
-        any other is sent once, after discovery has had a second more to settle.
+        any other is sent once, after :meth:`_settle` has seen the server match this client.
         """
         end = time.monotonic() + timeout
         assert self.spin_until(client.service_is_ready, timeout), (
             f'service {client.srv_name} not available'
         )
         if not idempotent and id(client) not in self._settled:
-            self.spin(1.0)
+            self._settle(client, max(0.0, end - time.monotonic()))
         self._settled.add(id(client))
         while True:
             fut = client.call_async(request)
@@ -100,6 +100,44 @@ class Collector(PrivateNode):
             assert idempotent and time.monotonic() < end, (
                 f'no reply from {client.srv_name} within {timeout} s'
             )
+
+    def _server_node(self, srv_name: str):
+        """(name, namespace) of the node that offers ``srv_name``, or None."""
+        for name, ns in self.node.get_node_names_and_namespaces():
+            try:
+                services = self.node.get_service_names_and_types_by_node(name, ns)
+            except Exception:  # the node left the graph meanwhile
+                continue
+            if any(s == srv_name for s, _ in services):
+                return name, ns
+        return None
+
+    def _settle(self, client, timeout: float) -> None:
+        """Wait until the server's participant has matched ``client``'s reply reader.
+
+        A reply to a probe client created after ``client`` proves it: the server's participant
+        learns this participant's readers in creation order (reliable, ordered discovery), and
+        matching a reader matches it with every local writer, ``client``'s reply writer too.
+        The probe is an idempotent ListParameters of the same node, so it may be re-sent.
+        """
+        from rcl_interfaces.srv import ListParameters
+
+        server = None
+
+        def offered() -> bool:
+            nonlocal server
+            server = self._server_node(client.srv_name)
+            return server is not None
+
+        assert self.spin_until(offered, timeout), f'no node offers {client.srv_name}'
+        name, ns = server
+        probe = self.node.create_client(
+            ListParameters, (ns.rstrip('/') + '/' + name) + '/list_parameters'
+        )
+        try:
+            self.call(probe, ListParameters.Request(), timeout=timeout)
+        finally:
+            self.node.destroy_client(probe)
 
     def wait_for_end(self, end_ns: int, namespace: str = '', timeout: float = 10.0) -> bool:
         """Spin until no stream topic of ``namespace`` (cmd/wrench, controller/*) has a sample

@@ -282,4 +282,6 @@ def test_every_parameter_has_a_descriptor_with_description_and_ranges(
         c.close()
         codes = stop_processes({'t': proc, 's': proc2})
     assert codes['t'] == 0, proc.log_tail()
-    assert codes['s'] in (0, 3), proc2.log_tail()
+    # start_timeout = 0 waits for a controller for ever (no EXIT_TIMEOUT = 3): the simulator is
+    # still waiting when SIGINT ends it, which exits 0
+    assert codes['s'] == 0, proc2.log_tail()

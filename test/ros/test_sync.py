@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vtol_tracking.core import frames
 from vtol_tracking.core.trajectory import (
     Reference,
     extrapolate,
@@ -25,6 +24,12 @@ MS = 1_000_000
 HELIX = from_spec({'type': 'helix'})
 
 
+def _paper(v):
+    """REP-103 world vector -> paper world: D v with D = diag(1, -1, -1) (docs/derivation.md
+    §2.1), written out here so the expectations do not come from the module under test."""
+    return np.asarray(v, dtype=float) * np.array([1.0, -1.0, -1.0])
+
+
 def _feed(asm, ns, order=(POSE, ACCEL, JERK, SNAP), traj=HELIX):
     r = traj.sample(ns * 1e-9)
     vals = {POSE: tuple(r.p), ACCEL: tuple(r.a), JERK: tuple(r.j), SNAP: tuple(r.s)}
@@ -39,9 +44,7 @@ def test_a_sample_completes_when_its_four_topics_arrived_in_any_order():
     ns, ref = asm.lookup(0)
     r = HELIX.sample(0.0)
     assert ns == 0
-    assert np.allclose(ref.p, frames.vec_ros_to_paper(r.p)) and np.allclose(
-        ref.s, frames.vec_ros_to_paper(r.s)
-    )
+    assert np.allclose(ref.p, _paper(r.p)) and np.allclose(ref.s, _paper(r.s))
     assert np.allclose(ref.v, 0.0)  # first sample: no velocity estimate yet
 
 
@@ -62,7 +65,7 @@ def test_velocity_is_estimated_from_samples_not_read():
     for k in range(3):
         _feed(asm, 2 * k * MS)
     _, ref = asm.lookup(4 * MS)
-    v_true = frames.vec_ros_to_paper(HELIX.sample(0.004).v)
+    v_true = _paper(HELIX.sample(0.004).v)
     assert np.allclose(ref.v, v_true, atol=1e-9)
 
 
@@ -72,17 +75,22 @@ def test_lookup_uses_latest_sample_at_or_before_the_stamp_and_extrapolates():
         _feed(asm, 10 * k * MS)  # a 100 Hz reference
     ns, ref = asm.lookup(25 * MS)  # between ticks 20 and 30 ms
     assert ns == 20 * MS
-    exact = frames.vec_ros_to_paper(HELIX.sample(0.025).p)
+    exact = _paper(HELIX.sample(0.025).p)
     assert np.allclose(ref.p, exact, atol=1e-9) and ref.t == pytest.approx(0.025)
     ns, ref = asm.lookup(30 * MS)
     assert ns == 30 * MS and ref.t == pytest.approx(0.03)
-    with pytest.raises(AssertionError):
-        assert asm.lookup(10 * MS)[0] == 10 * MS  # older samples were dropped: stamps only grow
+    # the samples before 30 ms were dropped (pose stamps only grow): an older stamp is answered
+    # from the 30 ms sample, extrapolated backwards, not from the 10 ms sample it was fed
+    ns, ref = asm.lookup(10 * MS)
+    assert ns == 30 * MS and ref.t == pytest.approx(0.01)
+    assert np.allclose(ref.p, _paper(HELIX.sample(0.01).p), atol=1e-9)
+    assert len(asm) == 8  # 30, 40, ..., 100 ms
 
 
 def _numpy_lookup(samples, ns):
     """The assembler's answer for pose stamp ns from ROS-frame samples [(ns, Reference)], in the
-    numpy forms: velocity_from_samples, frames.reference_ros_to_paper, extrapolate."""
+    numpy forms: velocity_from_samples, D = diag(1, -1, -1) on every vector (yaw -> -yaw),
+    extrapolate."""
     k = max(i for i, (sns, _) in enumerate(samples) if sns <= ns)
     sns, cur = samples[k]
     z = np.zeros(3)
@@ -98,7 +106,9 @@ def _numpy_lookup(samples, ns):
         D = (nns - sns) * 1e-9
         v = (nxt.p - cur.p) / D - cur.a * D / 2 - cur.j * D**2 / 6 - cur.s * D**3 / 24
         cur = Reference(cur.t, cur.p, v, cur.a, cur.j, cur.s, cur.yaw)
-    paper = frames.reference_ros_to_paper(cur)
+    paper = Reference(
+        cur.t, _paper(cur.p), _paper(cur.v), _paper(cur.a), _paper(cur.j), _paper(cur.s), -cur.yaw
+    )
     return sns, (paper if sns == ns else extrapolate(paper, ns * 1e-9))
 
 
@@ -144,17 +154,22 @@ def test_between_the_first_two_samples_the_reference_moves_with_the_trajectory()
     for ns in (2 * MS, 5 * MS, 9 * MS):
         got = asm.lookup(ns)[1]
         r = HELIX.sample(ns * 1e-9)
-        np.testing.assert_allclose(got.p, frames.vec_ros_to_paper(r.p), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(got.v, frames.vec_ros_to_paper(r.v), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(got.p, _paper(r.p), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(got.v, _paper(r.v), rtol=0, atol=1e-6)
 
 
-def test_reference_ros_to_paper_fast_equals_the_numpy_map():
+def test_reference_ros_to_paper_flips_y_z_and_the_yaw_in_both_forms():
+    from vtol_tracking.core import frames
+
     r = from_spec({'type': 'helix'}).sample(12.3)
     r = Reference(r.t, r.p, r.v, r.a, r.j, r.s, yaw=0.7)
-    got, want = frames.reference_ros_to_paper_fast(r), frames.reference_ros_to_paper(r)
-    assert got.t == want.t and got.yaw == want.yaw == -0.7
-    for f in ('p', 'v', 'a', 'j', 's'):
-        assert getattr(got, f) == tuple(getattr(want, f).tolist())
+    fast, numpy_form = frames.reference_ros_to_paper_fast(r), frames.reference_ros_to_paper(r)
+    for got in (fast, numpy_form):
+        assert got.t == r.t and got.yaw == -0.7
+        for f in ('p', 'v', 'a', 'j', 's'):
+            x, y, z = getattr(r, f)
+            assert tuple(np.asarray(getattr(got, f)).tolist()) == (x, -y, -z)
+    assert all(type(c) is float for c in fast.p)  # the hot-path form holds floats
 
 
 def test_duplicates_and_lost_components():
