@@ -1,9 +1,14 @@
-"""Rigid-body plant (1): closed-form physics and conservation laws under RK4."""
+"""Rigid-body plant (1): closed-form physics and conservation laws under RK4.
+
+Attitudes are checked with scipy's Rotation: the paper's (q1, q2, q3, eta) read as a Hamilton
+(x, y, z, w) quaternion is the body-to-world rotation R(Q)^T (docs/derivation.md §1.2).
+"""
 
 import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from vtol_tracking.core import rotation as rot
 from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
@@ -42,8 +47,9 @@ def test_torque_free_rotation_conserves_energy_and_angular_momentum_norm():
     assert 0.5 * w @ J @ w == pytest.approx(E0, rel=1e-8)
     assert np.linalg.norm(J @ w) == pytest.approx(L0, rel=1e-8)
     # world-frame angular momentum R^T J w is conserved as a vector
-    R0 = rot.rotation(PlantState(Q=tuple(rot.normalize([0.1, 0.2, 0.3, 0.9]))).Q)
-    np.testing.assert_allclose(rot.rotation(plant.state.Q).T @ J @ w, R0.T @ J @ w0, atol=1e-6)
+    L_world0 = Rotation.from_quat([0.1, 0.2, 0.3, 0.9]).apply(J @ w0)
+    L_world = Rotation.from_quat(plant.state.Q).apply(J @ w)
+    np.testing.assert_allclose(L_world, L_world0, atol=1e-6)
 
 
 def test_constant_body_rate_about_principal_axis_matches_closed_form_attitude():
@@ -51,19 +57,32 @@ def test_constant_body_rate_about_principal_axis_matches_closed_form_attitude():
     plant = RigidBodyPlant(P, PlantState(omega=(0.0, 0.0, 1.0)))
     for _ in range(1000):
         plant.step(0.0, (0.0, 0.0, 0.0), 0.001)
-    np.testing.assert_allclose(plant.state.Q, rot.from_axis_angle([0, 0, 1], 1.0), atol=1e-12)
+    # 1 rad about z: (0, 0, sin(1/2), cos(1/2))
+    np.testing.assert_allclose(plant.state.Q, (0.0, 0.0, math.sin(0.5), math.cos(0.5)), atol=1e-12)
     assert np.linalg.norm(plant.state.Q) == pytest.approx(1.0, abs=1e-15)
 
 
 def test_thrust_tilted_body_accelerates_along_minus_body_z():
-    # pitch the body by +30 deg about y; thrust along -e3b pushes the vehicle toward
-    # world +x... check sign
-    Q = rot.from_axis_angle([0, 1, 0], math.radians(30))
+    # nose up by 30 deg (+30 deg about body y, z down): the body z axis is (sin 30, 0, cos 30)
+    # in the world, so thrust along -e3b pushes the vehicle back (world -x) and up
+    h = math.radians(15.0)
+    Q = (0.0, math.sin(h), 0.0, math.cos(h))
     P = PlantParams()
-    plant = RigidBodyPlant(P, PlantState(Q=tuple(Q)))
-    T = 10.0
+    plant = RigidBodyPlant(P, PlantState(Q=Q))
+    T, m, g = 10.0, P.mass, P.gravity
     d = plant.derivative(T, (0.0, 0.0, 0.0))
-    expected = P.gravity * rot.E3 - (T / P.mass) * rot.rotation(Q).T @ rot.E3
+    expected = (-T / m * 0.5, 0.0, g - T / m * math.sqrt(3.0) / 2.0)
+    np.testing.assert_allclose(d[3:6], expected, atol=1e-12)
+
+
+def test_thrust_acceleration_matches_scipy_for_a_general_attitude():
+    # v_dot = g e3 - (T / m) R^T e3 (1), R^T e3 computed by scipy
+    r = Rotation.from_rotvec([0.4, -0.7, 1.9])
+    P = PlantParams()
+    plant = RigidBodyPlant(P, PlantState(Q=tuple(r.as_quat())))
+    T = 23.0
+    d = plant.derivative(T, (0.0, 0.0, 0.0))
+    expected = np.array([0.0, 0.0, P.gravity]) - T / P.mass * r.apply([0.0, 0.0, 1.0])
     np.testing.assert_allclose(d[3:6], expected, atol=1e-12)
 
 
@@ -96,7 +115,7 @@ def test_an_external_world_force_adds_force_over_mass_to_the_acceleration():
     np.testing.assert_allclose(plant.state.v, a * t, rtol=1e-12)
     np.testing.assert_allclose(plant.state.p, 0.5 * a * t * t, rtol=1e-12)
     # the accelerometer sees the force in the body frame (no thrust)
-    fb = rot.rotation(plant.state.Q) @ np.array(F) / 2.0
+    fb = Rotation.from_quat(plant.state.Q).inv().apply(np.array(F) / 2.0)
     np.testing.assert_allclose(plant.specific_force_body(), fb, atol=1e-12)
 
 
