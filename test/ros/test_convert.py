@@ -1,4 +1,8 @@
-"""Message <-> core conversions go through core.frames and agree with it."""
+"""Message <-> core conversions: paper frame <-> REP-103 messages.
+
+Expectations are written out (docs/derivation.md §2): D = diag(1, -1, -1) on world and body
+vectors, (q1, -q2, -q3, eta) for attitudes; rotations by scipy.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +12,16 @@ import pytest
 pytest.importorskip('geometry_msgs')
 from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
 
-from vtol_tracking.core import frames, rotation  # noqa: E402
+from vtol_tracking.core import rotation  # noqa: E402
 from vtol_tracking.ros import convert  # noqa: E402
+
+
+def _d(v):
+    """D v, D = diag(1, -1, -1)."""
+    x, y, z = v
+    return (x, -y, -z)
 
 
 def test_pose_roundtrip_through_paper_frame():
@@ -20,29 +31,33 @@ def test_pose_roundtrip_through_paper_frame():
         Q = rotation.normalize(rng.normal(size=4))
         m = PoseStamped()
         convert.set_pose_paper(m.pose, tuple(p), tuple(Q))
-        assert np.allclose(
-            [m.pose.position.x, m.pose.position.y, m.pose.position.z], frames.vec_paper_to_ros(p)
-        )
+        assert np.allclose([m.pose.position.x, m.pose.position.y, m.pose.position.z], _d(p))
+        o = m.pose.orientation
+        # body FLU -> world ENU is D R(Q)^T D; R(Q)^T is the paper's numbers read as Hamilton
+        R_paper = Rotation.from_quat(Q).as_matrix()
+        D = np.diag([1.0, -1.0, -1.0])
+        R_ros = Rotation.from_quat([o.x, o.y, o.z, o.w]).as_matrix()
+        np.testing.assert_allclose(R_ros, D @ R_paper @ D, atol=1e-12)
         p2, Q2 = convert.pose_to_paper(m.pose)
         assert np.allclose(p2, p) and np.allclose(Q2, Q)
+
+
+def test_pose_message_on_literals():
+    m = PoseStamped()
+    convert.set_pose_paper(m.pose, (1.0, 2.0, 3.0), (0.5, 0.5, 0.5, 0.5))
+    p, o = m.pose.position, m.pose.orientation
+    assert (p.x, p.y, p.z) == (1.0, -2.0, -3.0)
+    assert (o.x, o.y, o.z, o.w) == (0.5, -0.5, -0.5, 0.5)
 
 
 def test_wrench_is_body_flu_thrust_along_z():
     m = WrenchStamped()
     convert.set_wrench(m, 29.4, (0.1, 0.2, 0.3))
     assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (0.0, 0.0, 29.4)
-    assert np.allclose(
-        [m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z],
-        frames.vec_paper_to_ros([0.1, 0.2, 0.3]),
-    )
+    assert (m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z) == (0.1, -0.2, -0.3)
     T, tau = convert.wrench_to_paper(m)
     assert T == 29.4 and np.allclose(tau, (0.1, 0.2, 0.3))
-    assert convert.wrench_values(29.4, (0.1, 0.2, 0.3)) == (
-        0.0,
-        0.0,
-        29.4,
-        *frames.vec_paper_to_ros([0.1, 0.2, 0.3]),
-    )
+    assert convert.wrench_values(29.4, (0.1, 0.2, 0.3)) == (0.0, 0.0, 29.4, 0.1, -0.2, -0.3)
 
 
 def test_odometry_twist_is_in_the_child_frame():
@@ -57,8 +72,9 @@ def test_odometry_twist_is_in_the_child_frame():
         m = Odometry()
         convert.set_odometry_paper(m, (0.0, 0.0, 0.0), v, Q, (0.0, 0.0, 0.0))
         body = [m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z]
-        assert np.allclose(body, frames.vec_paper_to_ros(rotation.rotation(Q) @ np.array(v)))
-        assert np.allclose(convert.odometry_world_velocity(m), frames.vec_paper_to_ros(v))
+        v_body = Rotation.from_quat(Q).inv().apply(v)  # R(Q) v: world -> body, paper frames
+        assert np.allclose(body, _d(v_body))
+        assert np.allclose(convert.odometry_world_velocity(m), _d(v))
 
 
 def test_grid_stamps_are_exact():
