@@ -57,6 +57,22 @@ EXIT_TIMEOUT = 3
 _NAN_POSE = (math.nan,) * 3, (math.nan,) * 4
 
 
+def advance_plant(plant, thrust, tau, h, t0, t1, substeps, imu_grid, publish_imu, force=None):
+    """Hold (thrust, tau) on ``plant`` over one control period h s, stamps t0 -> t1 ns, in
+    ``substeps`` RK4 steps; ``publish_imu(ns)`` at each point of ``imu_grid`` (a convert.Grid)
+    due strictly inside the period, with the plant at that sub-step (imu_rate > control_rate).
+    The point at t1 is the next tick's. ROS-free, so the sub-step branch is unit-tested."""
+    if substeps == 1 or imu_grid.next_ns >= t1:
+        plant.step(thrust, tau, h, substeps, force)
+        return
+    h_sub = h / substeps  # imu samples fall between control steps: step sub-step by sub-step
+    for i in range(1, substeps + 1):
+        plant.step(thrust, tau, h_sub, 1, force)
+        ns = t0 + int(round(i * (t1 - t0) / substeps))
+        if i < substeps and imu_grid.due(ns):
+            publish_imu(ns)
+
+
 class SimulatorNode(RuntimeNode):
     NODE_NAME = 'simulator'
 
@@ -105,7 +121,6 @@ class SimulatorNode(RuntimeNode):
         self.lag = MotorLag(tau_m, tau_m, thrust0=P.mass * P.gravity) if tau_m > 0.0 else None
         self.h = 1.0 / rate
         self.substeps = max(1, int(math.ceil(float(v['plant_rate']) / rate - 1e-9)))
-        self.h_sub = self.h / self.substeps
         self.imu_rate = float(v['imu_rate'])
         if self.imu_rate > rate * self.substeps * (1 + 1e-9):
             raise ParameterError(
@@ -321,16 +336,11 @@ class SimulatorNode(RuntimeNode):
             thrust, q = self.lag.step(thrust, tau, self.h)
             tau = tuple(q.tolist())
         wind = self.sources.wind.force() if self.sources.wind is not None else None
-        t0 = self.t_ns
         t1 = convert.grid_ns(self.k + 1, self.control_rate)
-        if self.substeps == 1 or self.imu_grid.next_ns >= t1:
-            plant.step(thrust, tau, self.h, self.substeps, wind)
-        else:  # imu samples fall between control steps: step sub-step by sub-step
-            for i in range(1, self.substeps + 1):
-                plant.step(thrust, tau, self.h_sub, 1, wind)
-                ns = t0 + int(round(i * (t1 - t0) / self.substeps))
-                if i < self.substeps and self.imu_grid.due(ns):
-                    self._publish_imu(ns)
+        g = self.imu_grid
+        advance_plant(
+            plant, thrust, tau, self.h, self.t_ns, t1, self.substeps, g, self._publish_imu, wind
+        )
         self.k += 1
         self.t_ns = t1
 
