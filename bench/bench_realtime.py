@@ -180,7 +180,7 @@ def source_main(argv) -> int:
                     dt = min((ns - prev_ns) * 1e-9, 0.1)
                     plant.step(u[0], u[1], dt, max(1, int(math.ceil(dt * prate - 1e-6))))
                 prev_ns = ns
-                s = plant._s
+                s = plant.flat
                 self.p_imu.publish(
                     self.k_imu.pack(
                         ns,
@@ -531,7 +531,8 @@ def _param(text: str) -> tuple:
     return name, value
 
 
-def _machine() -> str:
+def machine() -> str:
+    """The CPU model, its count and the load average at start (printed with every bench)."""
     cpu = 'unknown cpu'
     try:
         with open('/proc/cpuinfo') as fh:
@@ -582,7 +583,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     args.controller_params = dict(_param(x) for x in args.set)
     log_root = Path(tempfile.mkdtemp(prefix='bench_realtime_'))
-    print(f'machine: {_machine()}', flush=True)
+    print(f'machine: {machine()}', flush=True)
     if args.matrix:
         cases = matrix_cases(args)
     else:

@@ -80,7 +80,7 @@ def run(scen, duration: float, rate: float, reference_rate: float | None, superv
             ref_t = sns * 1e-9
         else:
             ref, ref_t = frames.reference_ros_to_paper(traj.sample(t)), t
-        s = plant._s
+        s = plant.flat
         p, Q, w = s[0:3], s[6:10], s[10:13]
         if sup is not None:
             sup.imu(t, t, w)

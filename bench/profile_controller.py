@@ -234,7 +234,7 @@ def main(argv=None) -> int:
                 time.sleep(0.1)
 
         r = br.run_case(args.config, during=during, controller_argv=wrap, **kw)
-    print(f'machine: {br._machine()}')
+    print(f'machine: {br.machine()}')
     print(f'profiler {profiler}; realtime {args.rate:g} Hz; the bench during the profile:')
     br.print_table([('profiled', r)])
     if not os.path.exists(prof_path):

@@ -63,3 +63,8 @@ class InterfacesMissing(VtolTrackingError, ImportError):
 class ReplayError(VtolTrackingError, ValueError):
     """A bag that cannot be replayed as asked (no parameters and no --config, no pose topic, a
     topic of the wrong type); the message says what to give."""
+
+
+class PlotUnavailable(VtolTrackingError, ImportError):
+    """matplotlib is not installed (a plain ``pip install .`` lacks the ``plot`` extra); the
+    message says which extra to install."""

@@ -444,7 +444,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
         pub = pub_node.create_publisher(PoseStamped, 'pose', topics.POSE.qos.profile())
         deadline = time.monotonic() + 30.0
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            rec._discover()  # pose is subscribed once its publisher shows
+            rec.discover()  # pose is subscribed once its publisher shows
             time.sleep(0.05)
         assert pub.get_subscription_count() >= 1
         msg = PoseStamped()
@@ -453,7 +453,7 @@ def test_messages_no_executor_announced_are_polled_into_the_bag(in_process_ros, 
             pub.publish(msg)
         polled = 0
         while polled < 40 and time.monotonic() < deadline:
-            polled += rec._poll()
+            polled += rec.poll()
             time.sleep(0.02)
         rec.finish()  # takes the rest, then closes the bag
         assert rec.topics['pose'].polled == 60

@@ -101,7 +101,7 @@ def test_batch_closed_loop_equals_reference_form_and_plant_at_every_step():
     rec = []
 
     def monitor(k, t, out, pl, alive):
-        rec.append((out.thrust.copy(), out.tau.copy(), pl.s.copy(), ctrl._x.copy()))
+        rec.append((out.thrust.copy(), out.tau.copy(), pl.s.copy(), ctrl.state.T))
 
     div = batch.run(ctrl, plant, ref, steps, h, substeps, monitor=monitor)
     assert np.isnan(div).all()
@@ -114,7 +114,7 @@ def test_batch_closed_loop_equals_reference_form_and_plant_at_every_step():
             PAPER.plant, PlantState(tuple(P[i]), tuple(Vv[i]), tuple(Q[i]), tuple(W[i]))
         )
         for k in range(steps):
-            t, s = k * h, pl._s
+            t, s = k * h, pl.flat
             out = c.step(t, s[0:3], s[6:10], s[10:13], _Ref(t, *(r[:, 0] for r in ref.at(k))))
             T, tau, S, Xc = rec[k]
             worst = max(
@@ -122,7 +122,7 @@ def test_batch_closed_loop_equals_reference_form_and_plant_at_every_step():
                 abs(out.thrust - T[i]),
                 np.abs(np.subtract(out.tau, tau[:, i])).max(),
                 np.abs(np.subtract(s, S[:, i])).max(),
-                np.abs(np.subtract(c._x, Xc[:, i])).max(),
+                np.abs(np.subtract(c.state.as_vector(), Xc[:, i])).max(),
             )
             pl.step(out.thrust, out.tau, h, substeps)
     assert worst < 1e-10
@@ -193,7 +193,7 @@ def test_batch_plant_equals_rigid_body_plant_with_limits():
         sat = bp.step(T, tau, 0.004, 3)
         for i, sp in enumerate(singles):
             assert sp.step(T[i], tau[i], 0.004, 3) == bool(sat[i])
-            np.testing.assert_allclose(bp.s[:, i], sp._s, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(bp.s[:, i], sp.flat, rtol=1e-12, atol=1e-12)
     assert [sp.saturation_count for sp in singles] == bp.saturation_count.tolist()
 
 
@@ -211,7 +211,7 @@ def test_a_run_does_not_depend_on_batch_size_or_position():
         ctrl = batch.BatchVelocityFree(PAPER.gains, PAPER.vehicle, len(idx), X[idx])
         plant = batch.BatchPlant(PAPER.plant, P[idx], Vv[idx], Q[idx], W[idx])
         batch.run(ctrl, plant, ref, steps, h, 2)
-        return plant.s, ctrl._x
+        return plant.s, ctrl.state.T
 
     s_all, x_all = final(np.arange(7))
     s_sub, x_sub = final(np.array([5, 2]))
@@ -222,7 +222,8 @@ def test_a_run_does_not_depend_on_batch_size_or_position():
 
 
 def test_a_diverging_run_is_retired_at_the_single_run_time_and_the_others_go_on():
-    # 200 Hz: Table 1's gains diverge (PAPER_NOTES 6); the batch reports the time simulate does.
+    # 200 Hz: Table 1's gains diverge (docs/derivation.md §6, h lambda_max = 3.75 > 2); the
+    # batch reports the time simulate does.
     single = simulate(PAPER, duration=0.5, control_rate=200.0, plant_rate=1000.0, supervisor=False)
     assert single.diverged_at is not None
     h, steps = 1.0 / 200.0, 101

@@ -35,14 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from ..core import frames
+from ..errors import PlotUnavailable  # importable from here too, as before
 
 FRAMES = ('ros', 'paper')
 #: What to install when matplotlib is missing.
 PLOT_EXTRA = "pip install 'vtol_tracking[plot]'  (or: pip install matplotlib)"
-
-
-class PlotUnavailable(ImportError):
-    """matplotlib is not installed; the message says which extra to install."""
 
 
 def pyplot():

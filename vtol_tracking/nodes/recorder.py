@@ -165,7 +165,7 @@ class Recorder(RuntimeNode):
         # Housekeeping runs on the steady clock: under use_sim_time a paused /clock must not
         # stop chunk flushes, discovery or the status.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(self.cfg.discovery_period_s, self._discover, clock=steady)
+        self.create_timer(self.cfg.discovery_period_s, self.discover, clock=steady)
         self.create_timer(min(0.25, self.cfg.flush_interval_s / 2), self._flush, clock=steady)
         ns = self.get_namespace().strip('/')
         self.status = status.StatusPublisher(
@@ -238,7 +238,7 @@ class Recorder(RuntimeNode):
                 )
         return self.recording.declare(st, offered)
 
-    def _discover(self) -> None:
+    def discover(self) -> None:
         """Graph scan: subscribe to topics whose type became known; fix QoS mismatches."""
         if self.pending or self.cfg.all_topics:
             graph = dict(self.get_topic_names_and_types())
@@ -298,7 +298,7 @@ class Recorder(RuntimeNode):
                 st.adapted = True
 
     # --- housekeeping ---------------------------------------------------------------------------
-    def _poll(self, limit: int = 100_000) -> int:
+    def poll(self, limit: int = 100_000) -> int:
         """Take what waits in the subscriptions' reader queues beyond their executor events.
 
         rclpy's EventsExecutor takes as many messages as rmw reported; when Fast DDS reports
@@ -322,7 +322,7 @@ class Recorder(RuntimeNode):
         return n
 
     def _flush(self) -> None:
-        self._poll()
+        self.poll()
         if self.recording is not None:
             self.recording.flush()
             if self.recording.expired(self._now()):
@@ -350,7 +350,7 @@ class Recorder(RuntimeNode):
         if self.recording is None or self.recording.closed:
             return
         try:
-            self._poll()  # what already arrived belongs in the bag
+            self.poll()  # what already arrived belongs in the bag
         except Exception as exc:  # noqa: BLE001 - e.g. the context is gone: close the bag anyway
             self.get_logger().warn(f'could not take the last queued messages: {exc}')
         print(self.recording.close(), flush=True)

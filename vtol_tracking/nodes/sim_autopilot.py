@@ -177,7 +177,7 @@ class FrontEnd:
                         return
                 self.started = True
                 vals = self.command(target)
-        sim._on_wrench(ns, vals, None)
+        sim.apply_wrench(ns, vals)
 
     def retry(self) -> None:
         """Lockstep: an answer held on the pad, now that the mode may have changed."""
@@ -197,8 +197,7 @@ class FrontEnd:
                 vals = self.command(self.target)
             u = convert.wrench_values_to_paper(vals)
             if u is not None:
-                with sim._lock:
-                    sim.wrench = u
+                sim.hold_wrench(u)
 
     def publish_imu(self, ns: int, w_paper) -> None:
         pass

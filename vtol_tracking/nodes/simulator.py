@@ -449,6 +449,16 @@ class SimulatorNode(RuntimeNode):
         self._last_send = time.monotonic()
 
     # --- commands --------------------------------------------------------------------------------
+    def apply_wrench(self, ns: int, vals) -> None:
+        """A command of stamp ns (cmd/wrench values, body FLU) from a front end (sim_autopilot),
+        handled as one that arrived on cmd/wrench."""
+        self._on_wrench(ns, vals, None)
+
+    def hold_wrench(self, u) -> None:
+        """Realtime: the (thrust, tau) paper-frame input the plant holds from its next step."""
+        with self._lock:
+            self.wrench = u
+
     def _on_wrench(self, ns: int, vals, _frame) -> None:
         u = convert.wrench_values_to_paper(vals)
         now = time.monotonic()

@@ -13,8 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+
+
+def _finite_or_none(x: float):
+    """JSON has no NaN or inf: a figure that does not exist (no divergence) is null."""
+    return x if math.isfinite(x) else None
 
 
 def _config(path: str) -> str:
@@ -91,7 +97,8 @@ def cmd_montecarlo(args) -> int:
         row, trace = mc.replay(opts, args.replay, args.out, plots=plots)
         print(
             json.dumps(
-                {k: mc._num(v) if isinstance(v, float) else v for k, v in row.items()}, indent=2
+                {k: _finite_or_none(v) if isinstance(v, float) else v for k, v in row.items()},
+                indent=2,
             )
         )
         if args.out:
