@@ -15,13 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vtol_tracking.config import load_scenario
+from vtol_tracking.config import load_scenario, parameters_from_yaml
 from vtol_tracking.core import failsafe as fs
 from vtol_tracking.core import frames
 from vtol_tracking.core.controller import VelocityFreeController
 from vtol_tracking.core.estimation import AngularRateEstimator
 from vtol_tracking.core.plant import RigidBodyPlant
 from vtol_tracking.core.supervisor import Supervisor
+from vtol_tracking.ros import params
+from vtol_tracking.ros.pipeline import build_control
+from vtol_tracking.ros.sync import ACCEL, JERK, POSE, SNAP
 
 CFG = Path(__file__).resolve().parents[2] / 'config' / 'mocap_200hz.yaml'
 SCEN = load_scenario(CFG)
@@ -261,3 +264,96 @@ def test_a_pose_rate_below_the_certified_one_sends_the_controller_to_hold(source
         sup.failsafe.reason
     )
     np.testing.assert_allclose(sup.rate.rate, RATE / every, rtol=0.02)
+
+
+# --- through the controller's pipeline (message values, as the node and replay take them) -----
+MS = 1_000_000
+REF_FIELDS = (
+    [(POSE, i, n) for i, n in enumerate(('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'))]
+    + [(ACCEL, i, f'a{n}') for i, n in enumerate('xyz')]
+    + [(JERK, i, f'j{n}') for i, n in enumerate('xyz')]
+    + [(SNAP, i, f's{n}') for i, n in enumerate('xyz')]
+)
+
+
+def pipeline(source: str):
+    flat = parameters_from_yaml(CFG, 'controller')
+    flat.update(angular_velocity_source=source, world_frame='world')
+    ctl = build_control(params.check_values(params.CONTROLLER, flat, trajectory='optional')[1])
+    ctl.activate(0.0)
+    return ctl
+
+
+def fly_pipeline(ctl, seconds, ref_fault=None):
+    """The closed loop through ControlPipeline: the reference topics' values at every pose
+    stamp (``ref_fault(k, slot, values) -> values``), the gyro and the pose in REP-103. Returns
+    (plant, log of (k, cmd, stamp ns of the reference sample the step used))."""
+    plant = RigidBodyPlant(SCEN.plant, SCEN.initial.plant_state())
+    handlers = {s: ctl.reference_handler(s) for s in (POSE, ACCEL, JERK, SNAP)}
+    h_ns = int(round(1e9 / RATE))
+    log = []
+    for k in range(int(round(seconds * RATE))):
+        ns = k * h_ns
+        t = ns * 1e-9
+        r = TRAJ.sample(t)
+        ref = {  # Python floats, as a message's fields are
+            POSE: (*map(float, r.p), 0.0, 0.0, math.sin(r.yaw / 2.0), math.cos(r.yaw / 2.0)),
+            ACCEL: tuple(map(float, r.a)),
+            JERK: tuple(map(float, r.j)),
+            SNAP: tuple(map(float, r.s)),
+        }
+        for slot, vals in ref.items():
+            handlers[slot](ns, vals if ref_fault is None else ref_fault(k, slot, vals))
+        s = plant.flat
+        ctl.imu_sample(ns, tuple(map(float, frames.vec_paper_to_ros(s[10:13]))), t)
+        pose = tuple(
+            map(float, (*frames.vec_paper_to_ros(s[0:3]), *frames.quat_paper_to_ros(s[6:10])))
+        )
+        cmd = ctl.step(ns, ctl.pose_input(pose, 'world'), t) or ctl.sup.tick(t)
+        assert all(math.isfinite(x) for x in (cmd.thrust, *cmd.tau)), (t, cmd)
+        assert LIM.min_thrust <= cmd.thrust <= LIM.max_thrust or cmd.mode == fs.WAITING, cmd
+        assert all(abs(x) <= m + 1e-12 for x, m in zip(cmd.tau, LIM.max_torque)), cmd
+        log.append((k, cmd, ctl.refs.lookup(ns)[0]))  # the lookup the step made, again
+        plant.step(cmd.thrust, cmd.tau, 1.0 / RATE, 5)
+    return plant, log
+
+
+_CLEAN_PIPE = {}
+
+
+@pytest.mark.parametrize('source', SOURCES)
+def test_a_non_finite_reference_sample_is_rejected_counted_and_the_last_good_one_is_used(source):
+    """NaN, NaN, +inf, -inf in each field of each reference message in turn (4 samples of 5 ms,
+    one field every 50 ms from t = 1 s): each sample is refused and counted
+    (rejected_reference, shown in the controller status), the law keeps running on the last
+    good reference extrapolated, and the run tracks as the unfaulted one."""
+    first, every, bads = (
+        int(1.0 * RATE),
+        int(0.05 * RATE),
+        (math.nan, math.nan, math.inf, -math.inf),
+    )
+    windows = {first + every * i: f for i, f in enumerate(REF_FIELDS)}
+
+    def broken(k, s, vals):
+        k0 = k - (k - first) % every
+        slot, field, _ = windows.get(k0, (None, None, None))
+        if s != slot or k - k0 >= len(bads):
+            return vals
+        vals = list(vals)
+        vals[field] = bads[k - k0]
+        return tuple(vals)
+
+    ctl = pipeline(source)
+    plant, log = fly_pipeline(ctl, 2.5, ref_fault=broken)
+    st = ctl.sup.status()
+    assert st['rejected_reference'] == len(REF_FIELDS) * len(bads), st
+    assert 'non-finite reference' in ctl.sup.last_error
+    assert {c.mode for _, c, _ in log[5:]} == {fs.TRACKING}
+    for k0, (_, _, name) in windows.items():
+        # each faulted stamp still got the law's command, from the last good sample
+        last_good = log[k0 - 1][2]
+        faulted = log[k0 : k0 + len(bads)]
+        assert all(c.out is not None and used == last_good for _, c, used in faulted), name
+        assert log[k0 + len(bads)][2] > last_good, name  # and the next good one is used again
+    clean, _ = fly_pipeline(pipeline(source), 2.5)
+    assert abs(error(plant, 2.5) - error(clean, 2.5)) < 0.01

@@ -8,7 +8,8 @@ control step:
    rejected; otherwise normalized), stamps increasing, frame_id equal to ``world_frame`` (when
    set), a position jump beyond ``position_jump + max_speed dt`` (rejected while the track is
    fresh: a 10 m mocap glitch); the reference: a jump of p_d beyond ``reference_jump`` from the
-   last good reference extrapolated to t (rejected; the last good reference is held);
+   last good reference extrapolated to t, or a NaN/inf in it (:meth:`Supervisor.reject_reference`;
+   rejected, the last good reference is held);
 2. **the measured rate**: the median pose period against the certificate
    (:func:`vtol_tracking.core.gains.sampling_periods`): longer than the certified period ->
    WARN; longer than where the sampled loop is unstable, or WARN for ``rate_error_after`` s ->
@@ -342,6 +343,14 @@ class Supervisor:
             self.Q_hat_t = t
         self.imu_t, self.imu_now, self.omega = t, now, (w1, w2, w3)
         return True
+
+    def reject_reference(self, t: float, what: str = 'sample') -> None:
+        """A reference sample (stamp t, s) refused before it reached the supervisor: a NaN or
+        inf in ``what``. Counted with the reference jumps; the last good reference is held."""
+        self._reject(
+            'rejected_reference',
+            f'rejected a non-finite reference {what} at {t:.6f} s; holding the last one',
+        )
 
     def _check_pose(self, t: float, p, Q, frame_id):
         """(p, Q normalized) or None (rejected and counted)."""

@@ -31,7 +31,7 @@ from ..core.supervisor import Supervisor
 from ..core.trajectory import ReferenceClock, from_spec
 from ..errors import ParameterError
 from . import convert, params
-from .sync import POSE, ImuBuffer, ReferenceAssembler
+from .sync import ACCEL, JERK, POSE, SNAP, ImuBuffer, ReferenceAssembler
 
 
 class ControlPipeline:
@@ -143,18 +143,27 @@ class ControlPipeline:
         """``handler(ns, values) -> bool`` for one reference topic (slot of
         :mod:`vtol_tracking.ros.sync`; values REP-103: PoseStamped's 7 for POSE, else 3); True
         when the sample at ns became complete."""
-        add = self.refs.add
-        finite3, yaw_of = convert.finite3, convert.yaw_of_values
+        add, reject = self.refs.add, self.sup.reject_reference
+        yaw_of = convert.yaw_of_values
+        name = {POSE: 'pose', ACCEL: 'acceleration', JERK: 'jerk', SNAP: 'snap'}[slot]
+        # a NaN/inf component is refused and counted (rejected_reference): the sample never
+        # completes, and the lookup extrapolates the last good one
         if slot == POSE:
 
             def handler(ns, v):
-                value = finite3(v[:3])
-                return value is not None and add(ns, POSE, value, yaw_of(*v[3:]))
+                s = v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6]  # the orientation too: yaw_d
+                if s - s != 0.0:
+                    reject(ns * 1e-9, name)
+                    return False
+                return add(ns, POSE, v[:3], yaw_of(*v[3:]))
         else:
 
             def handler(ns, v):
-                value = finite3(v)
-                return value is not None and add(ns, slot, value)
+                s = v[0] + v[1] + v[2]
+                if s - s != 0.0:
+                    reject(ns * 1e-9, name)
+                    return False
+                return add(ns, slot, v)
 
         return handler
 
