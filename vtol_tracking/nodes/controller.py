@@ -128,6 +128,7 @@ class ControllerNode(ManagedNode):
         self.refuse_multiple = bool(v['refuse_multiple_publishers'])
 
         self.gate = LockstepGate(ctl.ready, float(v['sync_timeout'])) if self.lockstep else None
+        self.qos_incompatible = {}  # topic -> what the incompatible-QoS event said
         self.inputs = []
         self.inputs.append(
             io.Input(
@@ -259,20 +260,27 @@ class ControllerNode(ManagedNode):
 
     def _qos_events(self, topic, qos=None):
         from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import qos_policy_name_from_kind
 
         q = qos or topic.sub_qos
 
         def incompatible(info):
+            try:  # rmw hands over an int, not a QoSPolicyKind
+                policy = qos_policy_name_from_kind(info.last_policy_kind)
+            except ValueError:
+                policy = str(info.last_policy_kind)
             fix = {
                 'DURABILITY': 'a volatile publisher cannot serve a transient-local subscription: '
                 'set reference_durability: volatile, or publish transient local',
                 'RELIABILITY': 'a best-effort publisher cannot serve a reliable subscription: '
                 'publish reliable',
-            }.get(getattr(info.last_policy_kind, 'name', ''), 'make the publisher match')
-            self.get_logger().error(
+            }.get(policy, 'make the publisher match')
+            msg = (
                 f'{topic.name}: a publisher offers a QoS incompatible with the subscription '
-                f'({q.describe()}; policy {getattr(info.last_policy_kind, "name", "?")}): {fix}'
+                f'({q.describe()}; policy {policy}): {fix}'
             )
+            self.qos_incompatible[topic.name] = msg  # in the status until cleanup
+            self.get_logger().error(msg)
 
         return SubscriptionEventCallbacks(incompatible_qos=incompatible)
 
@@ -637,12 +645,16 @@ class ControllerNode(ManagedNode):
         ]
         rejected = {k: st[k] for k in _REJECTIONS if st[k]}
         many = {t: n for t, n in self.input_publishers.items() if n > 1}
-        ilevel = status.WARN if (rejected or many or self.counts['sync_timeouts']) else status.OK
+        qos = getattr(self, 'qos_incompatible', {})
+        ilevel = (
+            status.WARN if (rejected or many or qos or self.counts['sync_timeouts']) else status.OK
+        )
         imsg = (
             '; '.join(
                 filter(
                     None,
                     [
+                        *qos.values(),
                         sup.last_error if rejected else '',
                         ', '.join(f'{n} publishers on {t}' for t, n in many.items()),
                         f'{self.counts["sync_timeouts"]} sync timeouts'
@@ -659,6 +671,7 @@ class ControllerNode(ManagedNode):
             'reference_rate_hz_wall': win.ref / wall,
         }
         ivals.update({f'publishers:{t}': n for t, n in self.input_publishers.items()})
+        ivals.update({f'qos_incompatible:{t}': True for t in qos})
         ivals.update({k: st[k] for k in _REJECTIONS + ('repeated', 'reference_held')})
         if self.gate is not None:
             self.counts.update(
