@@ -22,7 +22,7 @@ from vtol_tracking.core.controller import VelocityFreeController
 from vtol_tracking.core.estimation import AngularRateEstimator
 from vtol_tracking.core.plant import RigidBodyPlant
 from vtol_tracking.core.supervisor import Supervisor
-from vtol_tracking.ros import params
+from vtol_tracking.ros import convert, params
 from vtol_tracking.ros.pipeline import build_control
 from vtol_tracking.ros.sync import ACCEL, JERK, POSE, SNAP
 
@@ -357,3 +357,28 @@ def test_a_non_finite_reference_sample_is_rejected_counted_and_the_last_good_one
         assert log[k0 + len(bads)][2] > last_good, name  # and the next good one is used again
     clean, _ = fly_pipeline(pipeline(source), 2.5)
     assert abs(error(plant, 2.5) - error(clean, 2.5)) < 0.01
+
+
+@pytest.mark.parametrize(
+    ('final', 'max_thrust', 'expected'),
+    [
+        ('zero', None, 0.0),
+        ('hover', None, SCEN.vehicle.mass * SCEN.vehicle.gravity),
+        ('hover', 10.0, 10.0),  # below m g: the limit wins
+    ],
+)
+def test_the_final_command_is_zero_or_hover_thrust_within_the_limits(final, max_thrust, expected):
+    """What deactivate, SIGINT and SIGTERM send once (final_command), after a flight: 'zero'
+    switches the motors off (not min_thrust), 'hover' gives m g clipped to max_thrust; no
+    torque either way, and the wrench carries it on body +z."""
+    flat = parameters_from_yaml(CFG, 'controller')
+    flat['final_command'] = final
+    if max_thrust is not None:
+        flat['limits.max_thrust'] = max_thrust
+    ctl = build_control(params.check_values(params.CONTROLLER, flat, trajectory='optional')[1])
+    ctl.activate(0.0)
+    fly_pipeline(ctl, 0.5)
+    T, tau = ctl.final_command()
+    assert T == pytest.approx(expected, rel=1e-12) and tau == (0.0, 0.0, 0.0)
+    fx, fy, fz, *torque = convert.wrench_values(T, tau)
+    assert (fx, fy, fz) == (0.0, 0.0, T) and torque == [0.0, 0.0, 0.0]

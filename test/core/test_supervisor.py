@@ -6,6 +6,7 @@ s; a pose (and gyro) sample arrives at most ticks; a tick without a pose runs th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,9 +15,10 @@ import pytest
 from vtol_tracking.core import failsafe as fs
 from vtol_tracking.core import frames
 from vtol_tracking.core.controller import VelocityFreeController
+from vtol_tracking.core.estimation import AngularRateEstimator
 from vtol_tracking.core.gains import Gains, Limits, Vehicle
 from vtol_tracking.core.plant import PlantParams, PlantState, RigidBodyPlant
-from vtol_tracking.core.supervisor import Supervisor, SupervisorConfig
+from vtol_tracking.core.supervisor import RateMonitor, Supervisor, SupervisorConfig
 from vtol_tracking.core.trajectory import from_spec
 
 V = Vehicle()
@@ -24,9 +26,20 @@ HOVER_PAPER = (0.0, 0.0, -2.0)  # 2 m up (paper world is z down)
 RATE = 500.0
 
 
-def make(limits=Limits(), **cfg):
+#: omega from the pose: Table 1 with k_Omega = 0.5 (config/mocap_200hz.yaml's gains). Table 1's
+#: k_Omega = 30 needs >= 998 Hz with the estimator's delay; these pass down to 73 Hz on V.
+POSE_GAINS = dataclasses.replace(Gains(), k_Omega=0.5)
+SOURCES = ('imu', 'pose')
+
+
+def make(limits=Limits(), source='imu', **cfg):
     f = cfg.pop('failsafe', fs.FailsafeConfig())
-    conf = SupervisorConfig(control_rate=RATE, limits=limits, failsafe=f, **cfg)
+    conf = SupervisorConfig(
+        control_rate=RATE, limits=limits, failsafe=f, angular_velocity_source=source, **cfg
+    )
+    if source == 'pose':
+        law = VelocityFreeController(POSE_GAINS, V)
+        return Supervisor(law, V, conf, rate_estimator=AngularRateEstimator())
     return Supervisor(VelocityFreeController(Gains(), V), V, conf)
 
 
@@ -150,16 +163,22 @@ def test_a_10_m_pose_jump_is_rejected_then_the_track_is_reacquired_through_hold(
 
 
 # --- failsafe timings ----------------------------------------------------------------------------
+@pytest.mark.parametrize('source', SOURCES)
 @pytest.mark.parametrize('dropout_ms, settle_s', [(50, 3), (200, 3), (500, 3), (2000, 18)])
 def test_pose_dropouts_go_through_hold_and_land_at_the_documented_times_and_recover(
-    dropout_ms, settle_s
+    dropout_ms, settle_s, source
 ):
     """HOLD after pose_timeout, LAND after hold_time more, TRACKING when the poses return; after
-    2 s the vehicle has sunk during LAND and Table 1's gentle position loop takes ~15 s back."""
+    2 s the vehicle has sunk during LAND and Table 1's gentle position loop takes ~15 s back.
+    With omega from the pose there is no gyro: the safe loops have no rate during the outage
+    (zero torque), and the estimator restarts on the first pose back (one sample without an
+    estimate: the held command)."""
     lim = Limits(min_thrust=2.0, max_thrust=60.0, max_torque=(4.0, 4.0, 1.0))
-    sup = make(lim)
+    sup = make(lim, source)
     t0, d = 2.0, dropout_ms / 1000.0
-    loop = Loop(sup).run(t0 + d + settle_s, skip=lambda k, t: t0 <= t < t0 + d)
+    loop = Loop(sup).run(
+        t0 + d + settle_s, skip=lambda k, t: t0 <= t < t0 + d, gyro=source == 'imu'
+    )
     f = sup.config.failsafe
     expected = []
     if d > f.pose_timeout:
@@ -168,12 +187,12 @@ def test_pose_dropouts_go_through_hold_and_land_at_the_documented_times_and_reco
         expected.append((t0 - 1 / RATE + f.pose_timeout + f.hold_time, fs.LAND))
     if expected:
         expected.append((t0 + d, fs.TRACKING))
-    changes = [(t, m) for t, m in loop.modes() if t > 0.0]
+    changes = [(t, m) for t, m in loop.modes() if t > 1.0]  # (the start: pose needs 2 samples)
     assert [m for _, m in changes] == [m for _, m in expected]
     for (t, _), (te, _) in zip(changes, expected):
         assert t == pytest.approx(te, abs=1.5 / RATE)
-    for _, _, T, tau, _ in loop.log:  # every command within the limits
-        assert lim.min_thrust <= T <= lim.max_thrust
+    for _, m, T, tau, _ in loop.log:  # every command within the limits (WAITING: zero)
+        assert lim.min_thrust <= T <= lim.max_thrust or (m == fs.WAITING and T == 0.0)
         assert all(abs(x) <= m for x, m in zip(tau, lim.max_torque))
     last_2s = [e for t, *_, e in loop.log if t >= loop.log[-1][0] - 2.0]
     assert max(last_2s) < 0.08, 'the vehicle recovers after the dropout'
@@ -287,12 +306,76 @@ def test_a_pose_rate_below_the_certified_one_sends_the_controller_to_hold():
     assert lax.rate.level == 'ERROR' and lax.mode == fs.TRACKING
 
 
-def test_pose_period_jitter_of_50_percent_tracks_as_the_regular_loop():
+def test_the_rate_check_warns_between_the_bounds_and_errors_after_rate_error_after():
+    """A measured period between the certified one and the divergent one is WARN; held for
+    error_after s it is ERROR; back under the certified period it is OK (and the WARN clock
+    restarts). A period past the divergent one is ERROR at once."""
+    h = 1.0 / 350.0  # between 1/400 (certified) and 1/300 (divergent)
+    mon = RateMonitor(1.0 / 400.0, 1.0 / 300.0, window=8, error_after=1.0, every=1)
+    levels = [(k * h, mon.sample(k * h, gap=0.1)) for k in range(1000)]
+    first_warn = next(t for t, lv in levels if lv == 'WARN')
+    first_error = next(t for t, lv in levels if lv == 'ERROR')
+    assert {lv for t, lv in levels if t < first_warn} == {'OK'}  # no verdict before 4 intervals
+    assert first_warn == pytest.approx(4 * h)
+    assert {lv for t, lv in levels if first_warn <= t < first_error} == {'WARN'}
+    assert first_error - first_warn == pytest.approx(1.0, abs=1.5 * h)  # the next sample
+    assert {lv for t, lv in levels if t >= first_error} == {'ERROR'}
+    assert mon.rate == pytest.approx(350.0)
+    # back at 500 Hz: OK once the median is; then 350 Hz again warns for a full error_after
+    t = levels[-1][0]
+    for _ in range(8):
+        t += 0.002
+        lv = mon.sample(t, 0.1)
+    assert lv == 'OK'
+    t_back = t
+    while lv != 'ERROR':
+        t += h
+        lv = mon.sample(t, 0.1)
+    assert t - t_back > 1.0
+    # past the divergent period: ERROR with the first verdict
+    fast = RateMonitor(1.0 / 400.0, 1.0 / 300.0, window=8, error_after=1.0, every=1)
+    assert [fast.sample(k / 250.0, 0.1) for k in range(6)][-1] == 'ERROR'
+
+
+@pytest.mark.parametrize('require', [True, False])
+def test_a_rate_warn_keeps_tracking_and_its_error_after_rate_error_after_holds(require):
+    """Through the supervisor: poses at 500 Hz against a certificate that wants 600 Hz (and
+    diverges below 300 Hz): the status says WARN and the law keeps flying; rate_error_after
+    (1 s) later it is ERROR, and with require_certificate the controller holds."""
+    conf = SupervisorConfig(
+        control_rate=RATE,
+        require_certificate=require,
+        rate_error_after=1.0,
+        failsafe=fs.FailsafeConfig(hold_time=60.0),
+    )
+    sup = Supervisor(VelocityFreeController(Gains(), V), V, conf, periods=(1 / 600, 1 / 300))
+    loop = Loop(sup).run(0.8)
+    st = sup.status()
+    assert st['rate_check'] == 'WARN' and st['mode'] == fs.TRACKING
+    assert st['measured_pose_rate_hz'] == pytest.approx(RATE)
+    assert st['certified_pose_rate_hz'] == pytest.approx(600.0)
+    loop.run(0.4)  # t = 1.2 s: more than 1 s after the first verdict (~0.03 s)
+    assert sup.status()['rate_check'] == 'ERROR'
+    if require:
+        assert sup.mode == fs.HOLD and 'voids the certificate' in sup.failsafe.reason
+        t_hold = next(t for t, m in loop.modes() if m == fs.HOLD)
+        assert 1.0 < t_hold < 1.1
+    else:
+        assert {m for _, m in loop.modes()} == {fs.TRACKING}
+
+
+@pytest.mark.parametrize('source', SOURCES)
+def test_pose_period_jitter_of_50_percent_tracks_as_the_regular_loop(source):
+    """The law integrates over the stamps' intervals and the rate estimate fits a line to the
+    attitudes against their stamps, so irregular periods cost nothing in either mode."""
     offsets = np.random.default_rng(3).uniform(-0.25, 0.25, 4000) / RATE  # periods 0.5-1.5 h
     start = PlantState(p=(0.5, -0.5, -1.5))
-    sup = make()
-    jittered = Loop(sup, state=start).run(6.0, jitter=lambda k: offsets[k] if k else 0.0)
-    regular = Loop(make(), state=start).run(6.0)
+    sup = make(source=source)
+    gyro = source == 'imu'
+    jittered = Loop(sup, state=start).run(
+        6.0, jitter=lambda k: offsets[k] if k else 0.0, gyro=gyro
+    )
+    regular = Loop(make(source=source), state=start).run(6.0, gyro=gyro)
     assert sup.rate.level == 'OK' and sup.law.gaps == 0
     for (t, _, _, _, e), (_, _, _, _, e0) in zip(jittered.log[500::500], regular.log[500::500]):
         assert e == pytest.approx(e0, rel=0.05, abs=2e-3), t

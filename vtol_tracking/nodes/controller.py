@@ -124,7 +124,6 @@ class ControllerNode(ManagedNode):
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
-        self.final_hover = v['final_command'] == 'hover'
         self.refuse_multiple = bool(v['refuse_multiple_publishers'])
 
         self.gate = LockstepGate(ctl.ready, float(v['sync_timeout'])) if self.lockstep else None
@@ -341,11 +340,7 @@ class ControllerNode(ManagedNode):
             )
 
     def _final_command(self, why: str) -> None:
-        # 'zero' is zero (motors off; min_thrust is for flight); 'hover' is m g, within max_thrust
-        T = self.vehicle.mass * self.vehicle.gravity if self.final_hover else 0.0
-        if self.limits.max_thrust > 0.0:
-            T = min(T, self.limits.max_thrust)
-        tau = (0.0, 0.0, 0.0)
+        T, tau = self.ctl.final_command()
         ns = self._now_ns()
         self.o_wrench.publish(ns, *convert.wrench_values(T, tau))
         try:

@@ -203,6 +203,17 @@ class ControlPipeline:
             self.last_ns = ns
         return cmd
 
+    def final_command(self) -> tuple:
+        """(thrust N, tau N m) of the one command sent on deactivate, SIGINT and SIGTERM, by
+        ``final_command``: 'zero' is zero thrust (motors off: min_thrust is for flight);
+        'hover' is m g of the controller's vehicle, within limits.max_thrust. Zero torque."""
+        T = 0.0
+        if self.values['final_command'] == 'hover':
+            T = self.vehicle.mass * self.vehicle.gravity
+            if self.limits.max_thrust > 0.0:
+                T = min(T, self.limits.max_thrust)
+        return T, (0.0, 0.0, 0.0)
+
     @staticmethod
     def wrench_values(cmd) -> tuple:
         """(fx, fy, fz, tx, ty, tz) body FLU of a Command: what cmd/wrench carries."""
