@@ -151,7 +151,7 @@ def main() -> None:
         ]
         lines.append(cells)
     if args.markdown:
-        print('| ' + ' | '.join(head) + ' |')
+        print('| ' + ' | '.join(h.replace('|', '\\|') for h in head) + ' |')
         print('|' + '---|' * len(head))
         for c in lines:
             print('| ' + ' | '.join(c) + ' |')

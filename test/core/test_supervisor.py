@@ -172,7 +172,11 @@ def test_pose_dropouts_go_through_hold_and_land_at_the_documented_times_and_reco
     2 s the vehicle has sunk during LAND and Table 1's gentle position loop takes ~15 s back.
     With omega from the pose there is no gyro: the safe loops have no rate during the outage
     (zero torque), and the estimator restarts on the first pose back (one sample without an
-    estimate: the held command)."""
+    estimate: the held command). The same bounds hold for both sources. Measured, last 2 s /
+    whole run: imu 0.0 / 0.0 m up to 500 ms, 0.059 / 1.31 m at 2000 ms; pose 0.029-0.033 /
+    0.034 m up to 500 ms, 0.060 / 1.34 m at 2000 ms. Pose's 3 cm is its start, not the dropout:
+    its first sample has no estimate (the waiting command, zero thrust for one period) and the
+    slow position loop takes ~5 s to remove that sag."""
     lim = Limits(min_thrust=2.0, max_thrust=60.0, max_torque=(4.0, 4.0, 1.0))
     sup = make(lim, source)
     t0, d = 2.0, dropout_ms / 1000.0
