@@ -124,10 +124,10 @@ class ControllerNode(ManagedNode):
                     'gains', msg + '\n(set require_certificate: false to run anyway)'
                 )
             self.get_logger().warning(msg)
-        self.final_hover = v['final_command'] == 'hover'
         self.refuse_multiple = bool(v['refuse_multiple_publishers'])
 
         self.gate = LockstepGate(ctl.ready, float(v['sync_timeout'])) if self.lockstep else None
+        self.qos_incompatible = {}  # topic -> what the incompatible-QoS event said
         self.inputs = []
         self.inputs.append(
             io.Input(
@@ -259,20 +259,27 @@ class ControllerNode(ManagedNode):
 
     def _qos_events(self, topic, qos=None):
         from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import qos_policy_name_from_kind
 
         q = qos or topic.sub_qos
 
         def incompatible(info):
+            try:  # rmw hands over an int, not a QoSPolicyKind
+                policy = qos_policy_name_from_kind(info.last_policy_kind)
+            except ValueError:
+                policy = str(info.last_policy_kind)
             fix = {
                 'DURABILITY': 'a volatile publisher cannot serve a transient-local subscription: '
                 'set reference_durability: volatile, or publish transient local',
                 'RELIABILITY': 'a best-effort publisher cannot serve a reliable subscription: '
                 'publish reliable',
-            }.get(getattr(info.last_policy_kind, 'name', ''), 'make the publisher match')
-            self.get_logger().error(
+            }.get(policy, 'make the publisher match')
+            msg = (
                 f'{topic.name}: a publisher offers a QoS incompatible with the subscription '
-                f'({q.describe()}; policy {getattr(info.last_policy_kind, "name", "?")}): {fix}'
+                f'({q.describe()}; policy {policy}): {fix}'
             )
+            self.qos_incompatible[topic.name] = msg  # in the status until cleanup
+            self.get_logger().error(msg)
 
         return SubscriptionEventCallbacks(incompatible_qos=incompatible)
 
@@ -333,11 +340,7 @@ class ControllerNode(ManagedNode):
             )
 
     def _final_command(self, why: str) -> None:
-        # 'zero' is zero (motors off; min_thrust is for flight); 'hover' is m g, within max_thrust
-        T = self.vehicle.mass * self.vehicle.gravity if self.final_hover else 0.0
-        if self.limits.max_thrust > 0.0:
-            T = min(T, self.limits.max_thrust)
-        tau = (0.0, 0.0, 0.0)
+        T, tau = self.ctl.final_command()
         ns = self._now_ns()
         self.o_wrench.publish(ns, *convert.wrench_values(T, tau))
         try:
@@ -637,12 +640,16 @@ class ControllerNode(ManagedNode):
         ]
         rejected = {k: st[k] for k in _REJECTIONS if st[k]}
         many = {t: n for t, n in self.input_publishers.items() if n > 1}
-        ilevel = status.WARN if (rejected or many or self.counts['sync_timeouts']) else status.OK
+        qos = getattr(self, 'qos_incompatible', {})
+        ilevel = (
+            status.WARN if (rejected or many or qos or self.counts['sync_timeouts']) else status.OK
+        )
         imsg = (
             '; '.join(
                 filter(
                     None,
                     [
+                        *qos.values(),
                         sup.last_error if rejected else '',
                         ', '.join(f'{n} publishers on {t}' for t, n in many.items()),
                         f'{self.counts["sync_timeouts"]} sync timeouts'
@@ -659,6 +666,7 @@ class ControllerNode(ManagedNode):
             'reference_rate_hz_wall': win.ref / wall,
         }
         ivals.update({f'publishers:{t}': n for t, n in self.input_publishers.items()})
+        ivals.update({f'qos_incompatible:{t}': True for t in qos})
         ivals.update({k: st[k] for k in _REJECTIONS + ('repeated', 'reference_held')})
         if self.gate is not None:
             self.counts.update(
