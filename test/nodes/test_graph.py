@@ -32,24 +32,53 @@ def _wait_graph(node, getter, name, ns, want, timeout=30.0):
     pytest.fail(f'{ns}/{name}: expected {sorted(want)} in the graph, got {got}')
 
 
-@pytest.fixture
-def running(ros_env, in_process_ros, tmp_path):
-    """The three nodes of namespace /uav7, realtime (light on CPU), stopped after the test."""
-    procs = start_vehicle(CONFIG / 'paper.yaml', ros_env, tmp_path, '/uav7', 'realtime', 600.0)
-    c = Collector(namespaces=('/uav7',), topics=('cmd/wrench',))
-    try:
-        assert c.spin_until(lambda: len(c.wrenches('/uav7')) > 50, 60.0), procs[
-            'simulator'
-        ].log_tail()
-        yield c
-    finally:
-        c.close()
-        codes = stop_processes(procs)
-        assert all(v == 0 for v in codes.values()), codes
+@pytest.fixture(scope='module', params=['velocity_free', 'geometric'])
+def running(request, tmp_path_factory):
+    """The three nodes of namespace /uav7, realtime (light on CPU), shared by the module's tests
+    (which only read the graph) and stopped after them: once with the paper's law, once with
+    ``controller_type: geometric`` (which differentiates the pose)."""
+    from vtol_tracking.ros.domain import reserve_domain
+
+    kind = request.param
+    with reserve_domain() as lease, pytest.MonkeyPatch.context() as mp:
+        env = lease.env()
+        for k, v in env.items():  # the test process's own node (the Collector) too
+            if k.startswith('ROS_') or k.startswith('FASTRTPS_'):
+                mp.setenv(k, v)
+        mp.delenv('ROS_LOCALHOST_ONLY', raising=False)
+        procs = start_vehicle(
+            CONFIG / 'paper.yaml',
+            env,
+            tmp_path_factory.mktemp(f'graph_{kind}'),
+            '/uav7',
+            'realtime',
+            600.0,
+            {'controller': {'controller_type': kind}},
+        )
+        c = Collector(namespaces=('/uav7',), topics=('cmd/wrench',))
+        try:
+            assert c.spin_until(lambda: len(c.wrenches('/uav7')) > 50, 60.0), procs[
+                'simulator'
+            ].log_tail()
+            c.controller_type, c.procs = kind, procs
+            yield c
+        finally:
+            c.close()
+            codes = stop_processes(procs)
+            assert all(v == 0 for v in codes.values()), codes
 
 
 def test_controller_subscribes_to_no_linear_velocity(running):
+    """Both controller types (issue 8: the geometric mode differentiates the pose through the
+    node) read pose, imu and the reference, and no velocity, though the simulator offers its
+    true one on ground_truth/odom."""
     node = running.node
+    # the parameter took effect: the node says which law it flies, and it is flying
+    log = running.procs['controller'].log_text()
+    assert f'{running.controller_type} realtime control' in log, log[-2000:]
+    n = len(running.wrenches('/uav7'))
+    assert running.spin_until(lambda: len(running.wrenches('/uav7')) > n + 50, 30.0)
+    assert node.count_publishers('/uav7/ground_truth/odom') >= 1  # a velocity there to take
     subs = _wait_graph(
         node,
         node.get_subscriber_names_and_types_by_node,
