@@ -2,8 +2,10 @@
 
 The controller and the trajectory generator run as processes; the test plays the simulator
 (pose, imu and /clock, as test_faults.py does) with the controller in realtime mode, so that a
-pose stream that stops sends it to HOLD on its own timer. The subscription is the aggregator's
-(diagnostic_aggregator: /diagnostics, reliable, volatile, keep last 1000).
+pose stream that stops sends it to HOLD, then LAND, on its own timer; deactivated, its status is
+STALE. A second test reads the simulator's diagnostics (a real simulator, namespaced). The
+subscription is the aggregator's (diagnostic_aggregator: /diagnostics, reliable, volatile, keep
+last 1000).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import time
 
 import pytest
 
-from vtol_tracking.launcher import node_command, start_node, stop_processes
+from vtol_tracking.launcher import node_command, start_node, start_vehicle, stop_processes
 from vtol_tracking.ros import cdr, topics
 
 from .harness import CONFIG, Collector
@@ -62,8 +64,12 @@ class Aggregator:
 
     def mode(self):
         """The latest 'controller: mode' status, or None."""
-        s = self.statuses()
-        return s[-1][1].get('mode') if s else None
+        return self.latest('controller', 'mode')
+
+    def latest(self, node: str, task: str):
+        """The latest '<node>: <task>' status, or None."""
+        s = [tasks[task] for _, tasks in self.statuses(node) if task in tasks]
+        return s[-1] if s else None
 
 
 class Sensors:
@@ -124,7 +130,9 @@ def _level(st) -> str:
     return LEVELS[bytes(st.level)]
 
 
-def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold(controller_with_aggregator):
+def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold_land_and_stale(
+    controller_with_aggregator,
+):
     c, agg, sensors, procs = controller_with_aggregator
 
     def died() -> bool:  # fail at once, not at a timeout, when a node exits
@@ -172,6 +180,39 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold(controller
     st = agg.mode()
     assert _level(st) == 'WARN' and 'no valid pose' in st.message, st.message
 
+    # still no pose, for longer than failsafe.hold_time (1 s) of the clock: LAND is an error
+    for j in range(151, 801):
+        sensors.send(last_pose + j * 2 * MS, pose=False)
+        c.executor.spin_once(timeout_sec=0.001)
+
+    def landing() -> bool:
+        m = agg.mode()
+        return m is not None and m.message.startswith('LAND')
+
+    assert c.spin_until(lambda: landing() or died(), 20.0) and not died(), log()
+    st = agg.mode()
+    assert _level(st) == 'ERROR' and re.match(r'LAND: \S', st.message), st.message
+    assert {kv.key: kv.value for kv in st.values}['mode'] == 'LAND'
+
+    # deactivated (lifecycle): no commands, the status is STALE with the lifecycle state
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    change = c.node.create_client(ChangeState, '/controller/change_state')
+    req = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE))
+    assert c.call(change, req, idempotent=False).success
+
+    def stale() -> bool:
+        m = agg.mode()
+        return m is not None and _level(m) == 'STALE'
+
+    assert c.spin_until(lambda: stale() or died(), 20.0) and not died(), log()
+    st = agg.mode()
+    assert st.message == 'inactive: no commands', st.message
+    assert {kv.key: kv.value for kv in st.values}['lifecycle'] == 'inactive'
+    seen = [_level(tasks['mode']) for _, tasks in agg.statuses()]
+    assert {'OK', 'WARN', 'ERROR', 'STALE'} <= set(seen), seen
+
     # the aggregator's view: every status is '<node>: <task>' with a hardware id and a level
     started = {n for n in NODES}
     for _, arr in agg.arrays:
@@ -187,3 +228,86 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold(controller
     assert all(set(tasks) == CONTROLLER_TASKS for _, tasks in ctrl), [set(t) for _, t in ctrl]
     # about once a second: the first two arrays came less than 5 s apart
     assert len(ctrl) >= 2 and ctrl[1][0] - ctrl[0][0] < 5.0, [t for t, _ in ctrl]
+
+
+def test_the_simulators_diagnostics_read_as_an_aggregator(ros_env, in_process_ros, tmp_path):
+    """A namespaced vehicle (/uav3): the simulator, started first, warns that it waits for the
+    controller and names what is missing; with the controller up it is OK and running, its
+    arrays stamped with sim time. Every status of the vehicle is '<ns>/<node>: <task>' with
+    the namespace as hardware_id."""
+    c = Collector(topics=())
+    agg = Aggregator(c)
+    procs = {}
+
+    def died() -> bool:
+        return any(p.poll() is not None for p in procs.values())
+
+    def plant():
+        return agg.latest('uav3/simulator', 'plant')
+
+    try:
+        procs.update(
+            start_vehicle(
+                CONFIG / 'paper.yaml',
+                ros_env,
+                tmp_path,
+                '/uav3',
+                'realtime',
+                600.0,
+                nodes=('simulator',),
+            )
+        )
+        assert c.spin_until(lambda: plant() is not None or died(), 30.0), procs
+        st = plant()
+        assert _level(st) == 'WARN', (st.message, procs['simulator'].log_tail())
+        assert st.message.startswith('waiting for the controller: missing a pose subscriber')
+        assert 'a cmd/wrench publisher' in st.message, st.message
+        procs.update(
+            start_vehicle(
+                CONFIG / 'paper.yaml',
+                ros_env,
+                tmp_path,
+                '/uav3',
+                'realtime',
+                600.0,
+                nodes=('trajectory_generator', 'controller'),
+            )
+        )
+
+        def running() -> bool:
+            m = plant()
+            # 'arming' (OK) until the pose at t = 0 is answered, then 'running'
+            return m is not None and m.message == 'realtime: running'
+
+        assert c.spin_until(lambda: running() or died(), 60.0) and not died(), {
+            n: p.log_tail() for n, p in procs.items()
+        }
+        assert _level(plant()) == 'OK', plant().message
+        # a second array while running: its sim time moves on
+        n = len(agg.statuses('uav3/simulator'))
+        assert c.spin_until(lambda: len(agg.statuses('uav3/simulator')) > n + 1 or died(), 30.0)
+        values = {kv.key: kv.value for kv in plant().values}
+        assert values['state'] == 'running' and float(values['sim_time_s']) > 0.0, values
+        ctrl = agg.latest('uav3/controller', 'mode')
+        assert ctrl is not None and _level(ctrl) == 'OK', ctrl
+    finally:
+        c.close()
+        codes = stop_processes(procs)
+    assert all(v == 0 for v in codes.values()), {n: procs[n].log_tail() for n in codes}
+
+    sim_arrays = [
+        a for _, a in agg.arrays if any(x.name.startswith('uav3/simulator:') for x in a.status)
+    ]
+    stamps = [a.header.stamp.sec * 10**9 + a.header.stamp.nanosec for a in sim_arrays]
+    assert stamps == sorted(stamps) and stamps[-1] > 0, stamps  # sim time, never backwards
+    nodes = set()
+    for _, arr in agg.arrays:
+        for x in arr.status:
+            m = NAME.match(x.name)
+            assert m, f'{x.name!r} is not "<node>: <task>"'
+            assert m['node'].startswith('uav3/'), x.name
+            nodes.add(m['node'])
+            assert x.hardware_id == 'uav3', (x.name, x.hardware_id)
+            if bytes(x.level) != b'\x00':
+                assert x.message, f'{x.name}: a non-OK level needs its reason in the message'
+    assert {'uav3/simulator', 'uav3/controller', 'uav3/trajectory_generator'} <= nodes, nodes
