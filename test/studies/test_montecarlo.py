@@ -3,6 +3,7 @@ one-run simulator; shards merge into the single run; a replay reproduces its row
 
 import json
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -148,6 +149,79 @@ def test_shards_merge_into_the_single_run_exactly(tmp_path):
     trace = np.loadtxt(rep / 'replay_5.csv', delimiter=',', skiprows=1)
     assert trace.shape[0] == 501
     assert np.linalg.norm(trace[-1, 1:4]) == pytest.approx(rows[5]['final_e_m'], rel=1e-6)
+
+
+# --- failures (1 s from random attitudes, judged on the attitude alone: |e| < 100 m and
+# |q~| < 0.03 held for the last 0.5 s): the runs left with the largest attitude error miss it,
+# so a seeded set of 8 has both outcomes
+FAILING = '--n 8 --seed 11 --duration 1 --hold 0.5 --rate 500 --e-tol 100 --q-tol 0.03'.split()
+FAILING = ['--config', PAPER, *FAILING, '--quiet', '--no-plots']
+
+
+def test_every_failure_carries_its_initial_condition_seed_and_a_replay_that_reruns_it(tmp_path):
+    study = tmp_path / 'study'
+    assert cli.main(['montecarlo', *FAILING, '--workers', '1', '--out', str(study)]) == 0
+    summary = json.loads((study / 'summary.json').read_text())
+    rows = {r['run']: r for r in mc.read_rows(study / 'runs.csv')}
+    failed = sorted(k for k, r in rows.items() if r['status'] != 'converged')
+    assert 0 < len(failed) < len(rows), [r['status'] for r in rows.values()]
+    assert [f['run'] for f in summary['failures']] == failed  # every failure, and only those
+    assert summary['converged'] == len(rows) - len(failed)
+    # each failure's initial condition is its seed's and index's (REP-103), as in its row
+    opts = mc.StudyOptions(**summary['options'])
+    assert (opts.seed, opts.n, opts.q_tol) == (11, 8, 0.03)
+    ic = mc.initial_conditions(opts, failed, mc.load(opts)[1].p[0][:, 0])
+    for j, f in enumerate(summary['failures']):
+        r, ini = rows[f['run']], f['initial']
+        assert f['seed'] == 11 and f['status'] == r['status'] == 'not settled'
+        assert ini['position'] == [r['p0_x'], r['p0_y'], r['p0_z']]
+        assert ini['velocity'] == [r['v0_x'], r['v0_y'], r['v0_z']]
+        assert ini['orientation_xyzw'] == [r['q0_x'], r['q0_y'], r['q0_z'], r['q0_w']]
+        assert ini['angular_velocity'] == [r['w0_x'], r['w0_y'], r['w0_z']]
+        assert ini['tilt_deg'] == r['tilt0_deg'] and f['final_qe'] == r['final_qe']
+        np.testing.assert_array_equal(ini['position'], frames.vec_paper_to_ros(ic['p'][j]))
+        np.testing.assert_array_equal(ini['velocity'], frames.vec_paper_to_ros(ic['v'][j]))
+        np.testing.assert_array_equal(
+            ini['angular_velocity'], frames.vec_paper_to_ros(ic['omega'][j])
+        )
+        argv = shlex.split(f['replay'])
+        assert argv[:2] == ['vtol-tracking', 'montecarlo'], f['replay']
+        assert argv[-2:] == ['--replay', str(f['run'])] and '--seed' in argv, f['replay']
+    # the replay command of the worst failure, run as given, reruns exactly that run
+    worst = max(summary['failures'], key=lambda f: f['final_qe'])
+    k, rep = worst['run'], tmp_path / 'replay'
+    argv = shlex.split(worst['replay'])[1:] + ['--out', str(rep), '--quiet', '--no-plots']
+    assert cli.main(argv) == 0
+    want = {
+        key: (None if isinstance(v, float) and math.isnan(v) else v) for key, v in rows[k].items()
+    }
+    assert json.loads((rep / f'replay_{k}.json').read_text()) == want
+    with open(rep / f'replay_{k}.csv') as fh:
+        cols = fh.readline().strip().split(',')
+    tr = np.loadtxt(rep / f'replay_{k}.csv', delimiter=',', skiprows=1)
+
+    def col(*names):
+        return tr[:, [cols.index(n) for n in names]]
+
+    t = col('t')[:, 0]
+    assert t[-1] == pytest.approx(1.0) and t[0] == 0.0
+    np.testing.assert_allclose(
+        col('p_x', 'p_y', 'p_z')[0], worst['initial']['position'], rtol=1e-8
+    )
+    np.testing.assert_allclose(
+        col('q_x', 'q_y', 'q_z', 'q_w')[0],
+        worst['initial']['orientation_xyzw'],
+        rtol=1e-8,
+        atol=1e-9,
+    )
+    qe = np.linalg.norm(col('qe_x', 'qe_y', 'qe_z'), axis=1)
+    assert qe[-1] == pytest.approx(worst['final_qe'], rel=1e-6)
+    assert np.linalg.norm(col('e_x', 'e_y', 'e_z')[-1]) == pytest.approx(
+        worst['final_e_m'], rel=1e-6
+    )
+    assert np.max(col('thrust')) == pytest.approx(rows[k]['peak_thrust_N'], rel=1e-6)
+    # why it failed, from its own trace: |q~| >= q_tol within the last hold window
+    assert np.max(qe[t >= 1.0 - 0.5 - 1e-9]) >= 0.03
 
 
 def test_initial_conditions_depend_only_on_seed_and_run():
