@@ -2,7 +2,7 @@
 mavros_bridge -> the simulator's autopilot (autopilot.type px4 | mavros) -> plant.
 
 * thrust_torque through px4_bridge tracks like the direct cmd/wrench loop: the same |e| at 5,
-  10 and 20 s (the figure-eight: 5 and 10 s, to keep CI short) within 2 % of
+  10 and 20 s (the figure-eight: 3 and 6 s, to keep CI short) within 2 % of
   core.simulate with the same motor lag - the reference test_lockstep holds the direct loop to
   (float32 rounding of PX4's messages included);
 * the attitude mode (armed and switched to Offboard through the bridge's services) and the
@@ -93,7 +93,17 @@ def fly_chains(
         assert ok and all(p.poll() is None for p in procs.values()), {
             n: p.log_tail(20) for n, p in procs.items()
         }
-        collector.spin(0.2)
+        # each bridge is up and takes the controller's commands (the simulator itself waits for
+        # the bridge's outputs)
+        assert collector.spin_until(
+            lambda: (
+                all(_bridge_wired(collector.node, ns, bridge) for ns in vehicles)
+                or any(p.poll() is not None for p in procs.values())
+            ),
+            60.0,
+        ) and all(p.poll() is None for p in procs.values()), {
+            n: p.log_tail(20) for n, p in procs.items()
+        }
         for ns, (config, duration, extra) in plans.items():
             started = start_vehicle(
                 config, env, log_dir, ns or None, mode, duration, extra, nodes=('simulator',)
@@ -103,12 +113,33 @@ def fly_chains(
             during(procs)
         sims = [p for n, p in procs.items() if n.endswith('/simulator')]
         collector.spin_until(lambda: all(s.poll() is not None for s in sims), timeout)
-        collector.spin(0.5)  # the last messages and a status in flight
+        # the last messages in flight: each lockstep stream to its end, then two statuses of
+        # each bridge (the second built after the bridge took the last command)
+        if mode == 'lockstep' and all(s.poll() == 0 for s in sims):
+            for ns, (_, duration, _) in plans.items():
+                assert collector.wait_for_end(int(round(duration * 1e9)), ns, timeout=30.0), ns
+        statuses = [k for k in collector.data if k[1].endswith('bridge/status')]
+        seen = {k: len(collector.data[k]) for k in statuses}
+        assert collector.spin_until(
+            lambda: all(len(collector.data[k]) >= seen[k] + 2 for k in statuses), 30.0
+        ), {k: (seen[k], len(collector.data[k])) for k in statuses}
     finally:
         codes = stop_processes(procs)
     for name, code in codes.items():
         assert code == 0, f'{name} exited with {code}:\n{procs[name].log_tail(30)}'
     return procs
+
+
+def _bridge_wired(node, ns: str, bridge: str) -> bool:
+    """The bridge of namespace ``ns`` subscribes to a cmd/ topic that has a publisher (the
+    controller's cmd/wrench or cmd/attitude_target)."""
+    prefix = ns.rstrip('/')
+    try:
+        subs = node.get_subscriber_names_and_types_by_node(bridge, ns or '/')
+    except Exception:  # noqa: BLE001 - the node is not discovered yet
+        return False
+    cmd = [t for t, _ in subs if t.startswith(f'{prefix}/cmd/')]
+    return bool(cmd) and all(node.count_publishers(t) >= 1 for t in cmd)
 
 
 def fly_chain(
@@ -145,9 +176,10 @@ UAV2_TOPICS = {
 def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
     env, in_process_ros, tmp_path
 ):
-    """The paper scenario (10 s) and the figure-eight (6 s) side by side, each through its own
-    px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 3 to 10 s within 2 %
-    of core.simulate with the same motors - the direct loop's reference."""
+    """The paper scenario (20 s) and the figure-eight (6 s) side by side, each through its own
+    px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 5, 10 and 20 s (the
+    figure-eight: 3 and 6 s) within 2 % of core.simulate with the same motors - the direct
+    loop's reference."""
     c = Collector(
         namespaces=('/uav1', '/uav2'),
         topics=(
@@ -158,7 +190,7 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
         ),
     )
     runs = {
-        '/uav1': ('paper.yaml', 10.0, (5.0, 10.0), {}),
+        '/uav1': ('paper.yaml', 20.0, (5.0, 10.0, 20.0), {}),
         '/uav2': ('figure_eight.yaml', 6.0, (3.0, 6.0), UAV2_TOPICS),
     }
     try:
@@ -372,7 +404,13 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
         seen['fallback'] = next(s for s in statuses[before:] if s.nav_state == 18)
         seen['last_ocm'] = ocm[-1].timestamp
         seen['last_thrust'], seen['last_torque'] = thrust[-1], torque[-1]
-        c.spin(2.5)  # landing, on the wall clock
+        # landing: ground truth 3.5 s of sim time past the fallback (the descent from the
+        # approach's -1.2 m/s settles to MPC_LAND_SPEED within about 2 s)
+        t_fb = seen['fallback'].timestamp * 1e-6
+        assert c.spin_until(
+            lambda: odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9 >= t_fb + 3.5,
+            30.0,
+        ), 'no ground truth 3.5 s after the fallback'
         seen['odom'] = list(odom)
         res = c.call(
             change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))
