@@ -450,13 +450,21 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
         o for o in seen['odom'] if o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 > t_fb + 1.5
     ]
     assert len(late) >= 5, 'no ground truth 1.5 s after the fallback'
-    # body frame, nearly level: z is up; the mean over the tail (a loaded machine's realtime
-    # loop jitters the samples)
-    vz = sum(o.twist.twist.linear.z for o in late) / len(late)
+    # Odometry's twist is in the body (child) frame: rotated into the world (scipy), as the
+    # vehicle brakes the approach's horizontal speed tilted; the mean over the tail (a loaded
+    # machine's realtime loop jitters the samples)
+    from scipy.spatial.transform import Rotation
+
+    def world_velocity(o):
+        q, v = o.pose.pose.orientation, o.twist.twist.linear
+        return Rotation.from_quat([q.x, q.y, q.z, q.w]).apply([v.x, v.y, v.z])
+
+    vw = [world_velocity(o) for o in late]
+    vz = sum(v[2] for v in vw) / len(vw)
     assert vz == pytest.approx(-0.7, abs=0.15), vz
     # x and y held: the horizontal speed left from the approach (how much depends on when the
     # stream was lost) brakes away
-    vxy = [math.hypot(o.twist.twist.linear.x, o.twist.twist.linear.y) for o in late]
+    vxy = [math.hypot(v[0], v[1]) for v in vw]
     assert vxy[-1] < 0.15 and vxy[-1] < 0.5 * vxy[0], vxy
 
 
