@@ -24,7 +24,7 @@ import argparse
 import json
 import sys
 
-EXIT_OK, EXIT_BAG, EXIT_USAGE = 0, 1, 2
+from ..exit_codes import EXIT_BAG, EXIT_OK, EXIT_USAGE
 
 #: --<option> -> TopicNames field (the signals inspect/plot look for).
 _TOPIC_OPTIONS = {

@@ -54,18 +54,21 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BagReadError, CdrError, ParameterError, ReplayError
+from ..exit_codes import EXIT_BAG, EXIT_OK, EXIT_USAGE
 from ..ros import cdr, convert, io, topics
 from ..ros.sync import ACCEL, JERK, POSE, SNAP
 
 TIMINGS = ('auto', 'stamp', 'receive')
-_PARAMETER_EVENT = 'rcl_interfaces/msg/ParameterEvent'
 _REF_SLOTS = (('pose', POSE, 7), ('accel', ACCEL, 3), ('jerk', JERK, 3), ('snap', SNAP, 3))
-_REF_TYPES = {
-    'pose': 'geometry_msgs/msg/PoseStamped',
-    'accel': 'geometry_msgs/msg/AccelStamped',
-    'jerk': 'geometry_msgs/msg/Vector3Stamped',
-    'snap': 'geometry_msgs/msg/Vector3Stamped',
+#: The reference topics the controller reads, by part (``<reference_prefix>/<part>``).
+_REF_TOPICS = {
+    'pose': topics.REFERENCE_POSE,
+    'accel': topics.REFERENCE_ACCEL,
+    'jerk': topics.REFERENCE_JERK,
+    'snap': topics.REFERENCE_SNAP,
 }
+#: 'reference', the table's prefix of those topics
+_REF_PREFIX = topics.REFERENCE_POSE.name.rpartition('/')[0]
 #: stamps beyond this (s) are wall-clock time: times are then shown from the first pose
 _WALL_CLOCK_S = 1e8
 
@@ -82,7 +85,7 @@ class ReplayTopics:
 
     pose: str = topics.POSE.name
     imu: str = topics.IMU.name
-    reference_prefix: str = 'reference'
+    reference_prefix: str = _REF_PREFIX
     wrench: str = topics.CMD_WRENCH.name
     parameters: str = topics.CONTROLLER_PARAMETERS.name
     odom: str = topics.GROUND_TRUTH_ODOM.name
@@ -211,12 +214,12 @@ def read_inputs(bag, names: ReplayTopics | None = None) -> BagInputs:
                 'give --pose-topic'
             )
         want = {
-            'pose': 'geometry_msgs/msg/PoseStamped',
-            'imu': 'sensor_msgs/msg/Imu',
-            'wrench': 'geometry_msgs/msg/WrenchStamped',
-            'parameters': _PARAMETER_EVENT,
-            'odom': 'nav_msgs/msg/Odometry',
-            **{f'reference_{part}': t for part, t in _REF_TYPES.items()},
+            'pose': topics.POSE.msgtype,
+            'imu': topics.IMU.msgtype,
+            'wrench': topics.CMD_WRENCH.msgtype,
+            'parameters': topics.CONTROLLER_PARAMETERS.msgtype,
+            'odom': topics.GROUND_TRUTH_ODOM.msgtype,
+            **{f'reference_{part}': t.msgtype for part, t in _REF_TOPICS.items()},
         }
         for role, topic in found.items():
             if topic is not None and types[topic] != want[role]:
@@ -483,10 +486,10 @@ def _decimation(inputs: BagInputs, values: dict, pose_source: bool, internal: bo
             table = contract.parse_rates([r for r in rates.split(',') if r])
         except ValueError:
             table = ()
-        names = {'imu': inputs.names.get('imu')} if not pose_source else {}
+        names = {topics.IMU.name: inputs.names.get('imu')} if not pose_source else {}
         if not internal:
             names.update(
-                {f'reference/{p}': inputs.names.get(f'reference_{p}') for p in _REF_TYPES}
+                {t.name: inputs.names.get(f'reference_{p}') for p, t in _REF_TOPICS.items()}
             )
         thinned = [
             f'{rel}={hz:g} Hz'
@@ -1052,7 +1055,6 @@ def _label(res: ReplayResult) -> str:
 
 # --- command line --------------------------------------------------------------------------------
 def cmd_replay(a) -> int:
-    from .cli import EXIT_BAG, EXIT_OK, EXIT_USAGE
     from .plot import PlotUnavailable
 
     try:
