@@ -19,6 +19,14 @@ from launch_ros.actions import Node
 
 from launch import LaunchDescription
 from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
+from vtol_tracking.ros import topics
+
+#: launch argument -> the controller's topic (the table's entry) it remaps; default: the same
+_REMAPS = (
+    ('pose_topic', topics.POSE),
+    ('imu_topic', topics.IMU),
+    ('wrench_topic', topics.CMD_WRENCH),
+)
 
 
 def _nodes(context):
@@ -26,14 +34,10 @@ def _nodes(context):
     ns = LaunchConfiguration('namespace').perform(context).strip('/') or None
     sim_time = truthy(LaunchConfiguration('use_sim_time').perform(context))
     remaps = []
-    for arg, topic in (
-        ('pose_topic', 'pose'),
-        ('imu_topic', 'imu'),
-        ('wrench_topic', 'cmd/wrench'),
-    ):
+    for arg, topic in _REMAPS:
         target = LaunchConfiguration(arg).perform(context).strip()
-        if target and target != topic:
-            remaps.append((topic, target))
+        if target and target != topic.name:
+            remaps.append((topic.name, target))
     params = [config, {'use_sim_time': sim_time}]
     actions = [
         Node(
@@ -69,14 +73,13 @@ def generate_launch_description():
                 'config', default_value='mocap.yaml', description='params file or bare name'
             ),
             DeclareLaunchArgument('namespace', default_value='', description='ROS namespace'),
-            DeclareLaunchArgument(
-                'pose_topic', default_value='pose', description='pose source (PoseStamped)'
-            ),
-            DeclareLaunchArgument(
-                'imu_topic', default_value='imu', description='gyro source (sensor_msgs/Imu)'
-            ),
-            DeclareLaunchArgument(
-                'wrench_topic', default_value='cmd/wrench', description='wrench output'
+            *(
+                DeclareLaunchArgument(
+                    arg,
+                    default_value=topic.name,
+                    description=f"remap the controller's {topic.name} ({topic.msgtype})",
+                )
+                for arg, topic in _REMAPS
             ),
             DeclareLaunchArgument(
                 'trajectory', default_value='true', description='also run trajectory_generator'

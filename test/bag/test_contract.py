@@ -3,6 +3,8 @@ streams; the rate profiles' syntax is in test_cli_and_config.py."""
 
 from __future__ import annotations
 
+import fnmatch
+
 import pytest
 
 from vtol_tracking.bag import contract
@@ -61,3 +63,27 @@ def test_lookup_finds_namespaced_names_and_only_whole_name_parts():
     assert contract.lookup('/uav1/cmd/wrench').msgtype == 'geometry_msgs/msg/WrenchStamped'
     assert contract.lookup('imu').msgtype == 'sensor_msgs/msg/Imu'
     assert contract.lookup('/my_pose') is None
+
+
+@pytest.mark.parametrize('profile', sorted(contract.RATE_PROFILES))
+def test_every_rate_profile_glob_matches_a_recorded_topic(profile):
+    names = [t.name for t in contract.CONTRACT]
+    for glob, _ in contract.parse_rates({}, profile):
+        assert any(fnmatch.fnmatchcase(n, glob) for n in names), f'{profile}: {glob}'
+
+
+@pytest.mark.parametrize(
+    'name, compact, replay',
+    [
+        ('pose', 100.0, 0.0),
+        ('imu', 100.0, 0.0),
+        ('reference/accel', 50.0, 0.0),
+        ('cmd/wrench', 100.0, 0.0),
+        ('controller/status', 100.0, 100.0),
+        ('ground_truth/odom', 100.0, 100.0),
+        ('/clock', 10.0, 10.0),
+    ],
+)
+def test_replay_profile_keeps_the_controllers_inputs_and_command_whole(name, compact, replay):
+    assert contract.max_rate(contract.parse_rates({}, 'compact'), name) == compact
+    assert contract.max_rate(contract.parse_rates({}, 'replay'), name) == replay

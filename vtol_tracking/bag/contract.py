@@ -44,26 +44,34 @@ def is_stream(name: str) -> bool:
     return bool(t is not None and t.stream)
 
 
+def _siblings(topic: Topic) -> str:
+    """The glob of ``topic`` and its siblings: 'controller/*' for controller/status."""
+    return topic.name.rpartition('/')[0] + '/*'
+
+
+_CONTROLLER_ALL = _siblings(topics.VELOCITY_ESTIMATE)
+_REFERENCE_ALL = _siblings(topics.REFERENCE_POSE)
+
 #: Rate limits (Hz, by topic glob) of the ``compact`` profile: a 40 s paper run at 500 Hz fits
 #: in a few MB (test/bag/test_report.py checks it) and still shows the fast attitude transient.
 RATE_PROFILES: dict[str, dict[str, float]] = {
     'full': {},
     'compact': {
-        'pose': 100.0,
-        'imu': 100.0,
-        'cmd/wrench': 100.0,
-        'ground_truth/odom': 100.0,
-        'controller/*': 100.0,
-        'reference/*': 50.0,
-        '/clock': 10.0,
+        topics.POSE.name: 100.0,
+        topics.IMU.name: 100.0,
+        topics.CMD_WRENCH.name: 100.0,
+        topics.GROUND_TRUTH_ODOM.name: 100.0,
+        _CONTROLLER_ALL: 100.0,
+        _REFERENCE_ALL: 50.0,
+        topics.CLOCK.name: 10.0,
     },
     # the controller's inputs (pose, imu, reference/*) and its command whole, so that
     # `vtol-tracking replay` reproduces every cmd/wrench of a lockstep run bit for bit; the
     # outputs that are only looked at thinned as in compact
     'replay': {
-        'ground_truth/odom': 100.0,
-        'controller/*': 100.0,
-        '/clock': 10.0,
+        topics.GROUND_TRUTH_ODOM.name: 100.0,
+        _CONTROLLER_ALL: 100.0,
+        topics.CLOCK.name: 10.0,
     },
 }
 

@@ -73,7 +73,7 @@ def make_message(topic: str, k: int, stamp_ns: int):
         ]
         return msg
     _set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = 'base_link' if topic in ('imu', 'cmd/wrench') else 'world'
+    msg.header.frame_id = 'base_link' if spec.body_frame_header else 'world'
     t = spec.msgtype.rsplit('/', 1)[1]
     if t == 'PoseStamped':
         _v3(msg.pose.position, a)

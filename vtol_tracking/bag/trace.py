@@ -25,6 +25,7 @@ import numpy as np
 
 from ..core import rotation
 from ..core.plant import PlantParams
+from ..ros import topics as tp
 from . import contract
 from .write import BagWriter, WriterOptions, jazzy_typestore, make_qos
 
@@ -106,7 +107,7 @@ def trace_messages(
     acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, float(gravity)])
     f_body = rotation.to_body(q, acc)  # specific force in the body frame
     v_body = rotation.to_body(q, v)  # nav_msgs/Odometry twist: child frame
-    zero9 = np.zeros(9)
+    zero3, zero9 = (0.0, 0.0, 0.0), np.zeros(9)
     zero36 = np.zeros(36)
     sat = np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int))
 
@@ -125,14 +126,14 @@ def trace_messages(
 
     ident = np.array([0.0, 0.0, 0.0, 1.0])
     yield (
-        'controller/parameters',
+        tp.CONTROLLER_PARAMETERS.name,
         int(ns[0]),
         int(ns[0]),
         _parameter_event(ts, hdr(0, '').stamp, parameters or {}),
     )
     path_idx = np.linspace(0, t.size - 1, min(t.size, 200)).astype(int)
     yield (
-        'reference/path',
+        tp.REFERENCE_PATH.name,
         int(ns[0]),
         int(ns[0]),
         Path_(
@@ -144,21 +145,21 @@ def trace_messages(
     for k in range(t.size):
         st = int(ns[k])
         h_w, h_b = hdr(k, world_frame), hdr(k, body_frame)
-        yield '/clock', st, st, Clock(h_w.stamp)
-        yield 'reference/pose', st, st, PoseStamped(h_w, pose(k, trace.p_d[k], ident))
-        yield 'reference/twist', st, st, TwistStamped(h_w, Twist(v3(v_d[k]), v3((0, 0, 0))))
-        yield 'reference/accel', st, st, AccelStamped(h_w, Accel(v3(a_d[k]), v3((0, 0, 0))))
-        yield 'reference/jerk', st, st, Vector3Stamped(h_w, v3(j_d[k]))
-        yield 'reference/snap', st, st, Vector3Stamped(h_w, v3(s_d[k]))
-        yield 'pose', st, st, PoseStamped(h_w, pose(k, trace.p[k], q[k]))
+        yield tp.CLOCK.name, st, st, Clock(h_w.stamp)
+        yield tp.REFERENCE_POSE.name, st, st, PoseStamped(h_w, pose(k, trace.p_d[k], ident))
+        yield tp.REFERENCE_TWIST.name, st, st, TwistStamped(h_w, Twist(v3(v_d[k]), v3(zero3)))
+        yield tp.REFERENCE_ACCEL.name, st, st, AccelStamped(h_w, Accel(v3(a_d[k]), v3(zero3)))
+        yield tp.REFERENCE_JERK.name, st, st, Vector3Stamped(h_w, v3(j_d[k]))
+        yield tp.REFERENCE_SNAP.name, st, st, Vector3Stamped(h_w, v3(s_d[k]))
+        yield tp.POSE.name, st, st, PoseStamped(h_w, pose(k, trace.p[k], q[k]))
         yield (
-            'imu',
+            tp.IMU.name,
             st,
             st,
             Imu(h_b, quat(q[k]), zero9, v3(trace.omega[k]), zero9, v3(f_body[k]), zero9),
         )
         yield (
-            'ground_truth/odom',
+            tp.GROUND_TRUTH_ODOM.name,
             st,
             st,
             Odometry(
@@ -169,30 +170,30 @@ def trace_messages(
             ),
         )
         yield (
-            'cmd/wrench',
+            tp.CMD_WRENCH.name,
             st + lat,
             st,
             WrenchStamped(h_b, Wrench(v3((0.0, 0.0, trace.thrust[k])), v3(trace.tau[k]))),
         )
         yield (
-            'controller/velocity_estimate',
+            tp.VELOCITY_ESTIMATE.name,
             st + lat,
             st,
-            TwistStamped(h_w, Twist(v3(trace.vhat[k]), v3((0, 0, 0)))),
+            TwistStamped(h_w, Twist(v3(trace.vhat[k]), v3(zero3))),
         )
         yield (
-            'controller/attitude_setpoint',
+            tp.ATTITUDE_SETPOINT.name,
             st + lat,
             st,
             QuaternionStamped(h_w, quat(trace.q_d[k])),
         )
         yield (
-            'controller/angular_velocity_setpoint',
+            tp.ANGULAR_VELOCITY_SETPOINT.name,
             st + lat,
             st,
             Vector3Stamped(h_b, v3(trace.omega_d[k])),
         )
-        yield 'controller/position_error', st + lat, st, Vector3Stamped(h_w, v3(trace.e[k]))
+        yield tp.POSITION_ERROR.name, st + lat, st, Vector3Stamped(h_w, v3(trace.e[k]))
         if t[k] >= next_status or k == t.size - 1:
             next_status = t[k] + status_period_s
             e = float(np.linalg.norm(trace.e[k]))
@@ -207,7 +208,7 @@ def trace_messages(
                     KeyValue('saturated_steps', str(int(sat[k]))),
                 ],
             )
-            yield 'controller/status', st + lat, st, DiagnosticArray(h_w, [status])
+            yield tp.CONTROLLER_STATUS.name, st + lat, st, DiagnosticArray(h_w, [status])
 
 
 def write_trace_bag(
@@ -256,6 +257,8 @@ def write_trace_bag(
             c = conns.get(topic)
             if c is None:
                 spec = specs[topic]
+                if type(msg).__msgtype__ != spec.msgtype:  # the table's type, or a broken bag
+                    raise TypeError(f'{topic}: built {type(msg).__msgtype__}, not {spec.msgtype}')
                 c = conns[topic] = w.add_topic(
                     full(topic),
                     spec.msgtype,

@@ -31,8 +31,9 @@ _ALL = NODES
 _BRIDGES = (PX4_BRIDGE, MAVROS_BRIDGE)
 
 
-def _topic(key: str, default: str, what: str, nodes: tuple) -> ParamSpec:
-    return ParamSpec(key, default, f'topic name: {what}', read_only=True, nodes=nodes)
+def _topic(key: str, topic: _topics.Topic, what: str, nodes: tuple) -> ParamSpec:
+    """A topic-name parameter whose default is the topic table's name."""
+    return ParamSpec(key, topic.name, f'topic name: {what}', read_only=True, nodes=nodes)
 
 
 _PX4_SIM = (PX4_BRIDGE, SIMULATOR)
@@ -428,54 +429,52 @@ NODE_PARAMETERS: tuple = (
         True,
         (*_BRIDGES, SIMULATOR),
     ),
-    _topic('px4.vehicle_odometry', '/fmu/out/vehicle_odometry', 'VehicleOdometry', _PX4_SIM),
+    _topic('px4.vehicle_odometry', _topics.VEHICLE_ODOMETRY, 'VehicleOdometry', _PX4_SIM),
     _topic(
         'px4.vehicle_angular_velocity',
-        '/fmu/out/vehicle_angular_velocity',
+        _topics.VEHICLE_ANGULAR_VELOCITY,
         'VehicleAngularVelocity',
         _PX4_SIM,
     ),
     _topic(
         'px4.vehicle_status',
-        '/fmu/out/vehicle_status_v1',
+        _topics.VEHICLE_STATUS,
         'VehicleStatus (PX4 1.16: _v1; 1.18: _v4)',
         _PX4_SIM,
     ),
-    _topic(
-        'px4.vehicle_command_ack', '/fmu/out/vehicle_command_ack', 'VehicleCommandAck', _PX4_SIM
-    ),
+    _topic('px4.vehicle_command_ack', _topics.VEHICLE_COMMAND_ACK, 'VehicleCommandAck', _PX4_SIM),
     _topic(
         'px4.vehicle_thrust_setpoint',
-        '/fmu/in/vehicle_thrust_setpoint',
+        _topics.VEHICLE_THRUST_SETPOINT,
         'VehicleThrustSetpoint',
         _PX4_SIM,
     ),
     _topic(
         'px4.vehicle_torque_setpoint',
-        '/fmu/in/vehicle_torque_setpoint',
+        _topics.VEHICLE_TORQUE_SETPOINT,
         'VehicleTorqueSetpoint',
         _PX4_SIM,
     ),
     _topic(
         'px4.vehicle_attitude_setpoint',
-        '/fmu/in/vehicle_attitude_setpoint',
+        _topics.VEHICLE_ATTITUDE_SETPOINT,
         'VehicleAttitudeSetpoint (PX4 1.17+: _v1)',
         _PX4_SIM,
     ),
     _topic(
         'px4.offboard_control_mode',
-        '/fmu/in/offboard_control_mode',
+        _topics.OFFBOARD_CONTROL_MODE,
         'OffboardControlMode',
         _PX4_SIM,
     ),
-    _topic('px4.vehicle_command', '/fmu/in/vehicle_command', 'VehicleCommand', _PX4_SIM),
+    _topic('px4.vehicle_command', _topics.VEHICLE_COMMAND, 'VehicleCommand', _PX4_SIM),
     _topic(
         'mavros.attitude_target',
-        'mavros/setpoint_raw/attitude',
+        _topics.MAVROS_ATTITUDE_TARGET,
         'mavros_msgs/AttitudeTarget',
         _MAVROS_SIM,
     ),
-    _topic('mavros.state', 'mavros/state', 'mavros_msgs/State', _MAVROS_SIM),
+    _topic('mavros.state', _topics.MAVROS_STATE, 'mavros_msgs/State', _MAVROS_SIM),
     # --- the simulated autopilot (vtol_tracking.nodes.sim_autopilot, core.autopilot) ---
     ParamSpec(
         'autopilot.type',

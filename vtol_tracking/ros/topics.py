@@ -2,8 +2,9 @@
 
 Every node creates its publishers and subscriptions from these entries; the recorder's default
 list (:mod:`vtol_tracking.bag.contract`), the launcher's monitor, the load generator, the tests
-and the README's topic table read it too (``test_readme_topic_table_is_the_topic_table`` keeps
-the README equal to :func:`markdown_table`).
+and the README's topic table read it too (test/test_readme.py's
+``test_readme_tables_are_the_parameter_and_topic_tables`` keeps the README equal to
+:func:`markdown_table`).
 
 Names are relative (``pose``), so ``__ns:=/uav1`` and remaps apply, except the ROS-wide
 ``/clock`` and ``/diagnostics``. Frames are REP-103: world ENU-like (z up), body FLU.
@@ -120,6 +121,11 @@ class Topic:
             raise ValueError(f'topic {self.name}: record must be one of {RECORD_KINDS} or None')
 
     @property
+    def body_frame_header(self) -> bool:
+        """The header's frame_id is ``body_frame`` (imu, cmd/wrench, ...), not ``world_frame``."""
+        return self.frame.startswith(_B_NAME)
+
+    @property
     def sub_qos(self) -> Qos:
         """What a subscriber in this package asks for."""
         return self.subscribe or self.qos
@@ -135,7 +141,8 @@ class Topic:
             raise ImportError(f'message type {self.msgtype} is not installed ({exc})') from None
 
 
-_W, _B = '`world_frame`', '`body_frame` (FLU)'
+_B_NAME = '`body_frame`'
+_W, _B = '`world_frame`', f'{_B_NAME} (FLU)'
 _CR = 'control_rate (500 Hz)'
 _DEC = 'control_rate / diagnostics_decimation (100 Hz)'
 _REF_RATE = 'reference_rate (500 Hz), up to now + lookahead'
