@@ -146,3 +146,53 @@ def test_log_inverts_exp_ignores_signs_and_equals_scipy(rng):
             np.testing.assert_allclose(got, p, atol=1e-12)
         np.testing.assert_allclose(rot.log_scalar(*rot.exp(p)), p, atol=1e-12)
     assert rot.log_scalar(0.0, 0.0, 0.0, 1.0) == (0.0, 0.0, 0.0)
+
+
+def test_scalar_kinematics_body_z_and_yaw_equal_scipy(rng):
+    dt = 1e-6
+    for A, w in zip(_quats(rng, 32), rng.normal(size=(32, 3))):
+        a, RA = tuple(A.tolist()), Rotation.from_quat(A)
+        # dQ/dt of Q(t + h) = Q (.) exp(omega h), by a central difference
+        ahead = (RA * Rotation.from_rotvec(w * dt)).as_quat()
+        back = (RA * Rotation.from_rotvec(-w * dt)).as_quat()
+        ahead, back = np.sign(ahead @ A) * ahead, np.sign(back @ A) * back
+        np.testing.assert_allclose(
+            rot.kinematics_scalar(*a, *w), (ahead - back) / (2 * dt), atol=1e-8
+        )
+        np.testing.assert_allclose(rot.body_z_scalar(*a), RA.apply([0.0, 0.0, 1.0]), atol=1e-12)
+        assert rot.yaw_scalar(*a) == pytest.approx(RA.as_euler('ZYX')[0], abs=1e-12)
+
+
+def test_scalar_forms_run_elementwise_on_rows_like_the_vectorized_ones(rng):
+    Q, w = _quats(rng, 16), rng.normal(size=(16, 3))
+    np.testing.assert_allclose(
+        np.array(rot.kinematics_scalar(*Q.T, *w.T)).T, rot.kinematics(Q, w), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        np.array(rot.body_z_scalar(*Q.T)).T, rot.rotation(Q)[:, 2, :], atol=1e-15
+    )
+
+
+def test_yaw_of_a_pure_heading_is_the_heading():
+    for psi in (-3.0, -1.0, 0.0, 0.5, 2.5):
+        assert rot.yaw_scalar(0.0, 0.0, np.sin(psi / 2), np.cos(psi / 2)) == pytest.approx(psi)
+
+
+def test_the_fast_laws_written_out_attitude_error_is_multiply_scalar(rng):
+    # core/_fastlaw.py writes Q~ = Q_d^-1 (.) Q out by hand (q_d3 = 0); it must stay that product
+    from vtol_tracking.core import _fastlaw
+    from vtol_tracking.core.gains import Gains, Vehicle
+
+    G, V = Gains(), Vehicle()
+    for _ in range(20):
+        x = (0.1 * rng.normal(size=15)).tolist()
+        Q = tuple(random_quat(rng).tolist())
+        ref = [rng.normal(size=3) for _ in range(5)]
+        out, _ = _fastlaw.law(G, V, x, rng.normal(size=3), Q, rng.normal(size=3), *ref)
+        Q_d = tuple(out.diag.Q_d.tolist())
+        assert Q_d[2] == 0.0
+        expected = rot.multiply_scalar(tuple(rot.inverse(Q_d).tolist()), Q)
+        np.testing.assert_allclose(out.diag.Q_tilde, expected, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            out.diag.Q_tilde, rot.multiply(rot.inverse(Q_d), Q), rtol=0, atol=1e-15
+        )

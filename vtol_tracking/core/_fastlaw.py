@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .law_types import ControlOutput, Diagnostics, ExtractionError
-from .rotation import rotation_scalar
+from .rotation import kinematics_scalar, rotation_scalar
 
 _tanh = math.tanh
 _sqrt = math.sqrt
@@ -88,7 +88,9 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     wd1 = X11 * Fd1 + X12 * Fd2 + X13 * Fd3
     wd2 = X21 * Fd1 + X22 * Fd2 + X23 * Fd3
     wd3 = X31 * Fd1 + X32 * Fd2
-    # (11): Q~ = Q_d^-1 . Q
+    # (11): Q~ = Q_d^-1 . Q, rotation.multiply_scalar written out for q_d3 = 0 (4 products
+    # fewer); kept inline, in this rounding, so recorded bags replay bit for bit.
+    # test/core/test_rotation.py pins it to multiply_scalar.
     qt1 = etad * q1 - eta * qa - qb_ * q3
     qt2 = etad * q2 - eta * qb_ + qa * q3
     qt3 = etad * q3 - (qa * q2 - qb_ * q1)
@@ -191,10 +193,7 @@ def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
     ud2 = mu2 - tdd2 - ad2 - g1 * f2 + (G12 * O1 + G22 * O2 + G32 * O3) - Lv2 * xt2
     ud3 = mu3 - tdd3 - ad3 - g1 * f3 + (G13 * O1 + G23 * O2 + G33 * O3) - Lv2 * xt3
     # beta_dot (derivation §3.7)
-    qtd1 = 0.5 * (et * wt1 + qt2 * wt3 - qt3 * wt2)
-    qtd2 = 0.5 * (et * wt2 + qt3 * wt1 - qt1 * wt3)
-    qtd3 = 0.5 * (et * wt3 + qt1 * wt2 - qt2 * wt1)
-    etd = -0.5 * (qt1 * wt1 + qt2 * wt2 + qt3 * wt3)
+    qtd1, qtd2, qtd3, etd = kinematics_scalar(qt1, qt2, qt3, et, wt1, wt2, wt3)  # (12)
     bd1, bd2, bd3 = qtd2, -qtd1, -etd
     Tdot = m * g1d
     # r = Tdot u + T (-w x u) + T R(Q) upsilon_dot,

@@ -32,9 +32,11 @@ import numpy as np
 from .gains import Gains, Vehicle
 from .plant import PlantParams
 from .rotation import (
+    body_z_scalar,
     cross_many,
     dot_many,
     inverse_many,
+    kinematics_many,
     matmul_many,
     matTvec_many,
     matvec_many,
@@ -207,7 +209,7 @@ def _law(G: Gains, vehicle: Vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_
     omega_d = matvec_many(Xi_F, F_dot)  # (9)
 
     Q_tilde = multiply_many(inverse_many(Q_d), Q)  # (11)
-    q_t, eta_t = Q_tilde[:3], Q_tilde[3]
+    q_t = Q_tilde[:3]
     R_Q = rotation_many(Q)
     R_t = rotation_many(Q_tilde)  # R(Q~) = R(Q) R(Q_d)^T
     R_t_omega_d = matvec_many(R_t, omega_d)
@@ -244,8 +246,8 @@ def _law(G: Gains, vehicle: Vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_
     upsilon_dot = Phi + matTvec_many(Gamma, Omega) - G.L_v**2 * xi_tilde  # (28)
 
     # beta_dot: (35) differentiated; every factor is known without velocity (PAPER_NOTES 3.7).
-    q_t_dot = 0.5 * (eta_t * omega_tilde + cross_many(q_t, omega_tilde))  # (12)
-    eta_t_dot = -0.5 * dot_many(q_t, omega_tilde)  # (12)
+    Q_t_dot = kinematics_many(Q_tilde, omega_tilde)  # (12)
+    q_t_dot, eta_t_dot = Q_t_dot[:3], Q_t_dot[3]
     qb_dot = np.array((q_t_dot[1], -q_t_dot[0], -eta_t_dot))
     R_Q_dot_upsilon = -w_x[:, 1]  # R_Q_dot = -S(omega) R_Q
     T_dot = m * (F[0] * F_dot[0] + F[1] * F_dot[1] - (g - F[2]) * F_dot[2]) / (T / m)
@@ -423,15 +425,12 @@ class BatchPlant:
         w = s[10:13]
         d = np.empty_like(s)
         d[0:3] = s[3:6]
-        # v' = g e3 - (T/m) R(Q)^T e3; R(Q)^T e3 = third row of R(Q)
-        d[3] = -T_m * (2.0 * (q1 * q3 + eta * q2))
-        d[4] = -T_m * (2.0 * (q2 * q3 - eta * q1))
-        d[5] = self.params.gravity - T_m * (eta * eta - q1 * q1 - q2 * q2 + q3 * q3)
-        # Q' = 1/2 (eta w + q x w, -q . w) (1), as one 4 x 4 product per run
-        w1, w2, w3 = w[0], w[1], w[2]
-        z = np.zeros_like(w1)
-        W = np.array(((z, w3, -w2, w1), (-w3, z, w1, w2), (w2, -w1, z, w3), (-w1, -w2, -w3, z)))
-        d[6:10] = 0.5 * (W * s[None, 6:10]).sum(axis=1)
+        # v' = g e3 - (T/m) R(Q)^T e3
+        r1, r2, r3 = body_z_scalar(q1, q2, q3, eta)
+        d[3] = -T_m * r1
+        d[4] = -T_m * r2
+        d[5] = self.params.gravity - T_m * r3
+        d[6:10] = kinematics_many(s[6:10], w)  # Q' (1)
         # J w' = tau - w x J w, w x J w = ((J3 - J2) w2 w3, (J1 - J3) w3 w1, (J2 - J1) w1 w2)
         d[10:13] = (tau - self._Jc * w[_ROLL1] * w[_ROLL2]) * self._Jinv
         return d

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import frames
 from .gains import Limits
-from .rotation import to_body_scalar
+from .rotation import body_z_scalar, kinematics_scalar, to_body_scalar
 from .validate import finite_positive, vec3
 
 
@@ -110,10 +110,7 @@ class PlantState:
 def _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3):
     """Right side of (1) on the flat state (p, v, Q, omega)."""
     _, _, _, v1, v2, v3, q1, q2, q3, eta, w1, w2, w3 = s
-    # R(Q)^T e3 = third row of R(Q)
-    r1 = 2.0 * (q1 * q3 + eta * q2)
-    r2 = 2.0 * (q2 * q3 - eta * q1)
-    r3 = eta * eta - q1 * q1 - q2 * q2 + q3 * q3
+    r1, r2, r3 = body_z_scalar(q1, q2, q3, eta)  # R(Q)^T e3
     return (
         v1,
         v2,
@@ -121,10 +118,7 @@ def _deriv(s, T_m, t1, t2, t3, g, J1, J2, J3):
         -T_m * r1,
         -T_m * r2,
         g - T_m * r3,
-        0.5 * (eta * w1 + q2 * w3 - q3 * w2),
-        0.5 * (eta * w2 + q3 * w1 - q1 * w3),
-        0.5 * (eta * w3 + q1 * w2 - q2 * w1),
-        -0.5 * (q1 * w1 + q2 * w2 + q3 * w3),
+        *kinematics_scalar(q1, q2, q3, eta, w1, w2, w3),
         (t1 - (w2 * J3 * w3 - w3 * J2 * w2)) / J1,
         (t2 - (w3 * J1 * w1 - w1 * J3 * w3)) / J2,
         (t3 - (w1 * J2 * w2 - w2 * J1 * w1)) / J3,

@@ -198,6 +198,37 @@ def multiply_scalar(a, b) -> tuple:
     )
 
 
+def kinematics_scalar(q1, q2, q3, eta, w1, w2, w3) -> tuple:
+    """:func:`kinematics` on floats: dQ/dt (4 floats) for the body rate (w1, w2, w3) rad/s (1).
+
+    The plant's (1) and the controller's (12) (Q~ at omega~) use exactly these expressions.
+    """
+    return (
+        0.5 * (eta * w1 + q2 * w3 - q3 * w2),
+        0.5 * (eta * w2 + q3 * w1 - q1 * w3),
+        0.5 * (eta * w3 + q1 * w2 - q2 * w1),
+        -0.5 * (q1 * w1 + q2 * w2 + q3 * w3),
+    )
+
+
+def body_z_scalar(q1, q2, q3, eta) -> tuple:
+    """R(Q)^T e3 = the third row of R(Q): the body z axis in world coordinates (3 floats).
+
+    Plain arithmetic, so it also runs elementwise on equal-shape arrays (core.batch's rows).
+    """
+    return (
+        2.0 * (q1 * q3 + eta * q2),
+        2.0 * (q2 * q3 - eta * q1),
+        eta * eta - q1 * q1 - q2 * q2 + q3 * q3,
+    )
+
+
+def yaw_scalar(q1: float, q2: float, q3: float, eta: float) -> float:
+    """Heading (rad, in (-pi, pi]) of the body x axis about world z: the Z-Y-X yaw of the
+    body -> world rotation (x, y, z, w) = (q1, q2, q3, eta), as geometry_msgs reads it."""
+    return math.atan2(2.0 * (eta * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+
+
 def to_body_scalar(Q, v) -> tuple:
     """R(Q) v on floats: a world vector in body coordinates."""
     q1, q2, q3, eta = Q

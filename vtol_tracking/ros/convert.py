@@ -138,9 +138,8 @@ def yaw_of(q) -> float:
     return yaw_of_values(q.x, q.y, q.z, q.w)
 
 
-def yaw_of_values(x, y, z, w) -> float:
-    """Heading (rad, about world +z) of a quaternion (x, y, z, w)."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+#: yaw_of_values(x, y, z, w): heading (rad, about world +z) of a quaternion (x, y, z, w)
+yaw_of_values = rotation.yaw_scalar
 
 
 def wrench_values(thrust: float, tau_paper) -> tuple:
