@@ -23,6 +23,8 @@ import numpy as np
 
 from ..core import rotation
 from ..core import shape as shape_mod
+from ..core.gains import Vehicle
+from ..ros import topics
 from .read import BagReadError, TopicNames, open_reader, read_bag
 
 #: unit circle of a rotor disc (its own x-y plane)
@@ -80,6 +82,26 @@ def _series(bag, names: TopicNames):
     return {k: (data.series.get(t) if t else None) for k, t in found.items()}
 
 
+def _recorded_vehicle(bag, names: TopicNames) -> dict:
+    """{'mass': kg, 'gravity': m/s^2} of the run, as far as its controller/parameters say."""
+    from .replay import parameter_values
+
+    keys = {'vehicle.mass': 'mass', 'vehicle.gravity': 'gravity'}
+    out: dict = {}
+    reader = open_reader(Path(bag))
+    try:
+        available = [c.topic for c in reader.connections]
+        topic = names.resolve(topics.CONTROLLER_PARAMETERS.name, available)
+        conns = [c for c in reader.connections if c.topic == topic]
+        if conns:
+            for conn, _, data in reader.messages(connections=conns):
+                vals = parameter_values(reader.deserialize(data, conn.msgtype))
+                out.update({k: float(vals[p]) for p, k in keys.items() if p in vals})
+    finally:
+        reader.close()
+    return out
+
+
 def _at(series, key: str, t_ns: int):
     """The sample of ``series[key]`` at or before t_ns (None before the first)."""
     if series is None or not len(series) or key not in series:
@@ -94,8 +116,8 @@ def render_scene(
     t: float = 6.0,
     scale: float = 6.0,
     follow_size: float = 0.8,
-    mass: float = 3.0,
-    gravity: float = 9.8,
+    mass: float | None = None,
+    gravity: float | None = None,
     names: TopicNames | None = None,
     title: str | None = None,
 ):
@@ -107,7 +129,8 @@ def render_scene(
     error line. Right, the follow view (RViz's saved 'Follow the vehicle'): the vehicle at its
     true size with the Q_d ghost, in a box ``follow_size`` m around it and p_d.
     mass (kg), gravity (m/s^2) : scale the thrust arrow (T = m g draws 0.5 m, times the
-    drawn size); names : topic names (:class:`~vtol_tracking.bag.read.TopicNames`).
+    drawn size); None: the run's (its controller/parameters), else the Vehicle defaults;
+    names : topic names (:class:`~vtol_tracking.bag.read.TopicNames`).
     Returns the matplotlib Figure.
     """
     import matplotlib
@@ -117,7 +140,12 @@ def render_scene(
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    S = _series(bag, names or TopicNames())
+    names = names or TopicNames()
+    S = _series(bag, names)
+    if mass is None or gravity is None:
+        run = _recorded_vehicle(bag, names)
+        mass = run.get('mass', Vehicle.mass) if mass is None else mass
+        gravity = run.get('gravity', Vehicle.gravity) if gravity is None else gravity
     pose = S['pose']
     t0 = int(pose.t_ns.min())
     t_end = int(pose.t_ns.max())
@@ -224,7 +252,9 @@ def main(argv=None) -> int:
     ap.add_argument('-o', '--out', default='scene.png', help='PNG to write (default scene.png)')
     ap.add_argument('-t', '--time', type=float, default=6.0, help='s after the first pose')
     ap.add_argument('--scale', type=float, default=6.0, help='drawn size in the scene camera')
-    ap.add_argument('--mass', type=float, default=3.0, help='kg, for the thrust arrow')
+    ap.add_argument(
+        '--mass', type=float, default=None, help="kg, for the thrust arrow (default: the run's)"
+    )
     ap.add_argument('--namespace', default='', help='vehicle namespace in the bag (/uav1)')
     a = ap.parse_args(argv)
     try:

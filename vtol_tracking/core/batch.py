@@ -102,7 +102,7 @@ def Xi(F, g: float) -> np.ndarray:
 
 
 def Xi_dot(F, F_dot, g: float) -> np.ndarray:
-    """d/dt Xi(F) along F_dot per run (PAPER_NOTES 3.6), (3, 3, N)."""
+    """d/dt Xi(F) along F_dot per run (derivation §3.6), (3, 3, N)."""
     mu1, mu2, mu3 = F[0], F[1], F[2]
     d1, d2, d3 = F_dot[0], F_dot[1], F_dot[2]
     g1 = np.sqrt(mu1 * mu1 + mu2 * mu2 + (g - mu3) ** 2)
@@ -245,7 +245,7 @@ def _law(G: Gains, vehicle: Vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_
     Phi = F - theta_ddot - p_ddot_d - (T / m) * f  # (28): Phi = z_dot
     upsilon_dot = Phi + matTvec_many(Gamma, Omega) - G.L_v**2 * xi_tilde  # (28)
 
-    # beta_dot: (35) differentiated; every factor is known without velocity (PAPER_NOTES 3.7).
+    # beta_dot: (35) differentiated; every factor is known without velocity (derivation §3.7).
     Q_t_dot = kinematics_many(Q_tilde, omega_tilde)  # (12)
     q_t_dot, eta_t_dot = Q_t_dot[:3], Q_t_dot[3]
     qb_dot = np.array((q_t_dot[1], -q_t_dot[0], -eta_t_dot))

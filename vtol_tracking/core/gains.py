@@ -24,6 +24,11 @@ import numpy as np
 
 from .validate import finite_nonneg, finite_positive, require, vec3
 
+#: g (m/s^2), Table 1's: the default of the controller's model (:class:`Vehicle`), of the
+#: simulated plant (``plant.PlantParams``) and of whatever draws or derives with g when a run
+#: does not say its own.
+GRAVITY = 9.8
+
 
 @dataclass(frozen=True)
 class Gains:
@@ -91,7 +96,7 @@ class Vehicle:
 
     mass: float = 3.0
     inertia: tuple = (0.13, 0.13, 0.04)
-    gravity: float = 9.8
+    gravity: float = GRAVITY
 
     def __post_init__(self):
         object.__setattr__(self, 'mass', finite_positive('mass', self.mass, 'vehicle'))

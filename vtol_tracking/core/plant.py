@@ -15,7 +15,7 @@ from typing import Mapping
 import numpy as np
 
 from . import frames
-from .gains import Limits
+from .gains import GRAVITY, Limits
 from .rotation import body_z_scalar, kinematics_scalar, to_body_scalar
 from .validate import finite_positive, vec3
 
@@ -28,7 +28,7 @@ class PlantParams:
 
     mass: float = 3.0
     inertia: tuple = (0.13, 0.13, 0.04)
-    gravity: float = 9.8
+    gravity: float = GRAVITY
     max_thrust: float = 0.0
     max_torque: tuple = (0.0, 0.0, 0.0)
 

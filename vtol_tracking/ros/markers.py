@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 
 from ..core import shape as shape_mod
+from ..core.gains import GRAVITY
 from . import topics
 
 SIMULATOR_PARTS = ('body', 'thrust', 'trail', 'path')
@@ -80,7 +81,7 @@ class SceneMarkers:
         parts=SIMULATOR_PARTS,
         shape: shape_mod.VehicleShape = shape_mod.VehicleShape(),
         mass: float = 3.0,
-        gravity: float = 9.8,
+        gravity: float = GRAVITY,
         trail_length: int = 2000,
         trail_spacing: float = 0.05,
         path_every: int = 50,
