@@ -40,6 +40,9 @@ from ..ros.runtime import RuntimeNode, run
 
 MAX_AUTO_PATH = 600.0  # s
 
+#: raw_io -> /clock's time (ns) from the raw CDR bytes or from the rclpy message
+_CLOCK_NS = {True: cdr.unpack_clock, False: lambda msg: convert.stamp_ns(msg.clock)}
+
 
 class TrajectoryGeneratorNode(RuntimeNode):
     NODE_NAME = 'trajectory_generator'
@@ -85,10 +88,11 @@ class TrajectoryGeneratorNode(RuntimeNode):
 
         self.published = 0
         if self.sim_time:
+            clock_ns, on_clock = _CLOCK_NS[r], self._on_clock
             self.create_subscription(
                 topics.CLOCK.msg_class(),
                 topics.CLOCK.name,
-                self._on_clock_raw if r else self._on_clock,
+                lambda m: on_clock(clock_ns(m)),
                 topics.CLOCK.qos.profile(),
                 raw=r,
             )
@@ -143,13 +147,7 @@ class TrajectoryGeneratorNode(RuntimeNode):
             self.next_k += 1
             self.published += 1
 
-    def _on_clock_raw(self, buf) -> None:
-        self._on_clock_ns(cdr.unpack_clock(buf))
-
-    def _on_clock(self, msg) -> None:
-        self._on_clock_ns(convert.stamp_ns(msg.clock))
-
-    def _on_clock_ns(self, now: int) -> None:
+    def _on_clock(self, now: int) -> None:
         k_now = int(now * self.rate / 1e9 + 1e-9)
         if k_now > self.next_k + 1 + int(self.lookahead_ns * self.rate / 1e9):
             self.next_k = k_now  # (re)joined late: do not replay the past

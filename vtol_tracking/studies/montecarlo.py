@@ -414,7 +414,7 @@ def replay_command(opts: StudyOptions, run: int) -> str:
     return ' '.join(parts)
 
 
-def summarize(
+def summarize_study(
     opts: StudyOptions,
     rows: list,
     meta: dict,
@@ -555,7 +555,7 @@ def write(study: Study, out_dir, plots: bool = True) -> dict:
     write_rows(out / 'runs.csv', study.rows)
     rows = read_rows(out / 'runs.csv')  # the summary is made from what the file holds
     opts = study.options
-    summary = summarize(opts, rows, scenario_meta(opts), study.shard, study.lo, study.hi)
+    summary = summarize_study(opts, rows, scenario_meta(opts), study.shard, study.lo, study.hi)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     sim = len(rows) * opts.duration
     timing = {
@@ -747,7 +747,7 @@ def merge(dirs, out_dir, plots: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     write_rows(out / 'runs.csv', rows)
     rows = read_rows(out / 'runs.csv')
-    summary = summarize(opts, rows, meta)
+    summary = summarize_study(opts, rows, meta)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     worst = summary['worst_run']['run']
     for d, s in zip(dirs, sums):
