@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .rotation import multiply_scalar
+from .rotation import multiply_scalar, yaw_scalar
 from .validate import finite_nonneg, finite_positive, require
 
 WAITING, TRACKING, HOLD, LAND, CUT = 'WAITING', 'TRACKING', 'HOLD', 'LAND', 'CUT'
@@ -136,9 +136,8 @@ def level_gains(inertia, config: FailsafeConfig) -> tuple:
 
 def level_attitude(Q) -> tuple:
     """The level attitude with Q's heading (yaw about world z), paper convention."""
-    q1, q2, q3, eta = Q
     # heading of Q (rotation about world z of the body-to-world map, Hamilton reading of Q)
-    yaw = math.atan2(2.0 * (eta * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    yaw = yaw_scalar(*Q)
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
 
 

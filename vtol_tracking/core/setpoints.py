@@ -37,7 +37,7 @@ from .frames import (
     quat_enu_flu_to_ned_frd_wxyz_fast,
     quat_ned_frd_wxyz_to_enu_flu_fast,
 )
-from .rotation import to_body_scalar, to_world_scalar
+from .rotation import to_body_scalar, to_world_scalar, yaw_scalar
 
 # --- PX4 constants (px4_msgs release/1.16, PX4 commander) ---------------------------------------
 VEHICLE_CMD_COMPONENT_ARM_DISARM = 400
@@ -216,6 +216,5 @@ def offboard_command() -> tuple:
 def hover_attitude(q_xyzw) -> tuple:
     """The level attitude with the heading of q_xyzw (body FLU -> world ENU, x y z w): a
     bridge's last safe attitude setpoint."""
-    x, y, z, w = q_xyzw
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw = yaw_scalar(*q_xyzw)
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))

@@ -143,9 +143,9 @@ class Topic:
 
 _B_NAME = '`body_frame`'
 _W, _B = '`world_frame`', f'{_B_NAME} (FLU)'
-_CR = 'control_rate (500 Hz)'
+_CR = 'control_rate (500 Hz in paper.yaml)'
 _DEC = 'control_rate / diagnostics_decimation (100 Hz)'
-_REF_RATE = 'reference_rate (500 Hz), up to now + lookahead'
+_REF_RATE = 'reference_rate (100 Hz in the shipped configs), up to now + lookahead'
 
 POSE = Topic(
     name='pose',
