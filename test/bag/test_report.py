@@ -22,24 +22,31 @@ def synthetic(tmp_path_factory):
     return path, synth.write_synthetic(path)
 
 
-@pytest.fixture(scope='module')
-def paper_trace():
+def _paper_trace(duration: float):
     from vtol_tracking.config import load_scenario
     from vtol_tracking.core.simulate import simulate
 
     from .helpers import REPO
 
     scen = load_scenario(REPO / 'config' / 'paper.yaml')
-    return simulate(scen, duration=40.0, control_rate=500.0, plant_rate=1000.0)
+    return simulate(scen, duration=duration, control_rate=500.0, plant_rate=1000.0)
 
 
 @pytest.fixture(scope='module')
-def paper_full_bag(tmp_path_factory, paper_trace):
-    """The 40 s paper run as a full bag (every contract topic at 500 Hz) and its metrics."""
+def paper_trace():
+    """The paper's 40 s at 500 Hz, offline."""
+    return _paper_trace(40.0)
+
+
+@pytest.fixture(scope='module')
+def paper_full_bag(tmp_path_factory):
+    """The paper's first 20 s (it settles at 16.3 s) as a full bag (every contract topic at
+    500 Hz), its metrics and the trace."""
     from vtol_tracking.bag.trace import write_trace_bag
 
-    bag = write_trace_bag(paper_trace, tmp_path_factory.mktemp('full') / 'paper')
-    return bag, bag_report(bag)['metrics']
+    trace = _paper_trace(20.0)
+    bag = write_trace_bag(trace, tmp_path_factory.mktemp('full') / 'paper')
+    return bag, bag_report(bag)['metrics'], trace
 
 
 def test_metrics_of_a_synthetic_run_are_the_known_ones(synthetic):
@@ -113,12 +120,12 @@ def test_a_plain_pose_and_reference_bag_gives_what_it_can_and_says_why_not_the_r
 
 
 def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(
-    paper_full_bag, paper_trace
+    paper_full_bag,
 ):
     from vtol_tracking.core.simulate import summarize as offline
 
-    off = offline(paper_trace)
-    _, M = paper_full_bag
+    _, M, trace = paper_full_bag
+    off = offline(trace)
     assert M['settle_time_s'] == pytest.approx(off['settle_time_s'], abs=1e-9)
     for k in ('final_e_m', 'final_ev_mps', 'peak_thrust_N', 'peak_torque_Nm'):
         assert M[k] == pytest.approx(off[k], rel=1e-9, abs=1e-12), k
@@ -131,15 +138,17 @@ def test_inspect_on_an_offline_paper_run_agrees_with_the_offline_summary(
 
 
 def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace, paper_full_bag):
-    """Every contract topic at 500 Hz for 40 s, rate-limited as by the compact profile."""
+    """Every contract topic at 500 Hz for 40 s, rate-limited as by the compact profile: under
+    5 MB, where the full profile's first 20 s already take more."""
     from vtol_tracking.bag.trace import write_trace_bag
+    from vtol_tracking.core.simulate import summarize as offline
 
-    full, a = paper_full_bag
+    full = paper_full_bag[0]
     compact = write_trace_bag(paper_trace, tmp_path / 'compact', profile='compact')
     assert dir_size(compact) <= 5e6 < dir_size(full)
-    b = bag_report(compact)['metrics']
-    assert b['settle_time_s'] == pytest.approx(a['settle_time_s'], abs=0.01)  # one 100 Hz sample
-    assert b['final_e_m'] == pytest.approx(a['final_e_m'], rel=1e-9)
+    b, off = bag_report(compact)['metrics'], offline(paper_trace)
+    assert b['settle_time_s'] == pytest.approx(off['settle_time_s'], abs=0.01)  # a 100 Hz sample
+    assert b['final_e_m'] == pytest.approx(off['final_e_m'], rel=1e-9)
     assert b['commands_missing'] == 0  # pose and wrench kept the same stamps
 
 

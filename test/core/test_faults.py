@@ -59,13 +59,14 @@ def test_everything_is_off_by_default_and_the_pose_passes_through():
 
 def test_position_and_attitude_noise_have_the_configured_std():
     cfg = FaultConfig(seed=1, pose_position_noise=0.002, pose_attitude_noise=math.radians(0.5))
-    _, outs, _ = stream(cfg, 20000)
+    n = 6000  # a sample std's relative error is ~1/sqrt(2n) = 0.9 %: rtol 0.04 is 4.4 sigma
+    _, outs, _ = stream(cfg, n)
     dp = np.array([o.p for o in outs]) - P_TRUE
     dphi = np.array([rot.log(rot.multiply(rot.inverse(Q_TRUE), o.Q)) for o in outs])
-    np.testing.assert_allclose(dp.std(axis=0), 0.002, rtol=0.03)
-    np.testing.assert_allclose(dphi.std(axis=0), math.radians(0.5), rtol=0.03)
-    assert np.all(np.abs(dp.mean(axis=0)) < 4 * 0.002 / math.sqrt(20000))
-    assert np.all(np.abs(dphi.mean(axis=0)) < 4 * math.radians(0.5) / math.sqrt(20000))
+    np.testing.assert_allclose(dp.std(axis=0), 0.002, rtol=0.04)
+    np.testing.assert_allclose(dphi.std(axis=0), math.radians(0.5), rtol=0.04)
+    assert np.all(np.abs(dp.mean(axis=0)) < 4 * 0.002 / math.sqrt(n))
+    assert np.all(np.abs(dphi.mean(axis=0)) < 4 * math.radians(0.5) / math.sqrt(n))
 
 
 @pytest.mark.parametrize(

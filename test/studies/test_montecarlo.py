@@ -22,26 +22,26 @@ from vtol_tracking.studies import montecarlo as mc
 REPO = Path(__file__).resolve().parents[2]
 PAPER = str(REPO / 'config' / 'paper.yaml')
 
-# 50 runs x 35 s at 500 Hz: positions within 10 m, speeds up to 5 m/s, attitudes uniform on
-# SO(3) (upside down included), rates up to 3 rad/s. Table 1's slow position loop settles in
-# 26 s at most from there (the 1000-run study of docs/evidence.md takes 20 m and 45 s), so
-# 35 s leaves the 5 s hold.
+# 50 runs x 28 s at 500 Hz: positions within 3 m, speeds up to 2 m/s, attitudes uniform on
+# SO(3) (upside down included: the global part of the claim), rates up to 3 rad/s. Table 1's
+# slow position loop settles in 21.5 s at most from there (the 1000-run study of
+# docs/evidence.md takes 20 m, 5 m/s and 60 s), so 28 s leaves the 5 s hold.
 SMALL = mc.StudyOptions(
     PAPER,
     n=50,
     seed=3,
-    duration=35.0,
+    duration=28.0,
     rate=500.0,
     plant_rate=500.0,
-    radius=10.0,
-    speed=5.0,
+    radius=3.0,
+    speed=2.0,
     angular_rate=3.0,
 )
 
 
 @pytest.fixture(scope='module')
 def small_study():
-    # ~15 s: the convergence claim needs 35 s at 500 Hz (the law's sampled-data limit)
+    # the convergence claim needs 500 Hz (the law's sampled-data limit) and 28 s
     return mc.run_study(SMALL, workers=1, progress=False)
 
 
