@@ -166,31 +166,27 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold_land_and_s
     values = {kv.key: kv.value for kv in st.values}
     assert values['mode'] == 'TRACKING' and values['lifecycle'] == 'active'
 
-    # the poses stop (clock and gyro go on for 0.3 s of sim time, then stand still): HOLD
     last_pose = k * 2 * MS
-    for j in range(1, 151):
-        sensors.send(last_pose + j * 2 * MS, pose=False)
-        c.executor.spin_once(timeout_sec=0.001)
 
-    def hold() -> bool:
-        m = agg.mode()
-        return m is not None and m.message.startswith('HOLD')
+    def without_pose_until(steps, mode: str):
+        # clock and gyro go on without a pose, then stand still; wait for the mode's status
+        for j in steps:
+            sensors.send(last_pose + j * 2 * MS, pose=False)
+            c.executor.spin_once(timeout_sec=0.001)
 
-    assert c.spin_until(lambda: hold() or died(), 20.0) and not died(), log()
-    st = agg.mode()
+        def reached() -> bool:
+            m = agg.mode()
+            return m is not None and m.message.startswith(mode)
+
+        assert c.spin_until(lambda: reached() or died(), 20.0) and not died(), log()
+        return agg.mode()
+
+    # the poses stop (0.3 s of sim time): HOLD
+    st = without_pose_until(range(1, 151), 'HOLD')
     assert _level(st) == 'WARN' and 'no valid pose' in st.message, st.message
 
     # still no pose, for longer than failsafe.hold_time (1 s) of the clock: LAND is an error
-    for j in range(151, 801):
-        sensors.send(last_pose + j * 2 * MS, pose=False)
-        c.executor.spin_once(timeout_sec=0.001)
-
-    def landing() -> bool:
-        m = agg.mode()
-        return m is not None and m.message.startswith('LAND')
-
-    assert c.spin_until(lambda: landing() or died(), 20.0) and not died(), log()
-    st = agg.mode()
+    st = without_pose_until(range(151, 801), 'LAND')
     assert _level(st) == 'ERROR' and re.match(r'LAND: \S', st.message), st.message
     assert {kv.key: kv.value for kv in st.values}['mode'] == 'LAND'
 
