@@ -42,8 +42,9 @@ import sys
 
 from ..core import setpoints as sp
 from ..errors import InterfacesMissing
+from ..exit_codes import EXIT_BAD_PARAMETER
 from ..ros import io, px4_cdr, status, topics
-from ..ros.runtime import EXIT_BAD_PARAMETER, run
+from ..ros.runtime import run
 from .bridge_base import BridgeNode
 
 _NAN3 = (math.nan,) * 3

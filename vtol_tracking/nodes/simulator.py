@@ -49,11 +49,11 @@ from ..core.actuators import MotorLag
 from ..core.faults import FaultConfig, FaultSources, PoseSample
 from ..core.plant import PlantParams, PlantState, RigidBodyPlant
 from ..errors import ParameterError
+from ..exit_codes import EXIT_TIMEOUT
 from ..ros import cdr, convert, io, markers, params, status, topics
 from ..ros.runtime import RuntimeNode, run
 from . import sim_autopilot
 
-EXIT_TIMEOUT = 3
 _NAN_POSE = (math.nan,) * 3, (math.nan,) * 4
 
 

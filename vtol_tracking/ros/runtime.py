@@ -32,9 +32,7 @@ import traceback
 from rclpy.node import Node
 
 from ..errors import ParameterError
-
-#: Exit codes of the node processes.
-EXIT_OK, EXIT_ERROR, EXIT_BAD_PARAMETER = 0, 1, 2
+from ..exit_codes import EXIT_BAD_PARAMETER, EXIT_ERROR, EXIT_OK
 
 
 class RuntimeNode(Node):
