@@ -48,6 +48,29 @@ def test_a_sample_completes_when_its_four_topics_arrived_in_any_order():
     assert np.allclose(ref.v, 0.0)  # first sample: no velocity estimate yet
 
 
+def test_a_sample_with_a_refused_component_finishes_unused_once_its_topics_arrived():
+    """A NaN component (refused by the caller) counts as arrived: the sample finishes, so a
+    lockstep pose after it is ready at once, but the lookup extrapolates the last good one;
+    until the sample's last topic has come, readiness does not move."""
+    asm = ReferenceAssembler()
+    _feed(asm, 0)
+    _feed(asm, 10 * MS)
+    r = HELIX.sample(0.02)
+    assert not asm.add(20 * MS, ACCEL, (), refused=True)
+    assert not asm.add(20 * MS, POSE, tuple(r.p), r.yaw)
+    assert not asm.add(20 * MS, JERK, tuple(r.j))
+    assert not asm.ready(20 * MS)  # the snap of 20 ms may still come
+    assert not asm.add(20 * MS, SNAP, tuple(r.s))
+    assert asm.ready(20 * MS) and asm.ready(20 * MS) and not asm.ready(20 * MS + 1)
+    assert (asm.completed, asm.refused, asm.last_ns) == (2, 1, 20 * MS)
+    ns, ref = asm.lookup(22 * MS)
+    assert ns == 10 * MS  # the last good sample, extrapolated 12 ms
+    assert np.allclose(ref.p, _paper(HELIX.sample(0.022).p), atol=1e-6)
+    # a late duplicate of the refused stamp is ignored; the next good sample is used
+    assert not asm.add(20 * MS, ACCEL, tuple(r.a))
+    assert _feed(asm, 30 * MS)[-1] and asm.lookup(30 * MS)[0] == 30 * MS
+
+
 def test_interleaved_topics_of_consecutive_ticks():
     asm = ReferenceAssembler()
     r0, r1 = HELIX.sample(0.0), HELIX.sample(0.002)

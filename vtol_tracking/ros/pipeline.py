@@ -146,15 +146,16 @@ class ControlPipeline:
         add, reject = self.refs.add, self.sup.reject_reference
         yaw_of = convert.yaw_of_values
         name = {POSE: 'pose', ACCEL: 'acceleration', JERK: 'jerk', SNAP: 'snap'}[slot]
-        # a NaN/inf component is refused and counted (rejected_reference): the sample never
-        # completes, and the lookup extrapolates the last good one
+        # a NaN/inf component is refused and counted (rejected_reference): the sample finishes
+        # without being used (lockstep goes on at once), and the lookup extrapolates the last
+        # good one
         if slot == POSE:
 
             def handler(ns, v):
                 s = v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6]  # the orientation too: yaw_d
                 if s - s != 0.0:
                     reject(ns * 1e-9, name)
-                    return False
+                    return add(ns, POSE, (), 0.0, refused=True)
                 return add(ns, POSE, v[:3], yaw_of(*v[3:]))
         else:
 
@@ -162,7 +163,7 @@ class ControlPipeline:
                 s = v[0] + v[1] + v[2]
                 if s - s != 0.0:
                     reject(ns * 1e-9, name)
-                    return False
+                    return add(ns, slot, (), refused=True)
                 return add(ns, slot, v)
 
         return handler

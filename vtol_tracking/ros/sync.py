@@ -41,18 +41,23 @@ class ReferenceAssembler:
         self._prev = None  # (t s, p) of the previous complete sample, REP-103
         self._no_v_ns = None  # stamp of the first sample, which has no previous one for its v
         self._max_partial = max_partial
-        self.last_ns = -1  # stamp of the newest complete sample
+        self.last_ns = -1  # stamp of the newest finished sample (complete, or refused)
         self.completed = 0
+        self.refused = 0  # finished samples with a refused component (never looked up)
         self.dropped = 0  # incomplete samples given up (a component was lost)
 
     def __len__(self) -> int:
         return len(self._ready)
 
-    def add(self, ns: int, slot: int, value, yaw: float = 0.0) -> bool:
+    def add(self, ns: int, slot: int, value, yaw: float = 0.0, refused: bool = False) -> bool:
         """Add one component (tuple of 3 floats, REP-103 world) of the sample at ``ns``.
 
         Returns True when this completed the sample. Components of samples older than the
-        newest complete one are ignored (duplicates from a transient-local replay).
+        newest finished one are ignored (duplicates from a transient-local replay). A
+        ``refused`` component (non-finite: the caller counted it) still counts as arrived, so
+        the sample finishes when its last component comes, as a complete one would, but it is
+        never looked up: lockstep moves past it without waiting for ``sync_timeout``, and the
+        lookup extrapolates the last good sample.
         """
         if ns <= self.last_ns:
             return False
@@ -60,15 +65,22 @@ class ReferenceAssembler:
         if entry is None:
             if len(self._partial) >= self._max_partial:
                 self._gc(max(self._partial))
-            entry = self._partial[ns] = [None, 0.0, None, None, None]
+            entry = self._partial[ns] = [None, 0.0, None, None, None, False]
         if slot == POSE:
             entry[0] = value
             entry[1] = yaw
         else:
             entry[slot + 1] = value
+        entry[5] = entry[5] or refused
         if entry[0] is None or entry[2] is None or entry[3] is None or entry[4] is None:
             return False
         del self._partial[ns]
+        if entry[5]:
+            self.last_ns = ns
+            self.refused += 1
+            if self._partial:
+                self._gc(ns)
+            return False
         self._complete(ns, entry)
         return True
 
@@ -79,7 +91,7 @@ class ReferenceAssembler:
 
     def _complete(self, ns: int, entry) -> None:
         t = ns * 1e-9
-        p, yaw, a, j, s = entry
+        p, yaw, a, j, s, _ = entry
         p, a, j, s = _floats3(p), _floats3(a), _floats3(j), _floats3(s)
         prev = self._prev
         if prev is not None and t > prev[0]:
