@@ -241,34 +241,21 @@ def test_the_simulators_diagnostics_read_as_an_aggregator(ros_env, in_process_ro
     def plant():
         return agg.latest('uav3/simulator', 'plant')
 
-    try:
+    def start(*nodes):
         procs.update(
             start_vehicle(
-                CONFIG / 'paper.yaml',
-                ros_env,
-                tmp_path,
-                '/uav3',
-                'realtime',
-                600.0,
-                nodes=('simulator',),
+                CONFIG / 'paper.yaml', ros_env, tmp_path, '/uav3', 'realtime', 600.0, nodes=nodes
             )
         )
+
+    try:
+        start('simulator')
         assert c.spin_until(lambda: plant() is not None or died(), 30.0), procs
         st = plant()
         assert _level(st) == 'WARN', (st.message, procs['simulator'].log_tail())
         assert st.message.startswith('waiting for the controller: missing a pose subscriber')
         assert 'a cmd/wrench publisher' in st.message, st.message
-        procs.update(
-            start_vehicle(
-                CONFIG / 'paper.yaml',
-                ros_env,
-                tmp_path,
-                '/uav3',
-                'realtime',
-                600.0,
-                nodes=('trajectory_generator', 'controller'),
-            )
-        )
+        start('trajectory_generator', 'controller')
 
         def running() -> bool:
             m = plant()
