@@ -266,3 +266,18 @@ def test_bad_options_are_named(kw, msg):
 def test_bad_shards_are_refused(shard):
     with pytest.raises(ValueError, match='--shard'):
         mc.shard_range(10, shard)
+
+
+def test_a_replayed_run_writes_its_trace_and_its_figure(tmp_path):
+    """`--replay K` with plots (the default): the run's CSV, JSON and one PNG of its curves."""
+    pytest.importorskip('matplotlib')
+    from PIL import Image
+
+    argv = [a for a in TINY if a != '--no-plots']
+    assert cli.main(['montecarlo', *argv, '--replay', '3', '--out', str(tmp_path)]) == 0
+    row = json.loads((tmp_path / 'replay_3.json').read_text())
+    assert row['run'] == 3 and row['status'] == 'not settled'  # 1 s: the horizon
+    trace = np.loadtxt(tmp_path / 'replay_3.csv', delimiter=',', skiprows=1)
+    assert trace.shape[0] == 501  # 1 s at 500 Hz, both ends
+    with Image.open(tmp_path / 'replay_3.png') as im:
+        assert im.size[0] > 400 and im.size[1] > 300

@@ -703,7 +703,7 @@ def replay(opts: StudyOptions, run: int, out_dir=None, plots: bool = True):
             + '\n'
         )
         if plots:
-            from ..figures import paper_figure
+            from ..bag.plot import paper_figure
 
             paper_figure(
                 trace.series(),
