@@ -148,6 +148,17 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold_land_and_s
     # the reason is the mode's last transition ('WAITING: activated' before any /clock)
     assert _level(st) == 'WARN' and re.match(r'WAITING: \S', st.message), st.message
 
+    # the commands, by stamp: to know that the controller has taken the last pose
+    from geometry_msgs.msg import WrenchStamped
+
+    answered = set()
+    c.node.create_subscription(
+        WrenchStamped,
+        'cmd/wrench',
+        lambda m: answered.add(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+        topics.CMD_WRENCH.qos.profile(),
+    )
+
     # poses at the control rate (2 ms of sim time apart): TRACKING is OK
     k = 0
 
@@ -166,7 +177,11 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold_land_and_s
     values = {kv.key: kv.value for kv in st.values}
     assert values['mode'] == 'TRACKING' and values['lifecycle'] == 'active'
 
+    # the last pose answered before the clock runs on without poses: in realtime the
+    # controller ages a pose from its arrival, so a pose taken after the clock had run on
+    # would be fresh, and with the clock standing still it would stay so
     last_pose = k * 2 * MS
+    assert c.spin_until(lambda: last_pose - 2 * MS in answered or died(), 30.0), log()
 
     def without_pose_until(steps, mode: str):
         # clock and gyro go on without a pose, then stand still; wait for the mode's status
