@@ -126,6 +126,12 @@ def finite3(v):
     return None if s - s != 0.0 else v
 
 
+def all_finite(values) -> bool:
+    """True unless a value is NaN or inf (their sum then is, and s - s is NaN)."""
+    s = sum(values)
+    return s - s == 0.0
+
+
 def vector3_tuple(v):
     """geometry_msgs/Vector3 -> (x, y, z) floats in the message's frame, or None if not finite."""
     x, y, z = v.x, v.y, v.z

@@ -144,7 +144,7 @@ class ControlPipeline:
         :mod:`vtol_tracking.ros.sync`; values REP-103: PoseStamped's 7 for POSE, else 3); True
         when the sample at ns became complete."""
         add, reject = self.refs.add, self.sup.reject_reference
-        yaw_of = convert.yaw_of_values
+        finite, yaw_of = convert.all_finite, convert.yaw_of_values
         name = {POSE: 'pose', ACCEL: 'acceleration', JERK: 'jerk', SNAP: 'snap'}[slot]
         # a NaN/inf component is refused and counted (rejected_reference): the sample finishes
         # without being used (lockstep goes on at once), and the lookup extrapolates the last
@@ -152,16 +152,14 @@ class ControlPipeline:
         if slot == POSE:
 
             def handler(ns, v):
-                s = v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6]  # the orientation too: yaw_d
-                if s - s != 0.0:
+                if not finite(v):  # the orientation too: it gives yaw_d
                     reject(ns * 1e-9, name)
                     return add(ns, POSE, (), 0.0, refused=True)
                 return add(ns, POSE, v[:3], yaw_of(*v[3:]))
         else:
 
             def handler(ns, v):
-                s = v[0] + v[1] + v[2]
-                if s - s != 0.0:
+                if not finite(v):
                     reject(ns * 1e-9, name)
                     return add(ns, slot, (), refused=True)
                 return add(ns, slot, v)

@@ -75,14 +75,15 @@ class ReferenceAssembler:
         if entry[0] is None or entry[2] is None or entry[3] is None or entry[4] is None:
             return False
         del self._partial[ns]
-        if entry[5]:
-            self.last_ns = ns
+        refused = entry[5]
+        if refused:
             self.refused += 1
-            if self._partial:
-                self._gc(ns)
-            return False
-        self._complete(ns, entry)
-        return True
+        else:
+            self._complete(ns, entry)
+        self.last_ns = ns
+        if self._partial:
+            self._gc(ns)  # anything older that is still incomplete lost a component
+        return not refused
 
     def _gc(self, upto_ns: int) -> None:
         for k in [k for k in self._partial if k <= upto_ns]:
@@ -103,10 +104,7 @@ class ReferenceAssembler:
         self._ready.append(
             (ns, frames.reference_values_ros_to_paper(t, p, v, a, j, s, float(yaw)))
         )
-        self.last_ns = ns
         self.completed += 1
-        if self._partial:
-            self._gc(ns)  # anything older that is still incomplete lost a component
 
     def ready(self, ns: int) -> bool:
         """The answer of :meth:`lookup` for ``ns`` can no longer change."""
