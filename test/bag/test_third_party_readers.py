@@ -18,32 +18,42 @@ mcap_ros2 = pytest.importorskip('mcap_ros2.decoder', reason='make test installs 
 SAMPLE = Path(__file__).resolve().parents[2] / 'bags' / 'sample'
 
 
-def _decoded_by_foxglove(mcap_file: Path) -> list:
+#: (start, stop) log-time windows, ns; None: the whole bag
+Windows = tuple | None
+
+
+def _decoded_by_foxglove(mcap_file: Path, windows: Windows = None) -> list:
     from mcap.reader import make_reader
 
     with open(mcap_file, 'rb') as f:
         reader = make_reader(f, decoder_factories=[mcap_ros2.DecoderFactory()], validate_crcs=True)
         return [
             (ch.topic, msg.log_time, schema.name, plain(dec))
-            for schema, ch, msg, dec in reader.iter_decoded_messages(log_time_order=False)
+            for start, stop in windows or ((None, None),)
+            for schema, ch, msg, dec in reader.iter_decoded_messages(
+                start_time=start, end_time=stop, log_time_order=False
+            )
         ]
 
 
-def _decoded_by_rosbags(bag: Path) -> list:
+def _decoded_by_rosbags(bag: Path, windows: Windows = None) -> list:
     from rosbags.rosbag2 import Reader
 
     ts = jazzy_typestore()
     with Reader(bag) as r:
         return [
             (c.topic, t, c.msgtype, plain(ts.deserialize_cdr(raw, c.msgtype)))
-            for c, t, raw in r.messages()
+            for start, stop in windows or ((None, None),)
+            for c, t, raw in r.messages(start=start, stop=stop)
         ]
 
 
-def _compare(bag: Path) -> set:
-    """(topics, message types) of the bag, once every message has been checked."""
-    ours = sorted(_decoded_by_rosbags(bag), key=lambda m: (m[1], m[0]))
-    theirs = sorted(_decoded_by_foxglove(next(bag.glob('*.mcap'))), key=lambda m: (m[1], m[0]))
+def _compare(bag: Path, windows: Windows = None) -> set:
+    """(topics, message types) of the bag, once every message (in ``windows``) has been
+    checked."""
+    ours = sorted(_decoded_by_rosbags(bag, windows), key=lambda m: (m[1], m[0]))
+    mcap_file = next(bag.glob('*.mcap'))
+    theirs = sorted(_decoded_by_foxglove(mcap_file, windows), key=lambda m: (m[1], m[0]))
     assert len(ours) == len(theirs)
     for a, b in zip(ours, theirs):
         assert a[:3] == b[:3]
@@ -61,7 +71,15 @@ def test_every_contract_type_decodes_identically_from_the_embedded_definitions(t
 
 
 def test_the_committed_sample_bag_decodes_identically():
-    topics, _types = _compare(SAMPLE)
+    """Its first and last second, every topic in them (the types are the contract's, checked
+    above message by message; the whole file's CRCs and order: the test below)."""
+    from rosbags.rosbag2 import Reader
+
+    with Reader(SAMPLE) as r:
+        every_topic = {c.topic for c in r.connections}
+        end = r.end_time
+    topics, _types = _compare(SAMPLE, ((0, 10**9), (end - 10**9, end + 1)))
+    assert topics == every_topic
     assert len(topics) == 19 and '/controller/parameters' in topics
 
 

@@ -353,7 +353,11 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     """Realtime, px4_thrust_torque.yaml (COM_OF_LOSS_T = 0.5 s, COM_OBL_RC_ACT = 4 land): the
     bridge deactivated sends a hover setpoint and stops; COM_OF_LOSS_T after the last
     OffboardControlMode PX4 lands (descending at MPC_LAND_SPEED); activated again, the stream
-    brings Offboard back (the fallback clears with its condition)."""
+    brings Offboard back (the fallback clears with its condition).
+
+    The vehicle hovers where it starts: the state at the loss is then the same however late a
+    slow machine's test loop gets to it (an approach's speed would depend on that)."""
+    import yaml
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
     from nav_msgs.msg import Odometry
@@ -404,8 +408,8 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
         seen['fallback'] = next(s for s in statuses[before:] if s.nav_state == 18)
         seen['last_ocm'] = ocm[-1].timestamp
         seen['last_thrust'], seen['last_torque'] = thrust[-1], torque[-1]
-        # landing: ground truth 3.5 s of sim time past the fallback (the descent from the
-        # approach's -1.2 m/s settles to MPC_LAND_SPEED within about 2 s)
+        # landing: ground truth 3.5 s of sim time past the fallback (the descent settles to
+        # MPC_LAND_SPEED within about 1.5 s)
         t_fb = seen['fallback'].timestamp * 1e-6
         assert c.spin_until(
             lambda: odom[-1].header.stamp.sec + odom[-1].header.stamp.nanosec * 1e-9 >= t_fb + 3.5,
@@ -420,15 +424,20 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
             nav(s) for s in statuses[-3:]
         ]
 
+    doc = yaml.safe_load((CONFIG / 'px4_thrust_torque.yaml').read_text())
+    p = doc['/**']['ros__parameters']
+    p['trajectory'] = {'type': 'hover', 'position': list(p['initial']['position'])}  # no alias
+    config = tmp_path / 'px4_thrust_torque_hover.yaml'
+    config.write_text(yaml.safe_dump(doc))
     try:
         fly_chain(
             c,
-            CONFIG / 'px4_thrust_torque.yaml',
+            config,
             env,
             tmp_path,
             7.0,
             'px4_bridge',
-            {'trajectory_generator': {'autostart': True}, 'simulator': OFFSET},
+            {'trajectory_generator': {'autostart': True}},
             mode='realtime',
             during=lose_and_regain,
         )
@@ -446,13 +455,14 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     assert seen['last_torque'].xyz.tolist() == [0.0, 0.0, 0.0]
     # landing: descending at MPC_LAND_SPEED = 0.7 m/s, x and y held
     t_fb = fb.timestamp * 1e-6
-    late = [
-        o for o in seen['odom'] if o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 > t_fb + 1.5
-    ]
+
+    def stamp(o):
+        return o.header.stamp.sec + o.header.stamp.nanosec * 1e-9
+
+    late = [o for o in seen['odom'] if stamp(o) > t_fb + 1.5]
     assert len(late) >= 5, 'no ground truth 1.5 s after the fallback'
-    # Odometry's twist is in the body (child) frame: rotated into the world (scipy), as the
-    # vehicle brakes the approach's horizontal speed tilted; the mean over the tail (a loaded
-    # machine's realtime loop jitters the samples)
+    # Odometry's twist is in the body (child) frame: rotated into the world (scipy); the mean
+    # over the tail (a loaded machine's realtime loop jitters the samples)
     from scipy.spatial.transform import Rotation
 
     def world_velocity(o):
@@ -462,10 +472,13 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     vw = [world_velocity(o) for o in late]
     vz = sum(v[2] for v in vw) / len(vw)
     assert vz == pytest.approx(-0.7, abs=0.15), vz
-    # x and y held: the horizontal speed left from the approach (how much depends on when the
-    # stream was lost) brakes away
+    # x and y held where the fallback began
     vxy = [math.hypot(v[0], v[1]) for v in vw]
-    assert vxy[-1] < 0.15 and vxy[-1] < 0.5 * vxy[0], vxy
+    assert max(vxy) < 0.15, vxy
+    at_fb = min(seen['odom'], key=lambda o: abs(stamp(o) - t_fb))
+    x0, y0 = at_fb.pose.pose.position.x, at_fb.pose.pose.position.y
+    drift = [math.hypot(o.pose.pose.position.x - x0, o.pose.pose.position.y - y0) for o in late]
+    assert max(drift) < 0.1, drift
 
 
 # --- refusals ------------------------------------------------------------------------------------
