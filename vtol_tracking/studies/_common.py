@@ -31,18 +31,6 @@ def make_controller(name: str, gains, vehicle, n: int, state=None, geometric=Non
     raise ValueError(f'--controller: expected one of {CONTROLLERS}, got {name!r}')
 
 
-def pyplot():
-    """matplotlib.pyplot on the Agg backend, or a RuntimeError naming the extra to install."""
-    try:
-        import matplotlib
-    except ImportError:
-        raise RuntimeError(PLOT_HINT) from None
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def split(n: int, parts: int) -> list:
     """Contiguous [lo, hi) blocks of range(n): part k is [k n / parts, (k + 1) n / parts)."""
     return [((k * n) // parts, ((k + 1) * n) // parts) for k in range(parts)]

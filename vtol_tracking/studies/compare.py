@@ -37,13 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bag.plot import pyplot
 from ..core import batch, frames
 from ..core.baselines import DEFAULT_TAU_V, DEFAULT_TAU_V_WHY, ZETA, GeometricGains
 from ..core.gains import Gains, certificate
 from ..core.metrics import settle_time
 from ..core.rotation import multiply_many, normalize_many
 from . import montecarlo as mc
-from ._common import CONTROLLERS, Progress, make_controller, pyplot, run_parallel
+from ._common import CONTROLLERS, Progress, make_controller, run_parallel
 
 #: The retuned velocity-free gains (YAML keys), applied over the config's: the attitude loop
 #: is ~15x slower (lambda_max 50 1/s instead of 749), so the sampled-data check passes down

@@ -37,10 +37,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bag.plot import pyplot
 from ..core import batch, frames
 from ..core.gains import Gains, lambda_bound
 from ..core.rotation import dot_many
-from ._common import CONTROLLERS, Progress, make_controller, pyplot, run_parallel, split, tilt_deg
+from ._common import CONTROLLERS, Progress, make_controller, run_parallel, split, tilt_deg
 
 #: Columns of runs.csv. Initial conditions are in REP-103 frames (world ENU-like, body FLU,
 #: quaternion x y z w body -> world), as the YAML configs; distance0 is |p(0) - p_d(0)|.
