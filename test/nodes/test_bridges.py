@@ -481,6 +481,80 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     assert max(drift) < 0.1, drift
 
 
+# --- a mocap pose beside PX4 ---------------------------------------------------------------------
+def test_with_an_external_pose_the_px4_bridge_gives_imu_only_and_disarms_on_its_service(
+    env, in_process_ros, tmp_path
+):
+    """pose_source: external (the controller takes a mocap pose directly): the bridge offers no
+    ``pose`` writer and turns each odometry sample into imu alone (the gyro in FLU, PX4's
+    attitude); ``~/disarm`` sends VehicleCommand 400 with param1 0 to PX4's system id."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+    from std_srvs.srv import Trigger
+
+    px4 = interfaces.import_msgs('px4_msgs')
+    argv = node_command(
+        'px4_bridge',
+        CONFIG / 'px4_thrust_torque.yaml',
+        params={'autostart': True, 'pose_source': 'external'},
+    )
+    p = start_node('px4_bridge', argv, env, tmp_path)
+    c = Collector(topics=('px4_bridge/status',))
+    try:
+        node = c.node
+        imu, commands = [], []
+        node.create_subscription(Imu, 'imu', imu.append, 10)
+        node.create_subscription(
+            px4.VehicleCommand,
+            '/fmu/in/vehicle_command',
+            commands.append,
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        odom_pub = node.create_publisher(
+            px4.VehicleOdometry,
+            '/fmu/out/vehicle_odometry',
+            QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
+        assert c.spin_until(
+            lambda: odom_pub.get_subscription_count() >= 1 or p.poll() is not None, 60.0
+        ), p.log_tail()
+        assert p.poll() is None, p.log_tail()
+        # the bridge's writers are discovered with its readers or soon after
+        assert c.spin_until(lambda: node.count_publishers('/imu') == 1, 30.0)
+        assert node.count_publishers('/pose') == 0  # the mocap's topic, not the bridge's
+        m = px4.VehicleOdometry()
+        m.pose_frame = px4.VehicleOdometry.POSE_FRAME_NED
+        m.position = [1.0, 2.0, -3.0]
+        m.q = [1.0, 0.0, 0.0, 0.0]  # w first: level, nose north
+        m.angular_velocity = [0.1, 0.2, 0.3]  # body FRD
+        k = 0
+
+        def send_until_heard() -> bool:
+            nonlocal k
+            k += 1
+            m.timestamp = m.timestamp_sample = 10_000 * k  # us
+            odom_pub.publish(m)
+            c.spin(0.05)
+            return len(imu) >= 3
+
+        assert c.spin_until(send_until_heard, 30.0), p.log_tail()
+        w = imu[-1].angular_velocity
+        assert [w.x, w.y, w.z] == pytest.approx([0.1, -0.2, -0.3])  # FRD -> FLU
+        q = imu[-1].orientation  # NED/FRD level, north -> ENU/FLU yaw +90 deg
+        assert [q.x, q.y, q.z, q.w] == pytest.approx([0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)])
+        res = c.call(node.create_client(Trigger, '/px4_bridge/disarm'), Trigger.Request())
+        assert res.success, res.message
+        assert c.spin_until(lambda: commands, 10.0), 'no VehicleCommand after ~/disarm'
+        cmd = commands[-1]
+        assert (cmd.command, cmd.param1, cmd.target_system) == (400, 0.0, 1)
+        assert cmd.from_external
+        assert node.count_publishers('/pose') == 0
+    finally:
+        c.close()
+        codes = stop_processes([p])
+    assert codes['px4_bridge'] == 0, p.log_tail()
+
+
 # --- refusals ------------------------------------------------------------------------------------
 def test_a_bridge_refuses_an_actuator_model_that_cannot_hover(env, tmp_path):
     argv = node_command(
