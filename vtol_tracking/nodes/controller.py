@@ -129,6 +129,8 @@ class ControllerNode(ManagedNode):
         self.gate = LockstepGate(ctl.ready, float(v['sync_timeout'])) if self.lockstep else None
         self.qos_incompatible = {}  # topic -> what the incompatible-QoS event said
         self.inputs = []
+        # realtime: depth 1 (the newest sample); lockstep: the topic's depth (nothing is shed)
+        sensor = None if self.lockstep else topics.SENSOR_LATEST
         self.inputs.append(
             io.Input(
                 self,
@@ -136,7 +138,8 @@ class ControllerNode(ManagedNode):
                 self._on_pose,
                 self.raw,
                 frame=True,
-                event_callbacks=self._qos_events(topics.POSE),
+                qos=sensor,
+                event_callbacks=self._qos_events(topics.POSE, sensor),
             )
         )
         if not self.pose_source:
@@ -146,7 +149,8 @@ class ControllerNode(ManagedNode):
                     topics.IMU,
                     self._on_imu,
                     self.raw,
-                    event_callbacks=self._qos_events(topics.IMU),
+                    qos=sensor,
+                    event_callbacks=self._qos_events(topics.IMU, sensor),
                 )
             )
         if not self.internal:

@@ -65,6 +65,9 @@ class Qos:
 #: pose / imu subscriptions of the controller: best effort matches best-effort and reliable
 #: publishers (a mocap or MAVROS driver, the simulator).
 SENSOR_IN = Qos(reliable=False, depth=5)
+#: The same in ``mode: realtime``: the newest sample only, so a controller that falls behind
+#: answers the latest pose (and sheds the rest) instead of working through a queue of stale ones.
+SENSOR_LATEST = Qos(reliable=False, depth=1)
 #: Streams (pose and imu of the simulator, cmd/wrench, controller/*, ground truth, /clock).
 STREAM = Qos(reliable=True, depth=STREAM_DEPTH)
 #: reference/*: a late joiner still gets the last samples.
@@ -617,6 +620,8 @@ def markdown_table(topics=TOPICS) -> str:
         q = t.qos.describe()
         if t.subscribe is not None:
             q += f'; subscribed {t.subscribe.describe()}'
+            if t.subscribe is SENSOR_IN:
+                q += f' (mode realtime: depth {SENSOR_LATEST.depth})'
         out.append(
             f'| `{t.name}` | {t.msgtype.replace("/msg/", "/")} | {q} | {t.frame} | {t.rate} '
             f'| {t.publisher}: {t.what} |'
