@@ -52,19 +52,24 @@ def synthetic(tmp_path_factory):
     return path, synth.write_synthetic(path)
 
 
-@pytest.mark.parametrize('frame', ['ros', 'paper'])
-def test_plot_cli_writes_every_figure_of_a_full_bag(synthetic, tmp_path, frame):
+def _every_figure_written(png_dir) -> None:
     import matplotlib.image as mpimg
 
+    for name, (w, h) in SIZES.items():
+        png = png_dir / f'{name}.png'
+        assert mpimg.imread(png).shape[:2] == (h, w), name
+        _drawn(png, 3 if name in ('fig5_angular_velocity', 'velocity_estimate') else 1)
+
+
+def test_plot_cli_writes_every_figure_of_a_full_bag(synthetic, tmp_path):
+    """The command line, in the frame that is not the default (the ROS frame's PNGs: the test
+    below, which draws both frames in this process)."""
     bag, _ = synthetic
-    p = run_cli('plot', str(bag), '-o', str(tmp_path / 'png'), '--frame', frame)
+    p = run_cli('plot', str(bag), '-o', str(tmp_path / 'png'), '--frame', 'paper')
     assert p.returncode == 0, p.stderr
     written = {line.strip() for line in p.stdout.splitlines()}
     assert {f'{tmp_path}/png/{n}.png' for n in SIZES} == written
-    for name, (w, h) in SIZES.items():
-        png = tmp_path / 'png' / f'{name}.png'
-        assert mpimg.imread(png).shape[:2] == (h, w), name
-        _drawn(png, 3 if name in ('fig5_angular_velocity', 'velocity_estimate') else 1)
+    _every_figure_written(tmp_path / 'png')
 
 
 @pytest.mark.parametrize('frame', ['ros', 'paper'])
@@ -80,6 +85,7 @@ def test_the_lines_of_a_bags_figures_are_its_signals(synthetic, tmp_path, frame)
     figs: dict = {}
     plot_bag(bag, tmp_path, frame=frame, figures=figs)
     try:
+        _every_figure_written(tmp_path)
         t = s['t'][keep]
         lines = figs['fig2_position_error'].axes[0].lines
         for i in range(3):
