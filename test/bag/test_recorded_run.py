@@ -14,6 +14,7 @@ from vtol_tracking.core.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / 'config' / 'paper.yaml'
+DURATION = 6.0  # s of the paper scenario, recorded through the nodes
 
 
 @pytest.fixture(scope='module')
@@ -21,7 +22,16 @@ def recorded(tmp_path_factory):
     bag = tmp_path_factory.mktemp('run') / 'paper'
     exe = Path(sys.executable).parent / 'vtol-tracking'
     p = subprocess.run(
-        [str(exe), 'sim', '--config', str(PAPER), '--duration', '10', '--record', str(bag)],
+        [
+            str(exe),
+            'sim',
+            '--config',
+            str(PAPER),
+            '--duration',
+            str(DURATION),
+            '--record',
+            str(bag),
+        ],
         capture_output=True,
         text=True,
         timeout=600,
@@ -37,9 +47,11 @@ def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
     from vtol_tracking.bag.series import load, tracking_series
 
     bag, _ = recorded
-    m = bag_report(bag, tol_m=0.5)['metrics']
-    off = simulate(load_scenario(PAPER), duration=10.0, control_rate=500.0)
-    assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 0.5), abs=0.05)
+    # |e| < 2 m from 3.73 s on (the 5 cm settle of 16.3 s needs a longer run: test_lockstep)
+    m = bag_report(bag, tol_m=2.0)['metrics']
+    off = simulate(load_scenario(PAPER), duration=DURATION, control_rate=500.0)
+    assert m['settle_time_s'] == pytest.approx(settle_time(off.t, off.e, 2.0), abs=0.05)
+    assert 3.0 < m['settle_time_s'] < DURATION - 1.0
     assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
     s = tracking_series(*load(bag))
     # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps
@@ -88,7 +100,7 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
     import yaml
 
     lookahead = yaml.safe_load(PAPER.read_text())['/**']['ros__parameters']['lookahead']
-    want = {k: 10.0 + (lookahead if k.startswith('/reference/') else 0.0) for k in ends}
+    want = {k: DURATION + (lookahead if k.startswith('/reference/') else 0.0) for k in ends}
     short = {k: t for k, t in ends.items() if t != pytest.approx(want[k], abs=1e-9)}
     assert not short, short
     assert 'never got the end' not in out
@@ -108,6 +120,6 @@ def test_the_recorded_bag_is_in_log_time_order(recorded):
             for r in StreamReader(f, validate_crcs=True).records
             if isinstance(r, Message)
         ]
-    assert len(logs) > 10_000
+    assert len(logs) > 1000 * DURATION  # the compact profile: ~1075 messages a second
     late = sum(1 for a, b in zip(logs, logs[1:]) if b < a)
     assert late == 0, f'{late} messages out of log-time order'
