@@ -136,3 +136,37 @@ def _colcon_build(colcon: str, work: Path) -> None:
     )
     if proc.returncode != 0:
         raise RuntimeError(f'colcon build failed:\n{proc.stdout}\n{proc.stderr}')
+
+
+# --- closed loops on the wall clock ------------------------------------------------------------
+WALLCLOCK = 'wallclock'
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        'markers',
+        f'{WALLCLOCK}: a closed loop on the wall clock (mode realtime with a plant); it runs '
+        'last and alone, while no other test of the run holds the machine',
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    """The wall-clock loops go last (a stable sort: every xdist worker gets the same order), so
+    that waiting for the machine (below) costs the other worker no more than its last tests."""
+    items.sort(key=lambda item: item.get_closest_marker(WALLCLOCK) is not None)
+
+
+@pytest.fixture(autouse=True)
+def _machine_share(request, tmp_path_factory):
+    """Every test holds the run's machine lock shared; a ``wallclock`` test holds it alone. A
+    realtime loop answers late when another test's processes take its core, and how late is
+    the machine's business, not the code's; alone it holds its assertions on one core beside
+    two CPU hogs."""
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get('PYTEST_XDIST_WORKER') else base
+    alone = request.node.get_closest_marker(WALLCLOCK) is not None
+    with open(shared / 'machine.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
+        yield

@@ -347,6 +347,7 @@ def test_mavros_path_converges(env, in_process_ros, tmp_path):
 
 
 # --- losing the stream ---------------------------------------------------------------------------
+@pytest.mark.wallclock
 def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
     env, in_process_ros, tmp_path
 ):

@@ -18,7 +18,7 @@ import pytest
 from vtol_tracking.launcher import node_command, start_node, start_vehicle, stop_processes
 from vtol_tracking.ros import cdr, topics
 
-from .harness import CONFIG, Collector
+from .harness import CONFIG, Collector, light_realtime_config
 
 NODES = ('trajectory_generator', 'controller')
 #: the controller's tasks (vtol_tracking/nodes/controller.py, StatusPublisher)
@@ -241,6 +241,7 @@ def test_diagnostics_follow_the_mode_from_waiting_to_tracking_to_hold_land_and_s
     assert len(ctrl) >= 2 and ctrl[1][0] - ctrl[0][0] < 5.0, [t for t, _ in ctrl]
 
 
+@pytest.mark.wallclock
 def test_the_simulators_diagnostics_read_as_an_aggregator(ros_env, in_process_ros, tmp_path):
     """A namespaced vehicle (/uav3): the simulator, started first, warns that it waits for the
     controller and names what is missing; with the controller up it is OK and running, its
@@ -256,10 +257,22 @@ def test_the_simulators_diagnostics_read_as_an_aggregator(ros_env, in_process_ro
     def plant():
         return agg.latest('uav3/simulator', 'plant')
 
+    # a realtime loop one slow core sustains: paper.yaml's 500 Hz takes more than a core on
+    # a slow machine, where the controller then rightly holds (its certificate void at the
+    # pose rate it measures)
+    config = light_realtime_config(tmp_path / 'realtime.yaml')
+
     def start(*nodes):
         procs.update(
             start_vehicle(
-                CONFIG / 'paper.yaml', ros_env, tmp_path, '/uav3', 'realtime', 600.0, nodes=nodes
+                config,
+                ros_env,
+                tmp_path,
+                '/uav3',
+                'realtime',
+                600.0,
+                {'*': {'autostart': True}},
+                nodes=nodes,
             )
         )
 

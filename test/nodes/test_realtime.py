@@ -4,33 +4,21 @@ wall clock, nothing rejected); the timing figures are bench/bench_ros.py's job."
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
-import yaml
+import pytest
 
-from .harness import CONFIG, Collector, run_lockstep
+from .harness import Collector, light_realtime_config, run_lockstep
 
+# the closed loop on the wall clock runs alone (conftest); the offline test may share
 DURATION = 6.0
-
-
-def _slow_machine_scenario(path):
-    """mocap.yaml at 100 Hz, hovering, with px4_thrust_torque.yaml's gains (certified at
-    100 Hz, h lambda_max = 0.90). With a pose latency of 40 ms (the p99 of a starved one-core
-    run) the offline loop still converges: the test below. mocap.yaml's 250 Hz needs ~60 % of
-    a slow core for the controller alone, and a controller that falls behind answers from its
-    queue, a latency of up to its depth in periods."""
-    doc = yaml.safe_load((CONFIG / 'mocap.yaml').read_text())
-    p = doc['/**']['ros__parameters']
-    p['gains']['k_omega'] = 2.0
-    p['control_rate'] = p['imu_rate'] = p['reference_rate'] = 100.0
-    p['trajectory'] = {'type': 'hover', 'position': [0.0, 0.0, 1.2]}
-    p['initial']['position'] = [0.6, -0.6, 0.8]
-    path.write_text(yaml.safe_dump(doc))
-    return path
 
 
 def _offline_errors(config, pose_latency):
     """|e| (m) over [0, DURATION] of the offline loop with a pose latency (s): the realtime
-    loop's late wrenches act as such a delay."""
+    loop's late wrenches act as such a delay. With a pose latency of 40 ms (the p99 of a
+    starved one-core run) it still converges: the test below."""
     from vtol_tracking.config import load_scenario
     from vtol_tracking.core.faults import FaultConfig
     from vtol_tracking.core.simulate import simulate
@@ -52,7 +40,7 @@ def _assert_converging(t, e, what):
 
 
 def test_offline_loop_tolerates_the_latency_a_slow_machine_adds(tmp_path):
-    config = _slow_machine_scenario(tmp_path / 'realtime.yaml')
+    config = light_realtime_config(tmp_path / 'realtime.yaml')
     for latency in (0.0, 0.02, 0.04):
         _assert_converging(*_offline_errors(config, latency), f'pose latency {latency} s')
     # and the margin is finite: the shape assertion does fail on a loop that diverges
@@ -60,9 +48,10 @@ def test_offline_loop_tolerates_the_latency_a_slow_machine_adds(tmp_path):
     assert e.max() > 1.5 * e[0]
 
 
+@pytest.mark.wallclock
 def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
-    config = _slow_machine_scenario(tmp_path / 'realtime.yaml')
-    c = Collector(topics=('controller/position_error', 'controller/status', 'simulator/status'))
+    config = light_realtime_config(tmp_path / 'realtime.yaml')
+    c = Collector(topics=('controller/position_error', 'controller/status'))
     try:
         rc, procs = run_lockstep(
             config,
@@ -86,14 +75,18 @@ def test_realtime_mode_tracks(ros_env, in_process_ros, tmp_path):
         # controller/* every diagnostics_decimation steps: the last sample near the end
         assert t[-1] >= DURATION - 0.3, t[-1]
         _assert_converging(t, e, 'the realtime loop')
-        sim = c.status(topic='simulator/status')
-        # paced by the wall clock: a slow machine only makes it slower, never faster
-        assert float(sim['realtime_factor']) <= 1.02, sim
-        assert int(sim['steps']) == round(DURATION * 100.0), sim
         st = c.status()
         assert st['law_errors'] == '0' and st['rejected_nonfinite'] == '0', st
+        # the simulator's last word: every step taken, never ahead of the wall clock (a slow
+        # machine only makes it slower)
         log = procs['simulator'].log_text()
-        assert 'stop_time reached' in log and 'latency p50' in log
+        m = re.search(
+            r'stop_time reached: t = ([0-9.]+) s after (\d+) steps, ([0-9.]+)x real', log
+        )
+        assert m, log[-2000:]
+        assert int(m[2]) == round(DURATION * 100.0) and float(m[1]) == DURATION, m[0]
+        assert float(m[3]) <= 1.02, m[0]
+        assert 'latency p50' in log
         print(log.strip().splitlines()[-1])  # the figures, recorded (-s shows them)
     finally:
         c.close()
