@@ -3,7 +3,8 @@
 Interfaces (entries of :mod:`vtol_tracking.ros.topics`; names relative, so namespaces and remaps
 apply):
 
-* subscribes ``pose`` (best effort: matches best-effort and reliable sources); ``imu``
+* subscribes ``pose`` (best effort: matches best-effort and reliable sources; in realtime the
+  newest sample only, so a controller that falls behind answers the latest pose); ``imu``
   (angular_velocity only; not with ``angular_velocity_source: pose``); ``reference/pose``,
   ``/accel``, ``/jerk``, ``/snap`` (not with ``reference_source: internal``). It subscribes to NO
   linear-velocity topic; the reference velocity, which only feeds the v_hat diagnostic, is
