@@ -277,21 +277,35 @@ def run_lockstep(
     return rc, procs
 
 
+def derived_config(base: str, path: Path, edit) -> Path:
+    """Write (to ``path``) the shipped ``config/<base>`` with ``edit(params)`` applied to its
+    ``/**: ros__parameters`` mapping in place; returns ``path``. The YAML is written without
+    aliases (rcl's parameter parser does not take them), so ``edit`` may share lists."""
+    import yaml
+
+    class _NoAliases(yaml.SafeDumper):
+        def ignore_aliases(self, data):
+            return True
+
+    doc = yaml.safe_load((CONFIG / base).read_text())
+    edit(doc['/**']['ros__parameters'])
+    path.write_text(yaml.dump(doc, Dumper=_NoAliases))
+    return path
+
+
 def light_realtime_config(path: Path) -> Path:
     """Write (to ``path``) mocap.yaml at 100 Hz, hovering at (0, 0, 1.2) from (0.6, -0.6, 0.8),
     with px4_thrust_torque.yaml's gains (certified at 100 Hz, h lambda_max = 0.90): a realtime
     loop a slow core sustains (mocap.yaml's 250 Hz needs ~60 % of one for the controller alone,
     paper.yaml's 500 Hz more than a core for the three nodes). Returns ``path``."""
-    import yaml
 
-    doc = yaml.safe_load((CONFIG / 'mocap.yaml').read_text())
-    p = doc['/**']['ros__parameters']
-    p['gains']['k_omega'] = 2.0
-    p['control_rate'] = p['imu_rate'] = p['reference_rate'] = 100.0
-    p['trajectory'] = {'type': 'hover', 'position': [0.0, 0.0, 1.2]}
-    p['initial']['position'] = [0.6, -0.6, 0.8]
-    path.write_text(yaml.safe_dump(doc))
-    return path
+    def edit(p):
+        p['gains']['k_omega'] = 2.0
+        p['control_rate'] = p['imu_rate'] = p['reference_rate'] = 100.0
+        p['trajectory'] = {'type': 'hover', 'position': [0.0, 0.0, 1.2]}
+        p['initial']['position'] = [0.6, -0.6, 0.8]
+
+    return derived_config('mocap.yaml', path, edit)
 
 
 def value_at(series: dict, t: float) -> float:

@@ -29,7 +29,7 @@ from vtol_tracking.core.faults import FaultConfig
 from vtol_tracking.core.simulate import simulate
 from vtol_tracking.launcher import node_command, start_node, start_vehicle, stop_processes
 
-from .harness import CONFIG, Collector, value_at
+from .harness import CONFIG, Collector, derived_config, value_at
 
 #: The Table 1 vehicle (3 kg): normalized 1 = its limits (60 N; 5, 5, 1 N m), so nothing that
 #: the controller's own limits let through is clipped by the bridge.
@@ -358,7 +358,6 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
 
     The vehicle hovers where it starts: the state at the loss is then the same however late a
     slow machine's test loop gets to it (an approach's speed would depend on that)."""
-    import yaml
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
     from nav_msgs.msg import Odometry
@@ -425,11 +424,12 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
             nav(s) for s in statuses[-3:]
         ]
 
-    doc = yaml.safe_load((CONFIG / 'px4_thrust_torque.yaml').read_text())
-    p = doc['/**']['ros__parameters']
-    p['trajectory'] = {'type': 'hover', 'position': list(p['initial']['position'])}  # no alias
-    config = tmp_path / 'px4_thrust_torque_hover.yaml'
-    config.write_text(yaml.safe_dump(doc))
+    def hover_where_it_starts(p):
+        p['trajectory'] = {'type': 'hover', 'position': p['initial']['position']}
+
+    config = derived_config(
+        'px4_thrust_torque.yaml', tmp_path / 'px4_thrust_torque_hover.yaml', hover_where_it_starts
+    )
     try:
         fly_chain(
             c,

@@ -6,19 +6,14 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-import yaml
 
 from vtol_tracking.launcher import node_command, start_node, stop_processes
 
-from .harness import CONFIG, Collector
+from .harness import CONFIG, Collector, derived_config
 
 
 def _bad_config(tmp_path, edit) -> str:
-    doc = yaml.safe_load((CONFIG / 'paper.yaml').read_text())
-    edit(doc['/**']['ros__parameters'])
-    path = tmp_path / 'bad.yaml'
-    path.write_text(yaml.safe_dump(doc))
-    return str(path)
+    return str(derived_config('paper.yaml', tmp_path / 'bad.yaml', edit))
 
 
 def _set(key, value):

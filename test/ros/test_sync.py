@@ -61,7 +61,7 @@ def test_a_sample_with_a_refused_component_finishes_unused_once_its_topics_arriv
     assert not asm.add(20 * MS, JERK, tuple(r.j))
     assert not asm.ready(20 * MS)  # the snap of 20 ms may still come
     assert not asm.add(20 * MS, SNAP, tuple(r.s))
-    assert asm.ready(20 * MS) and asm.ready(20 * MS) and not asm.ready(20 * MS + 1)
+    assert asm.ready(20 * MS) and not asm.ready(20 * MS + 1)
     assert (asm.completed, asm.refused, asm.last_ns) == (2, 1, 20 * MS)
     ns, ref = asm.lookup(22 * MS)
     assert ns == 10 * MS  # the last good sample, extrapolated 12 ms
