@@ -2,6 +2,9 @@
 #   make demo   - the paper's scenario: trajectory_generator + controller + simulator + recorder
 #   make test   - the test suite (core, ROS nodes across processes, bags)
 PYTHON ?= python3
+# Bytecode is cached whatever the caller's environment says: with PYTHONDONTWRITEBYTECODE set,
+# every node process the demo and the tests start recompiles the package (~0.25 s of CPU each).
+unexport PYTHONDONTWRITEBYTECODE
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vtol_tracking-installed

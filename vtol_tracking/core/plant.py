@@ -8,6 +8,7 @@ Written on floats: RK4 at 1 kHz is on the offline simulator's hot path.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Mapping
@@ -56,10 +57,10 @@ class PlantParams:
             )
         return cls(**dict(d))
 
-    @property
+    @functools.cached_property
     def limits(self) -> Limits:
         """The truth's actuator limits (thrust in [0, max_thrust], |tau_i| <= max_torque_i)."""
-        return Limits(0.0, self.max_thrust, self.max_torque)
+        return Limits(0.0, self.max_thrust, self.max_torque)  # built once: saturate runs per step
 
     def saturate(self, thrust: float, tau) -> tuple:
         """(thrust, tau, saturated?) after the plant's actuator limits."""
@@ -184,9 +185,10 @@ class RigidBodyPlant:
             self.last_force = None
         for _ in range(substeps):
             k1 = f(s, T_m, t1, t2, t3, g, J1, J2, J3)
-            k2 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), T_m, t1, t2, t3, g, J1, J2, J3)
-            k3 = f(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), T_m, t1, t2, t3, g, J1, J2, J3)
-            k4 = f(tuple(a + h * b for a, b in zip(s, k3)), T_m, t1, t2, t3, g, J1, J2, J3)
+            # list comprehensions: half the cost of tuple(generator) on this hot path
+            k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], T_m, t1, t2, t3, g, J1, J2, J3)
+            k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], T_m, t1, t2, t3, g, J1, J2, J3)
+            k4 = f([a + h * b for a, b in zip(s, k3)], T_m, t1, t2, t3, g, J1, J2, J3)
             h6 = h / 6.0
             s = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
             n = 1.0 / math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
