@@ -22,7 +22,7 @@ def cli():
     return [str(exe)]
 
 
-def test_pip_install_puts_the_cli_on_path():
+def test_pip_install_puts_the_cli_on_path(capsys):
     out = subprocess.run(cli() + ['--help'], capture_output=True, text=True, check=True).stdout
     # the subcommand list is '{simulate,check-gains,...}': compare whole names, not substrings
     import re
@@ -39,9 +39,14 @@ def test_pip_install_puts_the_cli_on_path():
         'compare',
         'interfaces',
     }, listed
-    for verb in sorted(listed):  # every one of them runs (its own --help)
-        r = subprocess.run(cli() + [verb, '--help'], capture_output=True, text=True)
-        assert r.returncode == 0 and 'usage: vtol-tracking ' + verb in r.stdout, (verb, r.stderr)
+    from vtol_tracking.cli import main
+
+    # every one of them runs (its own --help), in this process: the entry point is proven above
+    for verb in sorted(listed):
+        with pytest.raises(SystemExit) as done:
+            main([verb, '--help'])
+        out, err = capsys.readouterr()
+        assert done.value.code == 0 and 'usage: vtol-tracking ' + verb in out, (verb, err)
 
 
 def test_simulate_writes_csv_and_figure_and_prints_a_summary(tmp_path):
