@@ -55,7 +55,7 @@ def progress(m, duration: float, tty: bool) -> None:
     sys.stderr.flush()
 
 
-def summary(m, duration: float, wall: float, scen=None) -> str:
+def summary_text(m, duration: float, wall: float, scen=None) -> str:
     """The run's summary from the monitor (controller and simulator status, outputs)."""
     cs = m.ctrl_status
     t_end = _f(cs, 'sim_time_s')

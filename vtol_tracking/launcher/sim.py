@@ -202,7 +202,9 @@ def cmd_sim(args) -> int:
         else:
             codes = stop_processes(procs) if procs else {}
         summary = (
-            report.summary(monitor, duration, time.monotonic() - wall0, scen) if monitor else None
+            report.summary_text(monitor, duration, time.monotonic() - wall0, scen)
+            if monitor
+            else None
         )
         if monitor is not None:
             monitor.close()

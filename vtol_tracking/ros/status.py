@@ -35,7 +35,7 @@ class Task:
     values: dict = field(default_factory=dict)
 
 
-def summary(tasks) -> Task:
+def worst_of(tasks) -> Task:
     """The one status of ``<node>/status``: worst level, non-OK messages, merged values."""
     level = max((t.level for t in tasks), default=OK)
     msgs = [t.message for t in tasks if t.level != OK and t.message]
@@ -115,7 +115,7 @@ class StatusPublisher:
     def publish_status(self) -> None:
         """The merged status on ``<node>/status``."""
         tasks = self.last_tasks = self.build()
-        self.p_status.publish(self._array([self._status(self.name, summary(tasks))]))
+        self.p_status.publish(self._array([self._status(self.name, worst_of(tasks))]))
 
     def publish_diagnostics(self) -> None:
         """One status per task on /diagnostics."""
