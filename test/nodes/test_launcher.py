@@ -67,13 +67,22 @@ def _figure(pattern: str, text: str) -> float:
     return float(m.group(1))
 
 
-def test_sim_runs_the_nodes_and_prints_a_summary_with_every_figure(tmp_path):
+def test_sim_runs_the_nodes_records_and_prints_a_summary_with_every_figure(tmp_path):
+    """One run for two behaviours (each `sim` run starts four processes): the summary, and
+    --record (--no-report: the report itself is test/bag/test_recorded_run's)."""
+    bag = tmp_path / 'bag'
     p = _sim(
-        ['--config', str(CONFIG / 'hover.yaml'), '--duration', '2', '--namespace', 'uav3'],
+        [
+            *('--config', str(CONFIG / 'hover.yaml'), '--duration', '2', '--namespace', 'uav3'),
+            *('--record', str(bag), '--no-report'),
+        ],
         tmp_path,
     )
     out, err = p.communicate(timeout=180)
     assert p.returncode == 0, err
+    assert f'bag       : {bag}' in out, out
+    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
+    assert 'inspect   :' not in out, out  # --no-report
     assert 'nan' not in out and 'unknown' not in out, out
     assert 'exited with code' not in err and 'Traceback' not in err, err
     assert _figure(rf'simulated : ({NUMBER}) s of 2 s', out) == pytest.approx(2.0, abs=1e-3)
@@ -121,26 +130,6 @@ def test_a_missing_config_exits_2_naming_it(tmp_path):
     assert p.returncode == 2, (out, err)
     assert "config 'no_such_config' is neither a file nor one of" in err
     assert 'paper.yaml' in err  # it lists what there is
-
-
-def test_record_starts_the_recorder_and_writes_the_bag(tmp_path):
-    bag = tmp_path / 'bag'
-    p = _sim(
-        [
-            '--config',
-            str(CONFIG / 'hover.yaml'),
-            '--duration',
-            '1',
-            '--record',
-            str(bag),
-            '--no-report',
-        ],
-        tmp_path,
-    )
-    out, err = p.communicate(timeout=180)
-    assert p.returncode == 0, err
-    assert f'bag       : {bag}' in out, out
-    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
 
 
 def test_the_drain_waits_for_every_stream_topic_to_reach_the_end():
