@@ -19,13 +19,11 @@ from vtol_tracking.bag.write import (
 )
 
 
-def _messages(ts, n=40):
-    """n messages of every contract type (rosbags objects), stamped 10 ms apart."""
+def _tiny_trace(n=40):
+    """A trace in REP-103 frames, n steps 10 ms apart."""
     import numpy as np
 
-    from vtol_tracking.bag.trace import trace_messages
-
-    class T:  # a tiny trace in REP-103 frames
+    class T:
         frame = 'ros'
         t = np.arange(n) * 0.01
         p = np.c_[t, 2 * t, -t]
@@ -42,7 +40,36 @@ def _messages(ts, n=40):
         vhat = v + 0.01
         saturated = np.zeros(n, dtype=bool)
 
-    return list(trace_messages(T()))
+    return T()
+
+
+def _messages(ts, n=40):
+    """n messages of every contract type (rosbags objects), stamped 10 ms apart."""
+    from vtol_tracking.bag.trace import trace_messages
+
+    return list(trace_messages(_tiny_trace(n)))
+
+
+def test_trace_payloads_are_the_bytes_rosbags_serializes_from_trace_messages():
+    """write_trace_bag packs the CDR itself: every message, in order, with its times, is what
+    rosbags serializes from the objects trace_messages builds (frames, parameters included)."""
+    from vtol_tracking.bag.trace import trace_messages, trace_payloads
+
+    ts = jazzy_typestore()
+    kw = dict(world_frame='map', body_frame='fc', parameters={'gains.k_q': 60.0, 'mode': 'x'})
+    want = [
+        (topic, log, stamp, bytes(ts.serialize_cdr(m, type(m).__msgtype__)))
+        for topic, log, stamp, m in trace_messages(_tiny_trace(), **kw)
+    ]
+    got = list(trace_payloads(_tiny_trace(), **kw))
+    assert len({w[0] for w in want}) == 17  # every topic a controller run records
+    assert [g[:3] for g in got] == [w[:3] for w in want]
+    for g, w in zip(got, want):
+        assert g[3] == w[3], g[0]
+    # a rate limit's keep() drops a message before it is built
+    kept = list(trace_payloads(_tiny_trace(), keep=lambda topic, stamp: topic == 'pose'))
+    assert [k[0] for k in kept] == ['pose'] * 40
+    assert [k[3] for k in kept] == [w[3] for w in trace_payloads(_tiny_trace()) if w[0] == 'pose']
 
 
 def write(path, options=None, n=40):

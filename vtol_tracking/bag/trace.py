@@ -19,12 +19,14 @@ runs with offline ones by the same tools (``vtol-tracking inspect``, ``plot``).
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
 
 from ..core import rotation
 from ..core.plant import PlantParams
+from ..ros import cdr
 from ..ros import topics as tp
 from . import contract
 from .write import BagWriter, WriterOptions, jazzy_typestore, make_qos
@@ -49,6 +51,36 @@ def decimate_mask(stamps_ns, period_ns: int) -> np.ndarray:
     return keep
 
 
+def _check_frame(trace) -> None:
+    if getattr(trace, 'frame', 'ros') != 'ros':
+        raise ValueError(
+            f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')"
+        )
+
+
+def _derived(trace, gravity: float) -> dict:
+    """The signals a trace does not hold (see the module docstring), with its stamps (ns)."""
+    t = np.asarray(trace.t, dtype=float)
+    v_d = np.asarray(trace.v_d, dtype=float)
+    a_d = np.gradient(v_d, t, axis=0)
+    j_d = np.gradient(a_d, t, axis=0)
+    q = np.asarray(trace.q, dtype=float)
+    v = np.asarray(trace.v, dtype=float)
+    acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, float(gravity)])
+    return dict(
+        t=t,
+        ns=_ns(t),
+        v_d=v_d,
+        a_d=a_d,
+        j_d=j_d,
+        s_d=np.gradient(j_d, t, axis=0),
+        q=q,
+        f_body=rotation.to_body(q, acc),  # specific force in the body frame
+        v_body=rotation.to_body(q, v),  # nav_msgs/Odometry twist: child frame
+        sat=np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int)),
+    )
+
+
 def trace_messages(
     trace,
     world_frame: str = 'world',
@@ -64,10 +96,7 @@ def trace_messages(
     parameters: the controller's flat parameters (name -> float, int, bool, str or list of
     floats), written once on controller/parameters as the controller node latches them.
     """
-    if getattr(trace, 'frame', 'ros') != 'ros':
-        raise ValueError(
-            f"the trace is in the {trace.frame!r} frame; write bags from REP-103 traces ('ros')"
-        )
+    _check_frame(trace)
     ts = jazzy_typestore()
     T = ts.types
     Time = T['builtin_interfaces/msg/Time']
@@ -89,27 +118,14 @@ def trace_messages(
     Odometry = T['nav_msgs/msg/Odometry']
     PoseWithCovariance = T['geometry_msgs/msg/PoseWithCovariance']
     TwistWithCovariance = T['geometry_msgs/msg/TwistWithCovariance']
-    Path_ = T['nav_msgs/msg/Path']
     Clock = T['rosgraph_msgs/msg/Clock']
-    DiagnosticArray = T['diagnostic_msgs/msg/DiagnosticArray']
-    DiagnosticStatus = T['diagnostic_msgs/msg/DiagnosticStatus']
-    KeyValue = T['diagnostic_msgs/msg/KeyValue']
 
-    t = np.asarray(trace.t, dtype=float)
-    ns = _ns(t)
+    d = _derived(trace, gravity)
+    t, ns, v_d, a_d, j_d, s_d = d['t'], d['ns'], d['v_d'], d['a_d'], d['j_d'], d['s_d']
+    q, f_body, v_body, sat = d['q'], d['f_body'], d['v_body'], d['sat']
     lat = int(round(command_latency_s * 1e9))
-    v_d = np.asarray(trace.v_d, dtype=float)
-    a_d = np.gradient(v_d, t, axis=0)
-    j_d = np.gradient(a_d, t, axis=0)
-    s_d = np.gradient(j_d, t, axis=0)
-    q = np.asarray(trace.q, dtype=float)
-    v = np.asarray(trace.v, dtype=float)
-    acc = np.gradient(v, t, axis=0) + np.array([0.0, 0.0, float(gravity)])
-    f_body = rotation.to_body(q, acc)  # specific force in the body frame
-    v_body = rotation.to_body(q, v)  # nav_msgs/Odometry twist: child frame
     zero3, zero9 = (0.0, 0.0, 0.0), np.zeros(9)
     zero36 = np.zeros(36)
-    sat = np.cumsum(np.asarray(getattr(trace, 'saturated', np.zeros(t.size)), dtype=int))
 
     def hdr(k, frame):
         s, n = divmod(int(ns[k]), 1_000_000_000)
@@ -131,15 +147,11 @@ def trace_messages(
         int(ns[0]),
         _parameter_event(ts, hdr(0, '').stamp, parameters or {}),
     )
-    path_idx = np.linspace(0, t.size - 1, min(t.size, 200)).astype(int)
     yield (
         tp.REFERENCE_PATH.name,
         int(ns[0]),
         int(ns[0]),
-        Path_(
-            hdr(0, world_frame),
-            [PoseStamped(hdr(i, world_frame), pose(i, trace.p_d[i], ident)) for i in path_idx],
-        ),
+        _path_message(T, ns, trace.p_d, world_frame),
     )
     next_status = 0.0
     for k in range(t.size):
@@ -196,19 +208,154 @@ def trace_messages(
         yield tp.POSITION_ERROR.name, st + lat, st, Vector3Stamped(h_w, v3(trace.e[k]))
         if t[k] >= next_status or k == t.size - 1:
             next_status = t[k] + status_period_s
-            e = float(np.linalg.norm(trace.e[k]))
-            status = DiagnosticStatus(
-                0,
-                'controller',
-                'offline trace',
-                'vtol_tracking',
-                [
-                    KeyValue('steps', str(k + 1)),
-                    KeyValue('position_error_m', f'{e:.6g}'),
-                    KeyValue('saturated_steps', str(int(sat[k]))),
-                ],
-            )
-            yield tp.CONTROLLER_STATUS.name, st + lat, st, DiagnosticArray(h_w, [status])
+            yield tp.CONTROLLER_STATUS.name, st + lat, st, _status_message(T, h_w, k, trace, sat)
+
+
+def _path_message(T, ns, p_d, world_frame: str):
+    """nav_msgs/Path: up to 200 reference poses over the run (the generator's preview)."""
+    Time, Header = T['builtin_interfaces/msg/Time'], T['std_msgs/msg/Header']
+    Pose, Pt, Qt = (
+        T['geometry_msgs/msg/Pose'],
+        T['geometry_msgs/msg/Point'],
+        T['geometry_msgs/msg/Quaternion'],
+    )
+
+    def hdr(k):
+        return Header(Time(*divmod(int(ns[k]), 1_000_000_000)), world_frame)
+
+    idx = np.linspace(0, ns.size - 1, min(ns.size, 200)).astype(int)
+    poses = [
+        T['geometry_msgs/msg/PoseStamped'](
+            hdr(i), Pose(Pt(*(float(x) for x in p_d[i][:3])), Qt(0.0, 0.0, 0.0, 1.0))
+        )
+        for i in idx
+    ]
+    return T['nav_msgs/msg/Path'](hdr(0), poses)
+
+
+def _status_message(T, header, k: int, trace, sat):
+    """diagnostic_msgs/DiagnosticArray: the controller's status after step k."""
+    KeyValue = T['diagnostic_msgs/msg/KeyValue']
+    e = float(np.linalg.norm(trace.e[k]))
+    status = T['diagnostic_msgs/msg/DiagnosticStatus'](
+        0,
+        'controller',
+        'offline trace',
+        'vtol_tracking',
+        [
+            KeyValue('steps', str(k + 1)),
+            KeyValue('position_error_m', f'{e:.6g}'),
+            KeyValue('saturated_steps', str(int(sat[k]))),
+        ],
+    )
+    return T['diagnostic_msgs/msg/DiagnosticArray'](header, [status])
+
+
+def _odometry_packer(frame_id: str, child_frame_id: str):
+    """nav_msgs/Odometry CDR: Header, child_frame_id, pose (7 float64), its covariance (36),
+    twist (6), its covariance (36); the covariances zero, as trace_messages writes them."""
+    a, b = frame_id.encode() + b'\x00', child_frame_id.encode() + b'\x00'
+    end = 12 + len(a)  # offsets count from the end of the 4-byte encapsulation header
+    pad_a = ((end + 3) & ~3) - end
+    end += pad_a + 4 + len(b)
+    pad_b = ((end + 7) & ~7) - end
+    st = struct.Struct(f'<4siII{len(a)}s{pad_a}xI{len(b)}s{pad_b}x7d288x6d288x')
+
+    def pack(ns: int, pose7, twist6) -> bytes:
+        sec, nsec = divmod(ns, 1_000_000_000)
+        return st.pack(b'\x00\x01\x00\x00', sec, nsec, len(a), a, len(b), b, *pose7, *twist6)
+
+    return pack
+
+
+def trace_payloads(
+    trace,
+    world_frame: str = 'world',
+    body_frame: str = 'base_link',
+    command_latency_s: float = 2e-4,
+    status_period_s: float = 0.5,
+    gravity: float = DEFAULT_GRAVITY,
+    parameters: dict | None = None,
+    keep=None,
+):
+    """The messages of :func:`trace_messages`, in the same order, as (topic, log time ns, stamp
+    ns, CDR bytes): the bytes rosbags serializes from those messages, packed directly (the
+    fixed layouts of vtol_tracking.ros.cdr) rather than through rosbags objects.
+
+    keep : ``keep(topic, stamp_ns) -> bool`` called before a message is built; False skips it
+    (a rate limit need not pack what it drops).
+    """
+    _check_frame(trace)
+    ts = jazzy_typestore()
+    T = ts.types
+    Time, Header = T['builtin_interfaces/msg/Time'], T['std_msgs/msg/Header']
+    d = _derived(trace, gravity)
+    t, ns = d['t'], d['ns']
+    lat = int(round(command_latency_s * 1e9))
+    keep = keep or (lambda topic, stamp: True)
+
+    def ser(msg) -> bytes:
+        return bytes(ts.serialize_cdr(msg, type(msg).__msgtype__))
+
+    def rows(x) -> list:
+        return np.asarray(x, dtype=float).tolist()
+
+    st0 = int(ns[0])
+    if keep(tp.CONTROLLER_PARAMETERS.name, st0):
+        stamp = Time(*divmod(st0, 1_000_000_000))
+        event = _parameter_event(ts, stamp, parameters or {})
+        yield tp.CONTROLLER_PARAMETERS.name, st0, st0, ser(event)
+    if keep(tp.REFERENCE_PATH.name, st0):
+        yield tp.REFERENCE_PATH.name, st0, st0, ser(_path_message(T, ns, trace.p_d, world_frame))
+    clock = cdr.ClockPacker().pack
+    w7, w6, w4, w3 = (cdr.StampedPacker(world_frame, n).pack for n in (7, 6, 4, 3))
+    b6, b3 = (cdr.StampedPacker(body_frame, n).pack for n in (6, 3))
+    imu = cdr.ImuPacker(body_frame).pack
+    odom = _odometry_packer(world_frame, body_frame)
+    p, p_d, q, q_d = rows(trace.p), rows(trace.p_d), rows(d['q']), rows(trace.q_d)
+    v_d, a_d, j_d, s_d = rows(d['v_d']), rows(d['a_d']), rows(d['j_d']), rows(d['s_d'])
+    omega, omega_d, f_body, v_body = (
+        rows(trace.omega),
+        rows(trace.omega_d),
+        rows(d['f_body']),
+        rows(d['v_body']),
+    )
+    thrust, tau, vhat, e = rows(trace.thrust), rows(trace.tau), rows(trace.vhat), rows(trace.e)
+    zero3 = (0.0, 0.0, 0.0)
+    ident = (0.0, 0.0, 0.0, 1.0)
+    steps = ns.tolist()
+    # (topic, log-time offset, payload of step k and stamp s); the order of trace_messages
+    per_step = (
+        (tp.CLOCK.name, 0, lambda k, s: clock(s)),
+        (tp.REFERENCE_POSE.name, 0, lambda k, s: w7(s, *p_d[k], *ident)),
+        (tp.REFERENCE_TWIST.name, 0, lambda k, s: w6(s, *v_d[k], *zero3)),
+        (tp.REFERENCE_ACCEL.name, 0, lambda k, s: w6(s, *a_d[k], *zero3)),
+        (tp.REFERENCE_JERK.name, 0, lambda k, s: w3(s, *j_d[k])),
+        (tp.REFERENCE_SNAP.name, 0, lambda k, s: w3(s, *s_d[k])),
+        (tp.POSE.name, 0, lambda k, s: w7(s, *p[k], *q[k])),
+        (tp.IMU.name, 0, lambda k, s: imu(s, q[k], omega[k], f_body[k])),
+        (
+            tp.GROUND_TRUTH_ODOM.name,
+            0,
+            lambda k, s: odom(s, (*p[k], *q[k]), (*v_body[k], *omega[k])),
+        ),
+        (tp.CMD_WRENCH.name, lat, lambda k, s: b6(s, 0.0, 0.0, thrust[k], *tau[k])),
+        (tp.VELOCITY_ESTIMATE.name, lat, lambda k, s: w6(s, *vhat[k], *zero3)),
+        (tp.ATTITUDE_SETPOINT.name, lat, lambda k, s: w4(s, *q_d[k])),
+        (tp.ANGULAR_VELOCITY_SETPOINT.name, lat, lambda k, s: b3(s, *omega_d[k])),
+        (tp.POSITION_ERROR.name, lat, lambda k, s: w3(s, *e[k])),
+    )
+    next_status = 0.0
+    for k, st in enumerate(steps):
+        for topic, dt, make in per_step:
+            if keep(topic, st):
+                yield topic, st + dt, st, make(k, st)
+        if t[k] >= next_status or k == t.size - 1:
+            next_status = t[k] + status_period_s
+            if keep(tp.CONTROLLER_STATUS.name, st):
+                h_w = Header(Time(*divmod(st, 1_000_000_000)), world_frame)
+                msg = _status_message(T, h_w, k, trace, d['sat'])
+                yield tp.CONTROLLER_STATUS.name, st + lat, st, ser(msg)
 
 
 def write_trace_bag(
@@ -226,7 +373,6 @@ def write_trace_bag(
     topics exactly as the recorder does (on header stamps); ``gravity``: the plant's g (m/s^2);
     ``parameters``: the controller's flat parameters for controller/parameters (see
     :func:`trace_messages`). Returns the bag path."""
-    ts = jazzy_typestore()
     table = contract.parse_rates(rates or {}, profile)
     specs = {s.name: s for s in contract.CONTRACT}
     ns = namespace.rstrip('/')
@@ -243,22 +389,24 @@ def write_trace_bag(
         'vtol_tracking.source': 'offline trace',
         'vtol_tracking.max_rates': ','.join(f'{g}={r:g}' for g, r in table) or 'none',
     }
+
+    def keep(topic, stamp_ns) -> bool:
+        per = periods[topic]
+        if per:
+            b = stamp_ns // per
+            if last_bucket.get(topic) == b:
+                return False
+            last_bucket[topic] = b
+        return True
+
     with BagWriter(path, options, custom) as w:
         conns = {}
-        for topic, log_ns, stamp_ns, msg in trace_messages(
-            trace, gravity=gravity, parameters=parameters
+        for topic, log_ns, _, data in trace_payloads(
+            trace, gravity=gravity, parameters=parameters, keep=keep
         ):
-            per = periods[topic]
-            if per:
-                b = stamp_ns // per
-                if last_bucket.get(topic) == b:
-                    continue
-                last_bucket[topic] = b
             c = conns.get(topic)
             if c is None:
                 spec = specs[topic]
-                if type(msg).__msgtype__ != spec.msgtype:  # the table's type, or a broken bag
-                    raise TypeError(f'{topic}: built {type(msg).__msgtype__}, not {spec.msgtype}')
                 c = conns[topic] = w.add_topic(
                     full(topic),
                     spec.msgtype,
@@ -270,11 +418,11 @@ def write_trace_bag(
                         )
                     ],
                 )
-            w.write(c, int(log_ns), bytes(ts.serialize_cdr(msg, type(msg).__msgtype__)))
+            w.write(c, log_ns, data)
     return Path(path)
 
 
-__all__ = ['write_trace_bag', 'trace_messages', 'decimate_mask']
+__all__ = ['write_trace_bag', 'trace_messages', 'trace_payloads', 'decimate_mask']
 
 
 def _parameter_event(ts, stamp, parameters: dict):
