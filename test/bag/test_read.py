@@ -257,3 +257,59 @@ def test_a_killed_recording_asks_for_repair(tmp_path):
         read_bag(tmp_path / 'b')
     with pytest.raises(BagReadError, match='does not exist'):
         read_bag(tmp_path / 'missing')
+
+
+def _random_message(ts, msgtype, rng):
+    """A rosbags message of ``msgtype`` with random values in every field (strings of random
+    lengths, so every alignment of the float64s after them occurs)."""
+    from rosbags.typesys.store import Nodetype
+
+    def value(node):
+        kind, detail = node
+        if kind == Nodetype.NAME:
+            return build(detail)
+        if kind == Nodetype.BASE:
+            base = detail[0]
+            if base == 'string':
+                return 'f' * int(rng.integers(0, 12))
+            if base == 'int32':
+                return int(rng.integers(0, 2**31))
+            if base == 'uint32':
+                return int(rng.integers(0, 10**9))
+            return float(rng.normal())
+        if kind == Nodetype.ARRAY:
+            return rng.normal(size=detail[1])
+        raise AssertionError(f'{msgtype}: no generator for {node}')
+
+    def build(name):
+        return ts.types[name](*(value(node) for _, node in ts.fielddefs[name][1]))
+
+    return build(msgtype)
+
+
+def test_fields_read_from_the_cdr_bytes_are_rosbags_ones(tmp_path):
+    """Every type read_bag reads field by field, with random values and frame ids, little- and
+    big-endian: the arrays and stamps equal those of rosbags' deserializer."""
+    from vtol_tracking.bag.read import _EXTRACT
+    from vtol_tracking.bag.write import BagWriter, make_qos
+
+    ts = jazzy_typestore()
+    rng = np.random.default_rng(7)
+    with BagWriter(tmp_path / 'b') as w:
+        for i, msgtype in enumerate(sorted(_EXTRACT)):
+            for endian in ('le', 'be'):
+                c = w.add_topic(f'/{endian}/t{i}', msgtype, [make_qos()])
+                for k in range(20):
+                    msg = _random_message(ts, msgtype, rng)
+                    data = ts.serialize_cdr(msg, msgtype, little_endian=endian == 'le')
+                    w.write(c, 10**9 + k * 10**6, bytes(data))
+    fast, ref = read_bag(tmp_path / 'b'), read_bag(tmp_path / 'b', via_rosbags=True)
+    assert len(fast.series) == 2 * len(_EXTRACT) == 24
+    for topic, s in ref.series.items():
+        f = fast.series[topic]
+        assert len(s) == 20 and s.has_stamp and f.has_stamp, topic
+        assert np.array_equal(f.t_ns, s.t_ns), topic
+        assert np.array_equal(f.t_log_ns, s.t_log_ns), topic
+        assert sorted(f.fields) == sorted(s.fields), topic
+        for k in s.fields:
+            assert np.array_equal(f[k], s[k]) and np.all(s[k] != 0), (topic, k)

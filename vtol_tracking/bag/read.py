@@ -31,6 +31,7 @@ the bag says (REP-103 for vtol_tracking bags); nothing is converted here.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -227,6 +228,80 @@ _EXTRACT = {
 }
 
 
+# The same fields straight from the CDR bytes (little-endian XCDR1, what ROS 2 writes): every
+# type above is a std_msgs/Header, then ``strings`` more strings, then float64s (8-aligned from
+# the end of the 4-byte encapsulation header); rosgraph_msgs/Clock is one Time. Read with one
+# struct call instead of a tree of rosbags objects (~30 us a message); bytes of any other
+# layout go through rosbags. test_read checks both give the same arrays.
+_ENCAP_LE = b'\x00\x01\x00\x00'
+_HEAD = struct.Struct('<iII')  # sec, nanosec, frame_id length (with its NUL)
+_U32 = struct.Struct('<I')
+_TIME = struct.Struct('<iI')
+#: msgtype -> (strings after the header, float64s to read, ((field, start, stop), ...))
+_LAYOUTS = {
+    'geometry_msgs/msg/PoseStamped': (0, 7, (('position', 0, 3), ('orientation', 3, 7))),
+    'geometry_msgs/msg/PoseWithCovarianceStamped': (
+        0,
+        7,
+        (('position', 0, 3), ('orientation', 3, 7)),
+    ),
+    'geometry_msgs/msg/TransformStamped': (1, 7, (('position', 0, 3), ('orientation', 3, 7))),
+    # pose 7, its covariance 36, twist 6
+    'nav_msgs/msg/Odometry': (
+        1,
+        49,
+        (('position', 0, 3), ('orientation', 3, 7), ('linear', 43, 46), ('angular', 46, 49)),
+    ),
+    'geometry_msgs/msg/PointStamped': (0, 3, (('position', 0, 3),)),
+    'geometry_msgs/msg/TwistStamped': (0, 6, (('linear', 0, 3), ('angular', 3, 6))),
+    'geometry_msgs/msg/AccelStamped': (0, 6, (('linear', 0, 3), ('angular', 3, 6))),
+    'geometry_msgs/msg/Vector3Stamped': (0, 3, (('vector', 0, 3),)),
+    'geometry_msgs/msg/QuaternionStamped': (0, 4, (('orientation', 0, 4),)),
+    'geometry_msgs/msg/WrenchStamped': (0, 6, (('force', 0, 3), ('torque', 3, 6))),
+    # orientation 4, its covariance 9, angular velocity 3, covariance 9, linear acceleration 3
+    'sensor_msgs/msg/Imu': (
+        0,
+        28,
+        (('orientation', 0, 4), ('angular_velocity', 13, 16), ('linear_acceleration', 25, 28)),
+    ),
+}
+
+
+def _raw_extractor(msgtype: str):
+    """data -> (stamp ns, {field: tuple}) from CDR bytes, or None for bytes not laid out as
+    expected (not little-endian XCDR1, too short); None when the type has no fixed layout."""
+    if msgtype == 'rosgraph_msgs/msg/Clock':
+
+        def clock(data):
+            if data[:4] != _ENCAP_LE or len(data) < 12:
+                return None
+            sec, nsec = _TIME.unpack_from(data, 4)
+            return sec * 1_000_000_000 + nsec, {'clock': sec + nsec * 1e-9}
+
+        return clock
+    layout = _LAYOUTS.get(msgtype)
+    if layout is None:
+        return None
+    strings, n, fields = layout
+    doubles = struct.Struct(f'<{n}d')
+
+    def extract(data):
+        if data[:4] != _ENCAP_LE:
+            return None
+        try:
+            sec, nsec, length = _HEAD.unpack_from(data, 4)
+            end = 12 + length  # from the end of the encapsulation header
+            for _ in range(strings):
+                end = (end + 3) & ~3
+                end += 4 + _U32.unpack_from(data, 4 + end)[0]
+            x = doubles.unpack_from(data, 4 + ((end + 7) & ~7))
+        except struct.error:
+            return None
+        return sec * 1_000_000_000 + nsec, {k: x[a:b] for k, a, b in fields}
+
+    return extract
+
+
 def _stamp_of(msg):
     """Header stamp (or /clock's time) in ns, None for types without one."""
     h = getattr(msg, 'header', None)
@@ -259,12 +334,15 @@ def open_reader(path: Path):
     return reader
 
 
-def read_bag(path, topics: Iterable[str] | None = None) -> BagData:
+def read_bag(path, topics: Iterable[str] | None = None, via_rosbags: bool = False) -> BagData:
     """Read ``path`` (bag directory or .mcap file).
 
     ``topics`` (bag names; None = all) are deserialized into full series; every other topic
     still gets its times (``t`` from the CDR header stamp when the type starts with one), so
     the topic table (rates, gaps) covers the whole bag at little cost.
+
+    The types of the module table are read straight from their CDR bytes; ``via_rosbags``
+    deserializes every message with rosbags instead (the same arrays, slower: a reference).
     """
     path = Path(path)
     reader = open_reader(path)
@@ -284,6 +362,7 @@ def read_bag(path, topics: Iterable[str] | None = None) -> BagData:
         raw: dict[str, dict] = {
             t: {'t': [], 't_log': [], 'f': {}, 'extra': [], 'has_stamp': False} for t in infos
         }
+        fast = {t: None if via_rosbags else _raw_extractor(infos[t].msgtype) for t in wanted}
         for conn, t_log, data in reader.messages():
             r = raw[conn.topic]
             r['t_log'].append(t_log)
@@ -293,6 +372,13 @@ def read_bag(path, topics: Iterable[str] | None = None) -> BagData:
                     r['has_stamp'] = True
                 else:
                     r['t'].append(t_log)
+                continue
+            got = fast[conn.topic](data) if fast[conn.topic] is not None else None
+            if got is not None:
+                r['t'].append(got[0])
+                r['has_stamp'] = True
+                for k, v in got[1].items():
+                    r['f'].setdefault(k, []).append(v)
                 continue
             msg = reader.deserialize(data, conn.msgtype)
             st = _stamp_of(msg)
