@@ -262,6 +262,20 @@ def run_cli(*args, env=None, cwd=None, timeout=120) -> subprocess.CompletedProce
     )
 
 
+def run_cli_here(capsys, *args) -> subprocess.CompletedProcess:
+    """What :func:`run_cli` gives, from ``vtol_tracking.bag.cli.main`` in this process (no
+    interpreter start and imports per call); ``capsys`` is pytest's fixture."""
+    from vtol_tracking.bag.cli import main
+
+    capsys.readouterr()  # what the test printed before is not the command's
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse: usage errors
+        code = exc.code if isinstance(exc.code, int) else 2
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(list(args), code, out.out, out.err)
+
+
 def stop(proc: Proc, sig=signal.SIGINT, timeout: float = 30.0) -> int:
     proc.signal(sig)
     return proc.wait(timeout)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import json
 import math
 import subprocess
@@ -57,10 +58,17 @@ def fresh(tmp_path_factory):
     return bag
 
 
+@functools.lru_cache(maxsize=None)
+def _rosbags_read(bag, topics: tuple):
+    """read_bag with rosbags' deserializer (not the replay's CDR path), once per bag and topic
+    set: the bags are not changed after they are written."""
+    return read_bag(bag, topics=list(topics), via_rosbags=True)
+
+
 def _recorded_wrench(bag) -> dict:
     """stamp ns -> (fx, fy, fz, tx, ty, tz) of the first cmd/wrench at each stamp, read with
     rosbags' deserializer (not the replay's CDR path)."""
-    s = read_bag(bag, topics=['/cmd/wrench']).series['/cmd/wrench']
+    s = _rosbags_read(bag, ('/cmd/wrench',)).series['/cmd/wrench']
     out = {}
     for ns, f, tq in zip(s.t_ns, s['force'], s['torque']):
         out.setdefault(int(ns), (*f, *tq))
@@ -68,7 +76,8 @@ def _recorded_wrench(bag) -> dict:
 
 
 def _pose_stamps(bag) -> set:
-    return {int(ns) for ns in read_bag(bag, topics=[]).series['/pose'].t_ns}
+    # every topic's stamps are read, deserialized or not
+    return {int(ns) for ns in _rosbags_read(bag, ('/cmd/wrench',)).series['/pose'].t_ns}
 
 
 def _assert_bit_identical(bag):
@@ -109,7 +118,7 @@ def _law_on_bag(bag, gains, changes=()):
     the first stamp after each. The reference velocity is zero: the law's commands do not use
     it (it only enters v_hat)."""
     scen = load_scenario(PAPER)
-    d = read_bag(bag, topics=['/pose', '/imu', *REF_TOPICS]).series
+    d = _rosbags_read(bag, ('/pose', '/imu', *REF_TOPICS)).series
     pose, imu = d['/pose'], d['/imu']
     gyro = {int(ns): w for ns, w in zip(imu.t_ns, imu['angular_velocity'])}
     refs = {}

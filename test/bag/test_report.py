@@ -3,6 +3,7 @@ written as a bag (must agree with the offline summary), and a plain pose + refer
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -13,7 +14,7 @@ from vtol_tracking.bag.read import TopicNames
 from vtol_tracking.bag.report import ReportOptions, bag_report
 
 from . import synth
-from .helpers import dir_size, run_cli
+from .helpers import dir_size, run_cli_here
 
 
 @pytest.fixture(scope='module')
@@ -38,13 +39,27 @@ def paper_trace():
     return _paper_trace(40.0)
 
 
+def _first(trace, duration: float):
+    """The first ``duration`` s of an offline trace: the run is causal, so these are the
+    samples a run of that duration gives (without its end-of-run supervisor status)."""
+    n = int(np.searchsorted(trace.t, duration + 1e-9, side='right'))
+    cut = {
+        f.name: getattr(trace, f.name)[:n]
+        for f in dataclasses.fields(trace)
+        if isinstance(getattr(trace, f.name), np.ndarray)
+        and len(getattr(trace, f.name)) == len(trace.t)
+    }
+    return dataclasses.replace(trace, **cut, supervisor=None)
+
+
 @pytest.fixture(scope='module')
-def paper_full_bag(tmp_path_factory):
+def paper_full_bag(tmp_path_factory, paper_trace):
     """The paper's first 20 s (it settles at 16.3 s) as a full bag (every contract topic at
-    500 Hz), its metrics and the trace."""
+    500 Hz), its metrics and the trace (the 40 s run's first 20 s)."""
     from vtol_tracking.bag.trace import write_trace_bag
 
-    trace = _paper_trace(20.0)
+    trace = _first(paper_trace, 20.0)
+    assert trace.t.size == 10001 and trace.t[-1] == 20.0
     bag = write_trace_bag(trace, tmp_path_factory.mktemp('full') / 'paper')
     return bag, bag_report(bag)['metrics'], trace
 
@@ -152,9 +167,11 @@ def test_compact_profile_keeps_a_40s_paper_run_under_5_MB(tmp_path, paper_trace,
     assert b['commands_missing'] == 0  # pose and wrench kept the same stamps
 
 
-def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp_path):
+def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp_path, capsys):
     bag, _ = synthetic
-    p = run_cli('inspect', str(bag), '--json', '--tol', '0.01', '--reference-twist-topic', '/nope')
+    p = run_cli_here(
+        capsys, 'inspect', str(bag), '--json', '--tol', '0.01', '--reference-twist-topic', '/nope'
+    )
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     assert out['metrics']['settle_time_s'] == pytest.approx(
@@ -164,15 +181,15 @@ def test_inspect_cli_json_marks_absent_metrics_null_with_a_reason(synthetic, tmp
         out['metrics']['final_ev_mps'] is None
         and 'reference/twist' in out['absent']['final_ev_mps']
     )
-    p = run_cli('inspect', str(bag))
+    p = run_cli_here(capsys, 'inspect', str(bag))
     assert p.returncode == 0 and 'settle    : |e| < 0.05 m for good after 2.31 s' in p.stdout
-    p = run_cli('inspect', str(tmp_path / 'missing'))
+    p = run_cli_here(capsys, 'inspect', str(tmp_path / 'missing'))
     assert p.returncode == 1 and 'does not exist' in p.stderr
-    p = run_cli('inspect', str(bag), '--tol', '-1')
+    p = run_cli_here(capsys, 'inspect', str(bag), '--tol', '-1')
     assert p.returncode == 2 and 'tol' in p.stderr
 
 
-def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path):
+def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path, capsys):
     """`inspect A B`: one column per bag, the values each bag's own report gives, n/a with the
     reason where a bag cannot give one; --json carries the same table."""
     full, _ = synthetic
@@ -182,7 +199,7 @@ def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path)
     assert a['metrics']['final_vhat_err_mps'] is not None
     assert b['metrics']['final_vhat_err_mps'] is None
 
-    p = run_cli('inspect', str(full), str(plain), '--json')
+    p = run_cli_here(capsys, 'inspect', str(full), str(plain), '--json')
     assert p.returncode == 0, p.stderr
     table = json.loads(p.stdout)
     assert table['bags'] == [str(full), str(plain)]
@@ -195,7 +212,7 @@ def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path)
     assert table['topics']['/controller/velocity_estimate'] == [synth.N - len(synth.GAP) - 1, None]
     assert table['topics']['/pose'] == [synth.N - len(synth.GAP)] * 2
 
-    p = run_cli('inspect', str(full), str(plain))
+    p = run_cli_here(capsys, 'inspect', str(full), str(plain))
     assert p.returncode == 0, p.stderr
     lines = p.stdout.splitlines()
     head = next(line for line in lines if line.startswith('metric'))
@@ -205,5 +222,5 @@ def test_inspect_two_bags_prints_their_metrics_side_by_side(synthetic, tmp_path)
     row = next(line for line in lines if line.startswith('settle_time_s '))
     assert row.split() == ['settle_time_s', '2.31', '2.31']
     assert any(line.startswith('  final_vhat_err_mps (plain): no controller') for line in lines)
-    p = run_cli('inspect', str(full), str(tmp_path / 'missing'))
+    p = run_cli_here(capsys, 'inspect', str(full), str(tmp_path / 'missing'))
     assert p.returncode == 1 and 'does not exist' in p.stderr
