@@ -14,7 +14,7 @@ from vtol_tracking.bag.plot import paper_figure, plot_bag, plot_series, to_frame
 from vtol_tracking.core import frames
 
 from . import synth
-from .helpers import run_cli
+from .helpers import run_cli_here
 
 matplotlib = pytest.importorskip('matplotlib', reason='make test installs matplotlib')
 
@@ -61,11 +61,11 @@ def _every_figure_written(png_dir) -> None:
         _drawn(png, 3 if name in ('fig5_angular_velocity', 'velocity_estimate') else 1)
 
 
-def test_plot_cli_writes_every_figure_of_a_full_bag(synthetic, tmp_path):
+def test_plot_cli_writes_every_figure_of_a_full_bag(synthetic, tmp_path, capsys):
     """The command line, in the frame that is not the default (the ROS frame's PNGs: the test
-    below, which draws both frames in this process)."""
+    below, which draws the lines of both frames)."""
     bag, _ = synthetic
-    p = run_cli('plot', str(bag), '-o', str(tmp_path / 'png'), '--frame', 'paper')
+    p = run_cli_here(capsys, 'plot', str(bag), '-o', str(tmp_path / 'png'), '--frame', 'paper')
     assert p.returncode == 0, p.stderr
     written = {line.strip() for line in p.stdout.splitlines()}
     assert {f'{tmp_path}/png/{n}.png' for n in SIZES} == written
@@ -75,7 +75,8 @@ def test_plot_cli_writes_every_figure_of_a_full_bag(synthetic, tmp_path):
 @pytest.mark.parametrize('frame', ['ros', 'paper'])
 def test_the_lines_of_a_bags_figures_are_its_signals(synthetic, tmp_path, frame):
     """e, p, omega, v_hat and thrust as drawn equal the synthetic run's known signals at the
-    poses the bag holds (the paper frame flips y and z)."""
+    poses the bag holds (the paper frame flips y and z); the ROS frame's PNGs are written (the
+    paper frame's: the command line test above, the same plot_bag)."""
     import matplotlib.pyplot as plt
 
     bag, s = synthetic
@@ -83,9 +84,14 @@ def test_the_lines_of_a_bags_figures_are_its_signals(synthetic, tmp_path, frame)
     keep[list(synth.GAP)] = False
     flip = D if frame == 'paper' else np.ones(3)
     figs: dict = {}
-    plot_bag(bag, tmp_path, frame=frame, figures=figs)
+    written = plot_bag(bag, tmp_path if frame == 'ros' else None, frame=frame, figures=figs)
     try:
-        _every_figure_written(tmp_path)
+        assert sorted(figs) == sorted(SIZES)
+        if frame == 'ros':
+            assert sorted(p.name for p in written) == sorted(f'{n}.png' for n in SIZES)
+            _every_figure_written(tmp_path)
+        else:
+            assert written == [] and not list(tmp_path.glob('*.png'))
         t = s['t'][keep]
         lines = figs['fig2_position_error'].axes[0].lines
         for i in range(3):

@@ -98,14 +98,18 @@ def plot_series(
 
     ``figures``: if given, a dict that receives each matplotlib Figure by file name (without
     prefix and suffix, e.g. 'fig2_position_error'), not closed; the caller closes them.
+    ``out_dir=None`` with ``figures``: the figures only, no PNG rendered (returns []).
     """
     if series.get('t') is None:
         raise ValueError("series needs a time vector 't' (s)")
     plt = pyplot()
     s = to_frame(series, frame, series_frame)
     t = np.asarray(s['t'], dtype=float)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out_dir is None and figures is None:
+        raise ValueError('plot_series: give out_dir, figures or both')
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     where = (
         'REP-103: world z up, body FLU'
         if frame == 'ros'
@@ -119,13 +123,14 @@ def plot_series(
             fig.suptitle(f'{title}  ({where})', fontsize=10)
         else:
             fig.suptitle(where, fontsize=9)
-        p = out / f'{prefix}{name}.png'
-        fig.savefig(p, dpi=dpi)
+        if out is not None:
+            p = out / f'{prefix}{name}.png'
+            fig.savefig(p, dpi=dpi)
+            written.append(p)
         if figures is None:
             plt.close(fig)
         else:
             figures[name] = fig
-        written.append(p)
 
     def components(key, label, unit, fig_name, with_norm=True):
         if not _have(s, key):
@@ -233,7 +238,8 @@ def plot_bag(
     odom_twist_frame: str = 'body',
     figures: dict | None = None,
 ) -> list[Path]:
-    """Read ``bag`` and write its figures (see :func:`plot_series`, also for ``figures``)."""
+    """Read ``bag`` and write its figures (see :func:`plot_series`, also for ``figures`` and
+    ``out_dir=None``)."""
     from .series import load, tracking_series
 
     pyplot()  # say what to install before reading the bag

@@ -34,7 +34,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -334,12 +334,15 @@ def open_reader(path: Path):
     return reader
 
 
-def read_bag(path, topics: Iterable[str] | None = None, via_rosbags: bool = False) -> BagData:
+def read_bag(
+    path, topics: Iterable[str] | Callable | None = None, via_rosbags: bool = False
+) -> BagData:
     """Read ``path`` (bag directory or .mcap file).
 
     ``topics`` (bag names; None = all) are deserialized into full series; every other topic
     still gets its times (``t`` from the CDR header stamp when the type starts with one), so
-    the topic table (rates, gaps) covers the whole bag at little cost.
+    the topic table (rates, gaps) covers the whole bag at little cost. ``topics`` may also be a
+    function of the bag's topic names (a list) that returns them.
 
     The types of the module table are read straight from their CDR bytes; ``via_rosbags``
     deserializes every message with rosbags instead (the same arrays, slower: a reference).
@@ -357,6 +360,8 @@ def read_bag(path, topics: Iterable[str] | None = None, via_rosbags: bool = Fals
                 (prev.count if prev else 0) + c.msgcount,
                 (prev.offered_qos if prev else ()) + qos,
             )
+        if callable(topics):  # chosen from the bag's own topic names, in this one opening
+            topics = topics(list(infos))
         wanted = set(infos) if topics is None else {t for t in topics if t in infos}
         stamped = {t: starts_with_stamp(i.msgtype) for t, i in infos.items()}
         raw: dict[str, dict] = {

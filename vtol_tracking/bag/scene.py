@@ -63,11 +63,6 @@ def body_polygons(position, attitude, shape: shape_mod.VehicleShape) -> list:
 
 
 def _series(bag, names: TopicNames):
-    reader = open_reader(Path(bag))
-    try:
-        available = [c.topic for c in reader.connections]
-    finally:
-        reader.close()
     roles = {
         'pose': names.pose,
         'path': names.reference_path,
@@ -75,10 +70,15 @@ def _series(bag, names: TopicNames):
         'wrench': names.wrench,
         'att': names.attitude_setpoint,
     }
-    found = {k: names.resolve(v, available) for k, v in roles.items()}
-    if found['pose'] is None:
-        raise BagReadError(f'{bag}: no {names.pose} topic: nothing to draw')
-    data = read_bag(bag, topics=[t for t in found.values() if t])
+    found: dict = {}
+
+    def wanted(available):
+        found.update({k: names.resolve(v, available) for k, v in roles.items()})
+        if found['pose'] is None:
+            raise BagReadError(f'{bag}: no {names.pose} topic: nothing to draw')
+        return [t for t in found.values() if t]
+
+    data = read_bag(bag, topics=wanted)
     return {k: (data.series.get(t) if t else None) for k, t in found.items()}
 
 

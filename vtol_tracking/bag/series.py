@@ -24,7 +24,6 @@ attitude* is kinematics, done here. Times are seconds (float64), increasing.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -202,16 +201,14 @@ def resolve_roles(data_topics, names: TopicNames) -> dict:
 def load(bag, names: TopicNames | None = None) -> tuple[BagData, dict]:
     """Read the topics a tracking summary needs; returns the bag data and role -> topic."""
     names = names or TopicNames()
-    from .read import open_reader
+    roles: dict = {}
 
-    reader = open_reader(Path(bag))
-    try:
-        available = [c.topic for c in reader.connections]
-    finally:
-        reader.close()
-    roles = resolve_roles(available, names)
-    # deserialize only what the metrics use; the other topics still get their times
-    data = read_bag(bag, topics=[t for r, t in roles.items() if t and r in _DESERIALIZED])
+    def wanted(available):
+        roles.update(resolve_roles(available, names))
+        # deserialize only what the metrics use; the other topics still get their times
+        return [t for r, t in roles.items() if t and r in _DESERIALIZED]
+
+    data = read_bag(bag, topics=wanted)
     return data, roles
 
 
