@@ -37,7 +37,7 @@ def result(tmp_path_factory):
         '--mc-hold',
         '0.2',
         '--workers',
-        '2',
+        '1',  # in this process: no worker interpreters to start (test_montecarlo runs two)
         '--quiet',
         '--out',
         str(out),
