@@ -507,6 +507,7 @@ class BagWriter:
         self.storage.fsync = bool(self.options.fsync)
         self.storage.reorder_ns = int(round(self.options.reorder_window * 1e9))
         self._late = 0
+        self._ours: set = set()  # id() of the connections add_topic returned
         self.closed = False
 
     @property
@@ -534,7 +535,7 @@ class BagWriter:
                     f'message type {msgtype!r} (topic {topic}) is not in the ROS 2 Jazzy '
                     'typestore; pass its msgdef and rihs01'
                 )
-        return self._w.add_connection(
+        c = self._w.add_connection(
             topic,
             msgtype,
             typestore=self.typestore,
@@ -543,10 +544,24 @@ class BagWriter:
             serialization_format='cdr',
             offered_qos_profiles=list(offered_qos),
         )
+        self._ours.add(id(c))
+        return c
 
     def write(self, connection, timestamp_ns: int, data) -> None:
         """Append one serialized (CDR) message stamped ``timestamp_ns`` (ROS time, ns)."""
-        self._w.write(connection, timestamp_ns, data)
+        # what rosbags' Writer.write does, with the connection known by identity (rosbags
+        # compares it with every connection field by field: most of a message's cost)
+        st = self.storage
+        if self.closed or st is None or id(connection) not in self._ours:
+            self._w.write(connection, timestamp_ns, data)  # rosbags' checks and errors
+            return
+        st.write(connection, timestamp_ns, data)
+        w = self._w
+        w.counts[connection.id] += 1
+        if timestamp_ns < w.min_timestamp:
+            w.min_timestamp = timestamp_ns
+        if timestamp_ns > w.max_timestamp:
+            w.max_timestamp = timestamp_ns
 
     def flush_if_older(self, seconds: float) -> bool:
         """Close the pending chunk if its first message is older than ``seconds`` (wall clock).
