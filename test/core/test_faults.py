@@ -62,7 +62,7 @@ def test_position_and_attitude_noise_have_the_configured_std():
     n = 6000  # a sample std's relative error is ~1/sqrt(2n) = 0.9 %: rtol 0.04 is 4.4 sigma
     _, outs, _ = stream(cfg, n)
     dp = np.array([o.p for o in outs]) - P_TRUE
-    dphi = np.array([rot.log(rot.multiply(rot.inverse(Q_TRUE), o.Q)) for o in outs])
+    dphi = rot.log(rot.multiply(rot.inverse(Q_TRUE), [o.Q for o in outs]))  # all at once
     np.testing.assert_allclose(dp.std(axis=0), 0.002, rtol=0.04)
     np.testing.assert_allclose(dphi.std(axis=0), math.radians(0.5), rtol=0.04)
     assert np.all(np.abs(dp.mean(axis=0)) < 4 * 0.002 / math.sqrt(n))
@@ -116,9 +116,9 @@ def test_outliers_have_the_configured_size_and_rate():
         seed=4, pose_outlier_probability=0.05, pose_outlier_position=0.5, pose_outlier_attitude=0.3
     )
     s, outs, _ = stream(cfg, 20000)
-    jumps = np.array([np.linalg.norm(np.subtract(o.p, P_TRUE)) for o in outs])
-    angles = np.array(
-        [np.linalg.norm(rot.log(rot.multiply(rot.inverse(Q_TRUE), o.Q))) for o in outs]
+    jumps = np.linalg.norm(np.subtract([o.p for o in outs], P_TRUE), axis=1)
+    angles = np.linalg.norm(
+        rot.log(rot.multiply(rot.inverse(Q_TRUE), [o.Q for o in outs])), axis=1
     )
     flagged = np.array([o.outlier for o in outs])
     np.testing.assert_allclose(jumps[flagged], 0.5, atol=1e-12)

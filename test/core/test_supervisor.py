@@ -43,9 +43,14 @@ def make(limits=Limits(), source='imu', **cfg):
     return Supervisor(VelocityFreeController(Gains(), V), V, conf)
 
 
+HOVER = from_spec({'type': 'hover', 'position': [0.0, 0.0, 2.0]})
+
+
 def hover_ref(t):
-    traj = from_spec({'type': 'hover', 'position': [0.0, 0.0, 2.0]})
-    return frames.reference_ros_to_paper(traj.sample(t))
+    return frames.reference_ros_to_paper(HOVER.sample(t))
+
+
+HOVER_P = hover_ref(0.0).p  # the hover point, the same at every t: what |e| is measured to
 
 
 class Loop:
@@ -86,7 +91,7 @@ class Loop:
             assert c is not None
             assert all(math.isfinite(x) for x in (c.thrust, *c.tau)), c
             self.cmd = (c.thrust, c.tau)
-            e = math.dist(self.plant.flat[0:3], hover_ref(t).p)
+            e = math.dist(self.plant.flat[0:3], HOVER_P)
             self.log.append((t, c.mode, c.thrust, c.tau, e))
             self.plant.step(c.thrust, c.tau, t_next - t, 2)
         return self

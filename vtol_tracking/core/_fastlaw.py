@@ -20,8 +20,11 @@ _sqrt = math.sqrt
 
 
 def _fl(v):
-    """A 3- or 4-vector as a list of Python floats (numpy scalars are slow in float arithmetic)."""
-    return v.tolist() if isinstance(v, np.ndarray) else [float(c) for c in v]
+    """A 3-vector as Python floats (numpy scalars are slow in float arithmetic)."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    a, b, c = v  # unpacked and converted inline: half the cost of a comprehension
+    return float(a), float(b), float(c)
 
 
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):

@@ -291,9 +291,16 @@ class MotorLag:
     def reset(self, thrust: float = 0.0, torque=None) -> None:
         """Set the state: thrust in N, torque (3,) in N m (default zero)."""
         self.thrust = _finite('motor_lag.thrust', thrust)
-        self.torque = (
-            np.zeros(3) if torque is None else _finite3('motor_lag.torque', torque).copy()
-        )
+        self.torque = (0.0, 0.0, 0.0) if torque is None else torque
+
+    @property
+    def torque(self) -> np.ndarray:
+        """The lagged torque, N m (3,)."""
+        return np.array(self._q)
+
+    @torque.setter
+    def torque(self, value) -> None:
+        self._q = tuple(_finite3('motor_lag.torque', value).tolist())
 
     @staticmethod
     def _decay(dt: float, tau: float) -> float:
@@ -301,11 +308,22 @@ class MotorLag:
 
     def step(self, thrust: float, torque, dt: float) -> tuple[float, np.ndarray]:
         """Advance by dt (s, >= 0) with the input held; returns (thrust N, torque (3,) N m)."""
+        T, q = self.step_values(thrust, torque, dt)
+        return T, np.array(q)
+
+    def step_values(self, thrust: float, torque, dt: float) -> tuple[float, tuple]:
+        """:meth:`step` on floats (the simulators' hot path): (thrust N, torque 3 floats N m)."""
         dt = finite_nonneg('dt', dt, 'motor_lag')
         u_t = _finite('thrust', thrust)
-        u_q = _finite3('torque', torque)
+        if isinstance(torque, (tuple, list)) and len(torque) == 3:
+            u1, u2, u3 = float(torque[0]), float(torque[1]), float(torque[2])
+            if not (math.isfinite(u1) and math.isfinite(u2) and math.isfinite(u3)):
+                _finite3('torque', torque)  # raises, with the message
+        else:
+            u1, u2, u3 = _finite3('torque', torque).tolist()
         a_t = self._decay(dt, self.tau_thrust)
         a_q = self._decay(dt, self.tau_torque)
         self.thrust = u_t + (self.thrust - u_t) * a_t
-        self.torque = u_q + (self.torque - u_q) * a_q
-        return self.thrust, self.torque.copy()
+        y1, y2, y3 = self._q
+        self._q = q = (u1 + (y1 - u1) * a_q, u2 + (y2 - u2) * a_q, u3 + (y3 - u3) * a_q)
+        return self.thrust, q

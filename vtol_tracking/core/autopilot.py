@@ -443,7 +443,7 @@ def fly(
     for k in range(n):
         t = k * h
         s = plant.flat
-        ref = frames.reference_ros_to_paper(traj.sample(t))
+        ref = frames.reference_ros_to_paper_fast(traj.sample_fast(t))
         sup.imu(t, t, s[10:13])
         cmd = sup.pose(
             t, t, s[0:3], s[6:10], s[10:13], _Ref(t, ref.p, ref.v, ref.a, ref.j, ref.s), t
@@ -470,6 +470,6 @@ def fly(
         out.t.append(t)
         out.e.append(frames.vec_paper_to_ros_fast(*(s[i] - p_d[i] for i in range(3))))
         out.thrust.append(cmd.thrust)
-        T, q = lag.step(cmd.thrust, tau, h)
-        plant.step(T, tuple(q.tolist()), h, substeps)
+        T, q = lag.step_values(cmd.thrust, tau, h)
+        plant.step(T, q, h, substeps)
     return out

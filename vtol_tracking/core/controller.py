@@ -35,7 +35,7 @@ from .law_types import (  # noqa: F401  (re-exported: the law's public types)
     Diagnostics,
     ExtractionError,
 )
-from .rotation import inverse, multiply, rotation, skew
+from .rotation import cross, inverse, multiply, rotation, skew
 
 
 # --- Lemma 1 -------------------------------------------------------------------------------------
@@ -188,13 +188,13 @@ def law_reference(
     Psi1 = Xi_dot(F, F_dot, g) @ F_dot + Xi_F @ F_ddot_0  # (A.2)
     Psi2 = G.k_theta2 * (G.k_p + G.k_d) * Xi_F @ h_thd  # (A.3)
 
-    H = np.cross(omega, J @ omega) - J @ skew(omega_tilde) @ R_t @ omega_d + J @ R_t @ Psi1  # (27)
+    H = cross(omega, J @ omega) - J @ skew(omega_tilde) @ R_t @ omega_d + J @ R_t @ Psi1  # (27)
     Gamma = J @ R_t @ Psi2  # (27)
     Phi = F - theta_ddot - p_ddot_d - (T / m) * f  # (28): Phi = z_dot
     upsilon_dot = Phi + Gamma.T @ Omega - G.L_v**2 * xi_tilde  # (28)
 
     # beta_dot: (35) differentiated; every factor is known without velocity (derivation §3.7).
-    q_t_dot = 0.5 * (eta_t * omega_tilde + np.cross(q_t, omega_tilde))  # (12)
+    q_t_dot = 0.5 * (eta_t * omega_tilde + cross(q_t, omega_tilde))  # (12)
     eta_t_dot = -0.5 * q_t @ omega_tilde  # (12)
     qb_dot = np.array([q_t_dot[1], -q_t_dot[0], -eta_t_dot])
     R_Q_dot = -skew(omega) @ R_Q
@@ -340,7 +340,7 @@ class VelocityFreeController:
                 self.gaps += 1
             elif dt > 0.0:
                 x, xd = self._x, self._x_dot
-                self._x = [x[i] + dt * xd[i] for i in range(15)]
+                self._x = [a + dt * b for a, b in zip(x, xd)]
         Qn = _normalized(Q)
         # Q and -Q are one attitude but the law is not even in Q (its V holds 2 k_q (1 - eta~)):
         # follow the continuous lift, taking the sign nearest the previous sample
@@ -386,7 +386,8 @@ def _first_sign_negative(Q) -> bool:
 
 
 def _normalized(Q):
-    q1, q2, q3, eta = (float(v) for v in Q)
+    q1, q2, q3, eta = Q
+    q1, q2, q3, eta = float(q1), float(q2), float(q3), float(eta)
     n = math.sqrt(q1 * q1 + q2 * q2 + q3 * q3 + eta * eta)
     if not (n > 1e-9 and math.isfinite(n)):
         raise ValueError(f'attitude quaternion {list(Q)} is not a valid rotation (norm {n})')

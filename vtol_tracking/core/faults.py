@@ -302,9 +302,12 @@ class PoseSensor:
         if u[0] < c.pose_dropout_probability:
             self._burst_left = c.pose_dropout_burst - 1
             return None
+        outlier = bool(u[1] < c.pose_outlier_probability)
+        if not (outlier or c.pose_position_noise or c.pose_attitude_noise):
+            # the true pose as floats (rate, latency, dropouts alone): no numpy per sample
+            return PoseSample(k, t, tuple(map(float, p[0:3])), tuple(map(float, Q[0:4])), False)
         p = np.array(p[0:3], dtype=float)
         Q = np.array(Q[0:4], dtype=float)
-        outlier = bool(u[1] < c.pose_outlier_probability)
         if outlier:
             if c.pose_outlier_position:
                 p = p + c.pose_outlier_position * n[0:3] / np.linalg.norm(n[0:3])

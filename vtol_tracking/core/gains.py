@@ -16,6 +16,7 @@ Checks (all numpy, no ROS):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 from typing import Mapping
@@ -171,7 +172,8 @@ class Limits:
             T, sat = self.min_thrust, True
         if self.max_thrust > 0.0 and T > self.max_thrust:
             T, sat = self.max_thrust, True
-        t0, t1, t2 = (float(x) for x in tau)
+        t0, t1, t2 = tau
+        t0, t1, t2 = float(t0), float(t1), float(t2)
         l0, l1, l2 = self.max_torque
         if l0 > 0.0 and abs(t0) > l0:
             t0, sat = math.copysign(l0, t0), True
@@ -354,6 +356,12 @@ def attitude_loop_discrete(
     State: (omega~_k, q~_k, q~_{k-1}, ..., q~_{k-M}). The loop is stable iff every eigenvalue
     of every A has modulus < 1.
     """
+    setup = _loop_setup(control_rate, angular_velocity_source, rate_window, latency_steps)
+    return [_axis_loop(gains, Ji, scale, *setup) for Ji in vehicle.inertia]
+
+
+def _loop_setup(control_rate, angular_velocity_source, rate_window, latency_steps) -> tuple:
+    """(h, L, pose, c, M) of :func:`attitude_loop_discrete`, shared by its axes and scales."""
     from .estimation import DEFAULT_WINDOW, lsq_slope_weights
 
     if angular_velocity_source not in ANGULAR_VELOCITY_SOURCES:
@@ -370,30 +378,51 @@ def attitude_loop_discrete(
         else None
     )
     M = L + (len(c) - 1 if pose else 0)
-    out = []
-    for Ji in vehicle.inertia:
-        Kq = scale * (gains.k_q + gains.k_Omega * gains.k_beta)
-        Kw = scale * (0.5 * Ji * gains.k_beta + gains.k_Omega)
-        tau = np.zeros(2 + M)  # tau_k as a row on the state
-        tau[1 + L] -= Kq
-        if pose:
-            tau[1 + L : 1 + L + len(c)] -= Kw * 2.0 * c
-        else:
-            tau[0] -= Kw
-        A = np.zeros((2 + M, 2 + M))
-        A[0, 0] = 1.0
-        A[0] += (h / Ji) * tau  # omega~_{k+1} = omega~_k + h tau / J
-        A[1, 0] += 0.5 * h
-        A[1, 1] += 1.0
-        A[1] += (h * h / (4.0 * Ji)) * tau  # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
-        for i in range(M):
-            A[2 + i, 1 + i] = 1.0  # shift register of past q~
-        out.append(A)
-    return out
+    return h, L, pose, c, M
+
+
+def _axis_loop(gains, Ji, scale, h, L, pose, c, M) -> np.ndarray:
+    """The closed-loop matrix A of one body axis (inertia Ji) of :func:`attitude_loop_discrete`."""
+    Kq = scale * (gains.k_q + gains.k_Omega * gains.k_beta)
+    Kw = scale * (0.5 * Ji * gains.k_beta + gains.k_Omega)
+    tau = np.zeros(2 + M)  # tau_k as a row on the state
+    tau[1 + L] -= Kq
+    if pose:
+        tau[1 + L : 1 + L + len(c)] -= Kw * 2.0 * c
+    else:
+        tau[0] -= Kw
+    A = np.zeros((2 + M, 2 + M))
+    A[0, 0] = 1.0
+    A[0] += (h / Ji) * tau  # omega~_{k+1} = omega~_k + h tau / J
+    A[1, 0] += 0.5 * h
+    A[1, 1] += 1.0
+    A[1] += (h * h / (4.0 * Ji)) * tau  # q~_{k+1} = q~_k + h omega~/2 + h^2 tau/(4J)
+    for i in range(M):
+        A[2 + i, 1 + i] = 1.0  # shift register of past q~
+    return A
 
 
 def _spectral_radius(A) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def _memoized(fn):
+    """``fn`` (a pure function of hashable, frozen arguments) cached per process; unhashable
+    arguments (a duck-typed gains object) are computed each time. The pose-source bisections
+    below take ~1 s per Supervisor, and tests and tools build many for the same gains."""
+    cached = functools.lru_cache(maxsize=512)(fn)
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        try:
+            return cached(*args, **kwargs)
+        except TypeError as exc:
+            if 'unhashable' not in str(exc):
+                raise
+            return fn(*args, **kwargs)
+
+    call.cache_clear = cached.cache_clear
+    return call
 
 
 def attitude_gain_margins(
@@ -411,22 +440,35 @@ def attitude_gain_margins(
     (bisection to 1e-4; ``upper`` if none does below it; 0 if the loop is unstable as it is).
     With the imu source and no latency this is close to 2 / (h lambda_max) for fast modes.
     """
-
-    def rho(axis, s):
-        return _spectral_radius(
-            attitude_loop_discrete(
-                gains,
-                vehicle,
-                control_rate,
-                angular_velocity_source,
-                rate_window,
-                latency_steps,
-                s,
-            )[axis]
+    return np.array(
+        _gain_margins(
+            gains,
+            vehicle,
+            control_rate,
+            angular_velocity_source,
+            rate_window,
+            latency_steps,
+            upper,
         )
+    )
+
+
+@_memoized
+def _gain_margins(
+    gains, vehicle, control_rate, angular_velocity_source, rate_window, latency_steps, upper
+) -> tuple:
+
+    setup = _loop_setup(control_rate, angular_velocity_source, rate_window, latency_steps)
+
+    def rho(axis, s):  # only the axis asked for: the bisection calls this ~100 times per axis
+        return _spectral_radius(_axis_loop(gains, vehicle.inertia[axis], s, *setup))
 
     out = []
     for axis in range(3):
+        same = [j for j in range(axis) if vehicle.inertia[j] == vehicle.inertia[axis]]
+        if same:  # the same axis again (roll and pitch, often): the same margin
+            out.append(out[same[0]])
+            continue
         if rho(axis, 1.0) >= 1.0:
             out.append(0.0)
             continue
@@ -440,7 +482,7 @@ def attitude_gain_margins(
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if rho(axis, mid) < 1.0 else (lo, mid)
         out.append(lo)
-    return np.array(out)
+    return tuple(out)
 
 
 def check_sampling(
@@ -555,6 +597,7 @@ def _check_sampling_pose(gains, vehicle, control_rate, rate_window, pose_latency
     )
 
 
+@_memoized
 def sampling_periods(
     gains: Gains,
     vehicle: Vehicle,

@@ -33,11 +33,26 @@ E3 = np.array([0.0, 0.0, 1.0])
 def skew(x) -> np.ndarray:
     """S(x): the cross-product matrix, ``S(x) @ u == np.cross(x, u)``; (..., 3) -> (..., 3, 3)."""
     x = np.asarray(x, dtype=float)
-    z = np.zeros_like(x[..., 0])
     x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
-    return np.stack(
-        (np.stack((z, -x3, x2), -1), np.stack((x3, z, -x1), -1), np.stack((-x2, x1, z), -1)), -2
-    )
+    S = np.zeros(x.shape + (3,))  # filled in place: a quarter of the cost of nested np.stack
+    S[..., 0, 1], S[..., 0, 2] = -x3, x2
+    S[..., 1, 0], S[..., 1, 2] = x3, -x1
+    S[..., 2, 0], S[..., 2, 1] = -x2, x1
+    return S
+
+
+def cross(a, b) -> np.ndarray:
+    """a x b for (..., 3) arrays that broadcast: np.cross's arithmetic, in the same order, without
+    its axis handling (which costs more than the products on 3-vectors)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    c = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    c[..., 0] = a2 * b3 - a3 * b2
+    c[..., 1] = a3 * b1 - a1 * b3
+    c[..., 2] = a1 * b2 - a2 * b1
+    return c
 
 
 def rotation(Q) -> np.ndarray:
@@ -64,7 +79,7 @@ def multiply(Q1, Q2) -> np.ndarray:
     Q2 = np.asarray(Q2, dtype=float)
     q1, e1 = Q1[..., :3], Q1[..., 3:4]
     q2, e2 = Q2[..., :3], Q2[..., 3:4]
-    vec = e1 * q2 + e2 * q1 + np.cross(q1, q2)
+    vec = e1 * q2 + e2 * q1 + cross(q1, q2)
     sca = e1 * e2 - np.einsum('...i,...i->...', q1, q2)[..., None]
     return np.concatenate((vec, sca), axis=-1)
 
@@ -89,8 +104,8 @@ def _rotate(Q, v) -> np.ndarray:
     Q = np.asarray(Q, dtype=float)
     v = np.asarray(v, dtype=float)
     q, eta = Q[..., :3], Q[..., 3:4]
-    t = 2.0 * np.cross(q, v)
-    return v + eta * t + np.cross(q, t)
+    t = 2.0 * cross(q, v)
+    return v + eta * t + cross(q, t)
 
 
 def normalize(Q) -> np.ndarray:
@@ -113,7 +128,7 @@ def kinematics(Q, omega) -> np.ndarray:
     w = np.asarray(omega, dtype=float)
     q, eta = Q[..., :3], Q[..., 3:4]
     return np.concatenate(
-        (0.5 * (eta * w + np.cross(q, w)), -0.5 * np.einsum('...i,...i->...', q, w)[..., None]), -1
+        (0.5 * (eta * w + cross(q, w)), -0.5 * np.einsum('...i,...i->...', q, w)[..., None]), -1
     )
 
 
@@ -123,7 +138,7 @@ def rate_from_derivative(Q, Q_dot) -> np.ndarray:
     Qd = np.asarray(Q_dot, dtype=float)
     q, eta = Q[..., :3], Q[..., 3:4]
     qd, etad = Qd[..., :3], Qd[..., 3:4]
-    return 2.0 * (eta * qd - np.cross(q, qd) - etad * q)
+    return 2.0 * (eta * qd - cross(q, qd) - etad * q)
 
 
 def exp(phi) -> np.ndarray:

@@ -264,8 +264,7 @@ def simulate(
         lag = MotorLag(faults.motor_time_constant, faults.motor_time_constant, thrust0=hover)
 
         def actuator(thrust, tau, dt, lag=lag):
-            T, q = lag.step(thrust, tau, dt)
-            return T, tuple(q.tolist())
+            return lag.step_values(thrust, tau, dt)
 
     if isinstance(faults, FaultConfig):
         faults = FaultSources.from_config(faults, rate, input_frame) if faults.enabled else None
