@@ -2,15 +2,21 @@
 mavros_bridge -> the simulator's autopilot (autopilot.type px4 | mavros) -> plant.
 
 * thrust_torque through px4_bridge tracks like the direct cmd/wrench loop: the same |e| at 5,
-  10 and 20 s (the figure-eight: 3 and 6 s, to keep CI short) within 2 % of
-  core.simulate with the same motor lag - the reference test_lockstep holds the direct loop to
-  (float32 rounding of PX4's messages included);
+  10 and 20 s (beside it, px4_thrust_torque.yaml's figure-eight at 100 Hz: 3 and 6 s) within
+  2 % of core.simulate with the same motor lag - the reference test_lockstep holds the direct
+  loop to (float32 rounding of PX4's messages included);
 * the attitude mode (armed and switched to Offboard through the bridge's services) and the
   MAVROS path equal core.autopilot.fly, the same attitude path offline, within 2 %, and it
   converges (test/core/test_autopilot.py flies it for 30 s);
 * losing the offboard stream (the bridge deactivated) makes the simulated PX4 fall back to
   COM_OBL_RC_ACT after COM_OF_LOSS_T, and come back to Offboard with the stream (realtime);
 * a bridge refuses an actuator model that cannot hover, and a missing px4_msgs, with exit 2.
+
+Only the thrust/torque test runs the trajectory_generator; the others take the controller's
+own reference (``reference_source: internal``, which test_modes holds to the generator's
+commands): one process less where the bridge, not the reference, is under test.
+No chain draws markers, and only the offboard-loss test publishes ground truth (it reads the
+landing there): work nothing here asserts on.
 """
 
 from __future__ import annotations
@@ -53,21 +59,33 @@ def env(ros_env, built):
     return interfaces.environment(ros_env)
 
 
+#: The controller evaluates the trajectory itself: no trajectory_generator process.
+OWN_REFERENCE = {'reference_source': 'internal'}
+
+
 def fly_chains(
     collector, vehicles: dict, env, log_dir, mode='lockstep', during=None, timeout=240.0
 ):
     """Fly vehicles side by side: ``vehicles`` maps a namespace ('' for none) to (config,
-    duration, bridge, extra). Starts each one's generator, controller and bridge; once the
-    collector sees every controller's outputs, the simulators. ``during(procs)`` runs while they
-    do. Returns the processes, all stopped and checked to have exited 0."""
+    duration, bridge, extra). Starts each one's generator (unless the controller has
+    :data:`OWN_REFERENCE`), controller and bridge; once the collector sees every controller's
+    outputs, the simulators. ``during(procs)`` runs while they do. Returns the processes, all
+    stopped and checked to have exited 0."""
     procs, plans = {}, {}
     for ns, (config, duration, bridge, extra) in vehicles.items():
         extra = {k: dict(v) for k, v in extra.items()}
         # the vehicle configs leave the lifecycle to the operator (autostart false)
         extra.setdefault('*', {}).setdefault('autostart', True)
+        ctl = extra.setdefault('controller', {})
+        ctl.setdefault('visualization_rate', 0.0)  # markers: nothing here looks at them
         sim = extra.setdefault('simulator', {})
         sim.setdefault('wait_for', 'controller/position_error=1')
         sim.setdefault('wrench_timeout', 20.0)
+        sim.setdefault('visualization_rate', 0.0)
+        sim.setdefault('ground_truth_rate', 0.0)
+        internal = ctl.get('reference_source') == 'internal'
+        if internal:
+            sim.setdefault('wait_for_reference', False)
         plans[ns] = (config, duration, extra)
         started = start_vehicle(
             config,
@@ -77,7 +95,7 @@ def fly_chains(
             mode,
             duration,
             extra,
-            nodes=('trajectory_generator', 'controller'),
+            nodes=('controller',) if internal else ('trajectory_generator', 'controller'),
             bridge=bridge,
         )
         procs.update({f'{ns}/{n}': p for n, p in started.items()})
@@ -176,22 +194,21 @@ UAV2_TOPICS = {
 def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
     env, in_process_ros, tmp_path
 ):
-    """The paper scenario (20 s) and the figure-eight (6 s) side by side, each through its own
-    px4_bridge and simulated PX4 (uav2 on its own PX4 topic names): |e| at 5, 10 and 20 s (the
+    """The paper scenario (20 s, 500 Hz) and px4_thrust_torque.yaml's figure-eight (6 s, 100 Hz,
+    its own actuator model, imu from the odometry) side by side, each through its own px4_bridge
+    and simulated PX4 (uav2 on its own PX4 topic names): |e| at 5, 10 and 20 s (the
     figure-eight: 3 and 6 s) within 2 % of core.simulate with the same motors - the direct
     loop's reference."""
     c = Collector(
         namespaces=('/uav1', '/uav2'),
-        topics=(
-            'cmd/wrench',
-            'controller/position_error',
-            'simulator/status',
-            'px4_bridge/status',
-        ),
+        topics=('controller/position_error', 'simulator/status', 'px4_bridge/status'),
     )
+    # config, horizon (s), checked at (s), the bridge's and the simulator's parameters
+    paper = {**PAPER_ACTUATORS, 'autopilot.type': 'px4'}
     runs = {
-        '/uav1': ('paper.yaml', 20.0, (5.0, 10.0, 20.0), {}),
-        '/uav2': ('figure_eight.yaml', 6.0, (3.0, 6.0), UAV2_TOPICS),
+        # position_error at 20 Hz (every 25th step at 500 Hz): the checked stamps are on its grid
+        '/uav1': ('paper.yaml', 20.0, (5.0, 10.0, 20.0), PAPER_ACTUATORS, paper, 25),
+        '/uav2': ('px4_thrust_torque.yaml', 6.0, (3.0, 6.0), UAV2_TOPICS, UAV2_TOPICS, 5),
     }
     try:
         fly_chains(
@@ -202,26 +219,30 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
                     horizon,
                     'px4_bridge',
                     {
-                        'px4_bridge': {**PAPER_ACTUATORS, **names},  # timestamps: the clock
-                        'simulator': {**PAPER_ACTUATORS, **names, 'autopilot.type': 'px4'},
+                        'px4_bridge': bridge,  # timestamps: the clock
+                        'simulator': sim,
+                        'controller': {'diagnostics_decimation': decimation},
                     },
                 )
-                for ns, (cfg, horizon, _, names) in runs.items()
+                for ns, (cfg, horizon, _, bridge, sim, decimation) in runs.items()
             },
             env,
             tmp_path,
         )
-        for ns, (cfg, horizon, times, _) in runs.items():
+        for ns, (cfg, horizon, times, _, _, _) in runs.items():
             scen = load_scenario(CONFIG / cfg)
-            same_motors = dataclasses.replace(scen, faults=FaultConfig(motor_time_constant=LAG))
+            lag = float(scen_value(cfg, 'autopilot.motor_time_constant', LAG))
+            same_motors = dataclasses.replace(scen, faults=FaultConfig(motor_time_constant=lag))
             trace = simulate(same_motors, duration=horizon)
             errors = c.errors(ns)
             for t in times:
                 offline = float(np.linalg.norm(trace.e[trace.at(t)]))
                 assert value_at(errors, t) == pytest.approx(offline, rel=0.02), (ns, t, offline)
-            assert max(c.wrenches(ns)) == int(horizon * 1e9)  # every step answered
+            # the controller stepped on the last pose (the simulator, in lockstep, waited for
+            # the answer to every one)
+            assert max(errors) == int(horizon * 1e9)
             bridge = c.status(ns, 'px4_bridge/status')
-            assert int(bridge['commands']) >= int(horizon * 500), bridge
+            assert int(bridge['commands']) >= int(horizon * scen.control_rate), bridge
             assert bridge['clipped'] == '0' and int(bridge['ocm']) >= int(horizon * 20) - 1
             sim = c.status(ns, 'simulator/status')
             assert sim['autopilot_nav_state'] == 'offboard' and sim['autopilot_transitions'] == '1'
@@ -304,7 +325,7 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
                 # in lockstep an attitude setpoint carries the stamp of the pose it answers
                 'px4_bridge': {'setpoint_timestamp': 'command', 'status_period': 0.1},
                 'simulator': {**OFFSET, 'autopilot.start': 'disarmed'},
-                'trajectory_generator': {'autostart': True},
+                'controller': OWN_REFERENCE,
             },
             during=arm_and_switch,
         )
@@ -333,7 +354,7 @@ def test_mavros_path_converges(env, in_process_ros, tmp_path):
             'mavros_bridge',
             {
                 'simulator': OFFSET,
-                'trajectory_generator': {'autostart': True},
+                'controller': OWN_REFERENCE,
                 'mavros_bridge': {'status_period': 0.1},
             },
         )
@@ -438,7 +459,8 @@ def test_losing_the_offboard_stream_makes_the_simulated_px4_fall_back(
             tmp_path,
             7.0,
             'px4_bridge',
-            {'trajectory_generator': {'autostart': True}},
+            # the landing is read from ground truth
+            {'controller': OWN_REFERENCE, 'simulator': {'ground_truth_rate': 100.0}},
             mode='realtime',
             during=lose_and_regain,
         )
