@@ -12,9 +12,9 @@ mavros_bridge -> the simulator's autopilot (autopilot.type px4 | mavros) -> plan
   COM_OBL_RC_ACT after COM_OF_LOSS_T, and come back to Offboard with the stream (realtime);
 * a bridge refuses an actuator model that cannot hover, and a missing px4_msgs, with exit 2.
 
-Only the thrust/torque test runs the trajectory_generator; the others take the controller's
-own reference (``reference_source: internal``, which test_modes holds to the generator's
-commands): one process less where the bridge, not the reference, is under test.
+Only the paper chain runs the trajectory_generator; the others take the controller's own
+reference (``reference_source: internal``, which test_modes holds to the generator's commands):
+one process less where the bridge, not the reference, is under test.
 No chain draws markers, and only the offboard-loss test publishes ground truth (it reads the
 landing there): work nothing here asserts on.
 """
@@ -203,12 +203,27 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
         namespaces=('/uav1', '/uav2'),
         topics=('controller/position_error', 'simulator/status', 'px4_bridge/status'),
     )
-    # config, horizon (s), checked at (s), the bridge's and the simulator's parameters
+    # config, horizon (s), checked at (s), the bridge's, simulator's and controller's parameters
     paper = {**PAPER_ACTUATORS, 'autopilot.type': 'px4'}
     runs = {
-        # position_error at 20 Hz (every 25th step at 500 Hz): the checked stamps are on its grid
-        '/uav1': ('paper.yaml', 20.0, (5.0, 10.0, 20.0), PAPER_ACTUATORS, paper, 25),
-        '/uav2': ('px4_thrust_torque.yaml', 6.0, (3.0, 6.0), UAV2_TOPICS, UAV2_TOPICS, 5),
+        # the whole chain; position_error at 20 Hz (every 25th step at 500 Hz): the checked
+        # stamps are on its grid
+        '/uav1': (
+            'paper.yaml',
+            20.0,
+            (5.0, 10.0, 20.0),
+            PAPER_ACTUATORS,
+            paper,
+            {'diagnostics_decimation': 25},
+        ),
+        '/uav2': (
+            'px4_thrust_torque.yaml',
+            6.0,
+            (3.0, 6.0),
+            UAV2_TOPICS,
+            UAV2_TOPICS,
+            OWN_REFERENCE,
+        ),
     }
     try:
         fly_chains(
@@ -221,10 +236,10 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
                     {
                         'px4_bridge': bridge,  # timestamps: the clock
                         'simulator': sim,
-                        'controller': {'diagnostics_decimation': decimation},
+                        'controller': controller,
                     },
                 )
-                for ns, (cfg, horizon, _, bridge, sim, decimation) in runs.items()
+                for ns, (cfg, horizon, _, bridge, sim, controller) in runs.items()
             },
             env,
             tmp_path,
