@@ -216,11 +216,14 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
             paper,
             {'diagnostics_decimation': 25},
         ),
+        # setpoint timestamps: the command's stamps (uav1: the node's clock). At 100 Hz, one
+        # /clock a step, that clock now and then reaches the bridge after the odometry of its
+        # step, and the OffboardControlMode cadence, kept on it, slips by a step.
         '/uav2': (
             'px4_thrust_torque.yaml',
             6.0,
             (3.0, 6.0),
-            UAV2_TOPICS,
+            {**UAV2_TOPICS, 'setpoint_timestamp': 'command'},
             UAV2_TOPICS,
             OWN_REFERENCE,
         ),
@@ -234,7 +237,7 @@ def test_thrust_torque_through_px4_bridge_tracks_like_the_direct_loop(
                     horizon,
                     'px4_bridge',
                     {
-                        'px4_bridge': bridge,  # timestamps: the clock
+                        'px4_bridge': bridge,
                         'simulator': sim,
                         'controller': controller,
                     },
