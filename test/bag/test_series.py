@@ -76,3 +76,25 @@ def test_finite_rows_masks_rows_with_a_nan():
     x = np.array([[1.0, 2.0], [NAN, 0.0], [3.0, 4.0]])
     assert list(series.finite_rows(x)) == [True, False, True]
     assert list(series.finite_rows([1.0, NAN])) == [True, False]
+
+
+def test_a_bag_loaded_again_unchanged_is_read_once_and_a_rewritten_one_again(tmp_path):
+    """inspect then plot of one bag read it once; a bag written again is read again."""
+    import os
+
+    pytest.importorskip('rosbags')
+    from vtol_tracking.bag.read import TopicNames
+
+    from . import synth
+
+    bag = tmp_path / 'run'
+    synth.write_synthetic(bag)
+    data, roles = series.load(bag)
+    again, roles_again = series.load(bag)
+    assert again is data and roles_again == roles and roles_again is not roles
+    assert series.load(bag, TopicNames(pose='/reference/pose'))[0] is not data  # other names
+    mcap = next(bag.glob('*.mcap'))
+    st = mcap.stat()
+    os.utime(mcap, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    fresh, _ = series.load(bag)
+    assert fresh is not data and len(fresh.series['/pose']) == len(data.series['/pose'])

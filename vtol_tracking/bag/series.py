@@ -23,7 +23,9 @@ attitude* is kinematics, done here. Times are seconds (float64), increasing.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -198,9 +200,33 @@ def resolve_roles(data_topics, names: TopicNames) -> dict:
     return {role: names.resolve(name, data_topics) for role, name in _roles(names).items()}
 
 
+#: The last few bags :func:`load` read, by path, names and the files' sizes and times: the
+#: demo's report and ``inspect`` then ``plot`` read one bag twice.
+_LOADED: OrderedDict = OrderedDict()
+_LOADED_MAX = 4
+
+
+def _files_stamp(path: Path):
+    """(name, mtime ns, size) of the bag's files: what changes when it is written again."""
+    files = sorted(path.iterdir()) if path.is_dir() else [path]
+    return tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size) for f in files if f.is_file())
+
+
 def load(bag, names: TopicNames | None = None) -> tuple[BagData, dict]:
-    """Read the topics a tracking summary needs; returns the bag data and role -> topic."""
+    """Read the topics a tracking summary needs; returns the bag data and role -> topic.
+
+    A bag read again unchanged (same files, sizes and modification times) is not read twice:
+    the same BagData comes back, so callers must not modify it.
+    """
     names = names or TopicNames()
+    try:
+        key = (str(bag), names, _files_stamp(Path(bag)))
+    except OSError:  # read_bag says what is wrong with the path
+        key = None
+    if key is not None and key in _LOADED:
+        _LOADED.move_to_end(key)
+        data, roles = _LOADED[key]
+        return data, dict(roles)
     roles: dict = {}
 
     def wanted(available):
@@ -209,6 +235,10 @@ def load(bag, names: TopicNames | None = None) -> tuple[BagData, dict]:
         return [t for r, t in roles.items() if t and r in _DESERIALIZED]
 
     data = read_bag(bag, topics=wanted)
+    if key is not None:
+        _LOADED[key] = (data, dict(roles))
+        while len(_LOADED) > _LOADED_MAX:
+            _LOADED.popitem(last=False)
     return data, roles
 
 
