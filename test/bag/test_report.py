@@ -47,7 +47,7 @@ def _first(trace, duration: float):
         f.name: getattr(trace, f.name)[:n]
         for f in dataclasses.fields(trace)
         if isinstance(getattr(trace, f.name), np.ndarray)
-        and len(getattr(trace, f.name)) == len(trace.t)
+        and getattr(trace, f.name).shape[:1] == trace.t.shape
     }
     return dataclasses.replace(trace, **cut, supervisor=None)
 
