@@ -205,7 +205,8 @@ def test_a_gain_change_in_flight_is_applied_from_the_first_pose_after_its_stamp(
     scen = load_scenario(PAPER)
     bag = tmp_path / 'changed'
     _copy_with_gain_change(fresh, bag, 1_000_000_000, {'gains.k_q': 60.0})
-    res = rp.replay(bag)
+    inputs = rp.read_inputs(bag)  # read once, replayed twice
+    res = rp.replay(bag, inputs=inputs)
     assert res.gain_changes == [(1_000_000_000, {'k_q': 60.0})]
     before = res.stamp_ns <= 1_000_000_000
     rec = _recorded_wrench(fresh)
@@ -223,7 +224,7 @@ def test_a_gain_change_in_flight_is_applied_from_the_first_pose_after_its_stamp(
         )
     )
     # -p pins a gain: the bag's change does not move it
-    pinned = rp.replay(bag, overrides={'gains.k_q': 40.0})
+    pinned = rp.replay(bag, overrides={'gains.k_q': 40.0}, inputs=inputs)
     assert pinned.gain_changes == [] and pinned.comparison['bit_identical']
 
 
@@ -274,12 +275,13 @@ def test_a_foreign_bag_replays_with_config_and_topic_options_as_the_offline_run(
     bag = tmp_path / 'mocap'
     _write_foreign(bag, paper_second)
     names = rp.ReplayTopics(pose='/mocap/pose', imu='/mavros/imu/data')
+    inputs = rp.read_inputs(bag, names)
     with pytest.raises(ReplayError, match='--config'):
-        rp.replay(bag, names=names)
+        rp.replay(bag, names=names, inputs=inputs)
     # 'pose' finds /mocap/pose (a relative name matches <ns>/pose); 'imu' finds nothing
     with pytest.raises(ReplayError, match='--imu-topic'):
         rp.replay(bag, config=PAPER)
-    res = rp.replay(bag, config=PAPER, names=names)
+    res = rp.replay(bag, config=PAPER, names=names, inputs=inputs)
     assert res.parameters.source == 'config' and res.stamp_ns.size == paper_second.t.size
     assert any('reference_source: internal' in w for w in res.warnings)
     assert res.comparison['compared'] == 0 and res.verdict.startswith('nothing to compare')
@@ -300,8 +302,9 @@ def test_a_realtime_run_replays_on_receive_times_with_the_watchdog(paper_second,
     names = rp.ReplayTopics(pose='/mocap/pose', imu='/mavros/imu/data')
     bag = tmp_path / 'mocap'
     _write_foreign(bag, paper_second)
-    lock = rp.replay(bag, config=PAPER, names=names)
-    rt = rp.replay(bag, config=PAPER, names=names, overrides={'mode': 'realtime'})
+    inputs = rp.read_inputs(bag, names)
+    lock = rp.replay(bag, config=PAPER, names=names, inputs=inputs)
+    rt = rp.replay(bag, config=PAPER, names=names, overrides={'mode': 'realtime'}, inputs=inputs)
     assert rt.timing == 'receive' and any('realtime run' in a for a in rt.approximate)
     assert rt.counts['ticks'] == 0  # a pose every 2 ms: the watchdog (3 ms) never fires
     # the law integrates over stamps and the freshest gyro is the stamp's: the same commands
