@@ -10,8 +10,9 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vtol_tracking-installed
 # For the tests only: mcap-ros2-support (Foxglove's MCAP ROS 2 decoder, an independent reader of
 # the bags' embedded message definitions) and scipy (an independent rotation implementation).
+# ruamel.yaml.clib: rosbags parses a bag's metadata.yaml with it in 0.15 s of CPU instead of 0.41.
 DEPS   := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy pyyaml mcap rosbags matplotlib \
-          pytest pytest-xdist colcon-core colcon-ros mcap-ros2-support scipy ruff
+          ruamel.yaml.clib pytest pytest-xdist colcon-core colcon-ros mcap-ros2-support scipy ruff
 # What `make interfaces` needs to colcon-build the vendored px4_msgs, mavros_msgs and tf2_msgs
 # (interfaces/, not on PyPI) once into ~/.cache/vtol_tracking/interfaces (vtol_tracking/interfaces.py).
 BUILD_DEPS := colcon-cmake colcon-package-selection colcon-parallel-executor "empy>=4,<5" lark catkin_pkg \
