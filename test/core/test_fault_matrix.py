@@ -92,16 +92,26 @@ def error(plant, t):
 
 
 _CLEAN = {}
+CLEAN_AT = (4.0, 5.0, 6.0)  # s: where the faulted runs below end
+
+
+def clean_run(source: str) -> tuple:
+    """The unfaulted run of ``source``, flown once to 6 s in legs (a leg goes on from the last,
+    as one run would): (log, {t: |e| at t for t in CLEAN_AT})."""
+    if source not in _CLEAN:
+        sup, plant, log, errors, t = make(source), None, [], {}, 0.0
+        for t_end in CLEAN_AT:
+            plant, leg = fly(sup, t_end - t, t0=t, plant=plant)
+            log += leg
+            errors[t_end], t = error(plant, t_end), t_end
+        _CLEAN[source] = (log, errors)
+    return _CLEAN[source]
 
 
 def clean_error(source: str, t: float) -> float:
     """|e| of the unfaulted run at t: Table 1's position loop is slow (it settles in ~16 s), so
     a faulted run is held against this, not against zero."""
-    key = (source, t)
-    if key not in _CLEAN:
-        plant, _ = fly(make(source), t)
-        _CLEAN[key] = error(plant, t)
-    return _CLEAN[key]
+    return clean_run(source)[1][t]
 
 
 def tracks_as_unfaulted(plant, source, t, tol=0.01):
@@ -110,11 +120,10 @@ def tracks_as_unfaulted(plant, source, t, tol=0.01):
 
 @pytest.mark.parametrize('source', SOURCES)
 def test_the_unfaulted_loop_tracks_in_both_modes(source):
-    sup = make(source)
-    plant, log = fly(sup, 6.0)
-    assert {m for _, m, *_ in log[5:]} == {fs.TRACKING}
+    log, errors = clean_run(source)
+    assert {m for _, m, *_ in log[5:]} == {fs.TRACKING} and len(log) == int(6.0 * RATE)
     e0 = math.dist(SCEN.initial.position, TRAJ.sample(0.0).p) + 1e-9
-    assert error(plant, 6.0) < e0 or error(plant, 6.0) < 0.1
+    assert errors[6.0] < e0 or errors[6.0] < 0.1
 
 
 @pytest.mark.parametrize('source', SOURCES)

@@ -6,6 +6,7 @@ s; a pose (and gyro) sample arrives at most ticks; a tick without a pose runs th
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -47,7 +48,7 @@ HOVER = from_spec({'type': 'hover', 'position': [0.0, 0.0, 2.0]})
 
 
 def hover_ref(t):
-    return frames.reference_ros_to_paper(HOVER.sample(t))
+    return frames.reference_ros_to_paper_fast(HOVER.sample_fast(t))  # floats, as the node's
 
 
 HOVER_P = hover_ref(0.0).p  # the hover point, the same at every t: what |e| is measured to
@@ -168,6 +169,18 @@ def test_a_10_m_pose_jump_is_rejected_then_the_track_is_reacquired_through_hold(
 
 
 # --- failsafe timings ----------------------------------------------------------------------------
+_CLEAN_START = {}
+
+
+def clean_start(lim, source, t0):
+    """Loop(make(lim, source)) flown t0 s with every pose: the common start of the dropout runs,
+    flown once and copied for each (the loop is deterministic: a copy goes on as the original)."""
+    key = (lim, source, t0)
+    if key not in _CLEAN_START:
+        _CLEAN_START[key] = Loop(make(lim, source)).run(t0, gyro=source == 'imu')
+    return copy.deepcopy(_CLEAN_START[key])
+
+
 @pytest.mark.parametrize('source', SOURCES)
 @pytest.mark.parametrize('dropout_ms, settle_s', [(50, 3), (200, 3), (500, 3), (2000, 18)])
 def test_pose_dropouts_go_through_hold_and_land_at_the_documented_times_and_recover(
@@ -183,11 +196,11 @@ def test_pose_dropouts_go_through_hold_and_land_at_the_documented_times_and_reco
     its first sample has no estimate (the waiting command, zero thrust for one period) and the
     slow position loop takes ~5 s to remove that sag."""
     lim = Limits(min_thrust=2.0, max_thrust=60.0, max_torque=(4.0, 4.0, 1.0))
-    sup = make(lim, source)
     t0, d = 2.0, dropout_ms / 1000.0
-    loop = Loop(sup).run(
-        t0 + d + settle_s, skip=lambda k, t: t0 <= t < t0 + d, gyro=source == 'imu'
+    loop = clean_start(lim, source, t0).run(
+        d + settle_s, skip=lambda k, t: t0 <= t < t0 + d, gyro=source == 'imu'
     )
+    sup = loop.sup
     f = sup.config.failsafe
     expected = []
     if d > f.pose_timeout:

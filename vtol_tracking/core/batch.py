@@ -419,16 +419,18 @@ class BatchPlant:
                     sat = sat | over
         return T, t, sat
 
-    def _deriv(self, s, T_m, tau):
-        """Right side of (1) on the (13, N) state."""
+    def _deriv(self, s, T_m, tau, neg_T_m=None):
+        """Right side of (1) on the (13, N) state (neg_T_m: -T_m, given once per step)."""
+        if neg_T_m is None:
+            neg_T_m = -T_m
         q1, q2, q3, eta = s[6], s[7], s[8], s[9]
         w = s[10:13]
         d = np.empty_like(s)
         d[0:3] = s[3:6]
         # v' = g e3 - (T/m) R(Q)^T e3
         r1, r2, r3 = body_z_scalar(q1, q2, q3, eta)
-        d[3] = -T_m * r1
-        d[4] = -T_m * r2
+        d[3] = neg_T_m * r1
+        d[4] = neg_T_m * r2
         d[5] = self.params.gravity - T_m * r3
         d[6:10] = kinematics_many(s[6:10], w)  # Q' (1)
         # J w' = tau - w x J w, w x J w = ((J3 - J2) w2 w3, (J1 - J3) w3 w1, (J2 - J1) w1 w2)
@@ -441,14 +443,17 @@ class BatchPlant:
         self.saturation_count += sat
         self.last_thrust = T
         T_m = T / self.params.mass
+        nT = -T_m
         h = dt / substeps
+        h2, h6 = 0.5 * h, h / 6.0
+        f = self._deriv
         s = self.s
         for _ in range(substeps):
-            k1 = self._deriv(s, T_m, tq)
-            k2 = self._deriv(s + 0.5 * h * k1, T_m, tq)
-            k3 = self._deriv(s + 0.5 * h * k2, T_m, tq)
-            k4 = self._deriv(s + h * k3, T_m, tq)
-            s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k1 = f(s, T_m, tq, nT)
+            k2 = f(s + h2 * k1, T_m, tq, nT)
+            k3 = f(s + h2 * k2, T_m, tq, nT)
+            k4 = f(s + h * k3, T_m, tq, nT)
+            s = s + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             s[6:10] *= 1.0 / np.sqrt(dot_many(s[6:10], s[6:10]))
         self.s = s
         return sat

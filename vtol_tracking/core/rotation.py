@@ -294,6 +294,11 @@ def relative_rotation_vector_scalar(Q_prev, Q) -> tuple:
 
 
 # --- component-major form (core.batch): runs on the last axis ------------------------------------
+# numpy is call-bound on these small arrays: the sums are np.add.reduce, ndarray.sum without
+# its Python wrapper (a quarter fewer instructions per call, the same additions in the same order)
+_add = np.add.reduce
+
+
 def cross_many(a, b) -> np.ndarray:
     """a x b for (3, ...) arrays that broadcast (e.g. (3, N) with (3, 1))."""
     return np.array(
@@ -303,22 +308,22 @@ def cross_many(a, b) -> np.ndarray:
 
 def dot_many(a, b) -> np.ndarray:
     """a . b per run for (k, N) arrays -> (N,) (an axis-0 sum: rows added in order)."""
-    return (a * b).sum(axis=0)
+    return _add(a * b, 0)
 
 
 def matvec_many(M, v) -> np.ndarray:
     """M v per run: M (3, 3, N), v (3, N) -> (3, N) (sum over an outer axis: terms in order)."""
-    return (M * v[None]).sum(axis=1)
+    return _add(M * v[None], 1)
 
 
 def matTvec_many(M, v) -> np.ndarray:
     """M^T v per run: M (3, 3, N), v (3, N) -> (3, N)."""
-    return (M * v[:, None]).sum(axis=0)
+    return _add(M * v[:, None], 0)
 
 
 def matmul_many(A, B) -> np.ndarray:
     """A B per run: (3, 3, N) x (3, 3, N) -> (3, 3, N)."""
-    return (A[:, :, None] * B[None]).sum(axis=1)
+    return _add(A[:, :, None] * B[None], 1)
 
 
 def transpose_many(M) -> np.ndarray:

@@ -19,6 +19,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, fields
+from itertools import chain
 from typing import Callable
 
 import numpy as np
@@ -338,10 +339,9 @@ def simulate(
             break
         d = out.diag.raw_values()
         rows_x.append(s)
-        rows_u.append((out.thrust, *out.tau, plant.last_input[0] if k else out.thrust))
         rows_d.append((*d[3], *d[5][:3], *d[4], *d[15], *d[1]))  # Q_d, q~, omega_d, v_hat, F
         sat = plant.step(out.thrust, out.tau, h, substeps)
-        rows_u[-1] = (*rows_u[-1][:4], plant.last_input[0], sat)
+        rows_u.append((out.thrust, *out.tau, plant.last_input[0], sat))  # commanded, applied
         if progress is not None and k % every == 0:
             progress(t, T_end)
     wall = time.perf_counter() - wall0
@@ -446,21 +446,21 @@ def _simulate_faulty(
             d = last.diag.raw_values()
             d_row = (*d[3], *d[5][:3], *d[4], *d[15], *d[1])  # Q_d, q~, omega_d, v_hat, F
         rows_x.append(s)
-        rows_u.append((thrust, *tau, plant.last_input[0] if k else thrust))
         rows_d.append(d_row)
         rows_w.append(omega)
         missing.append(meas is None)
+        commanded = (thrust, *tau)
         if actuator is not None:
             thrust, tau = actuator(thrust, tau, h)
         sat = plant.step(thrust, tau, h, substeps, wind.force() if wind is not None else None)
-        rows_u[-1] = (*rows_u[-1][:4], plant.last_input[0], sat)
+        rows_u.append((*commanded, plant.last_input[0], sat))  # commanded, applied
         if progress is not None and k % every == 0:
             progress(t, T_end)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(T_end, T_end)
     tr = _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at)
-    w = np.array(rows_w, dtype=float).reshape(len(rows_w), 3)
+    w = _rows_array(rows_w, 3)
     tr.omega_measured = frames.vec_paper_to_ros(w) if output_frame == 'ros' else w
     tr.pose_missing = np.array(missing, dtype=bool)
     if sup is not None:
@@ -469,13 +469,20 @@ def _simulate_faulty(
     return tr
 
 
+def _rows_array(rows, width: int) -> np.ndarray:
+    """Rows of ``width`` numbers as an (n, width) float array: np.fromiter over the flattened
+    rows, a fraction of np.array's cost on a list of tuples (no shape and type discovery)."""
+    n = len(rows)
+    return np.fromiter(chain.from_iterable(rows), float, n * width).reshape(n, width)
+
+
 def _trace(rows_x, rows_u, rows_d, ts, Pd, Vd, output_frame, wall, diverged_at) -> Trace:
     n = len(rows_x)
     ts = ts[:n]
     Pd, Vd = Pd[:n], Vd[:n]
-    X, U, Dg = (np.array(r).reshape(n, -1) for r in (rows_x, rows_u, rows_d))
+    X, U, Dg = _rows_array(rows_x, 13), _rows_array(rows_u, 6), _rows_array(rows_d, 16)
     p, v, Q, w = X[:, 0:3], X[:, 3:6], X[:, 6:10], X[:, 10:13]
-    p_d, v_d = np.array(Pd), np.array(Vd)
+    p_d, v_d = _rows_array(Pd, 3), _rows_array(Vd, 3)
     Q_d, qt, w_d, vhat, F = Dg[:, 0:4], Dg[:, 4:7], Dg[:, 7:10], Dg[:, 10:13], Dg[:, 13:16]
     tau = U[:, 1:4]
     if output_frame == 'ros':

@@ -120,11 +120,11 @@ def _distance_to_taylor(p, ref, d: float) -> float:
     """|p - p_d(t)| with p_d(t) the 4th-order Taylor expansion of ``ref`` by d s (floats)."""
     d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d**4 / 24.0
     rp, rv, ra, rj, rs = ref.p, ref.v, ref.a, ref.j, ref.s
-    acc = 0.0
-    for i in range(3):
-        e = float(p[i]) - (rp[i] + d * rv[i] + d2 * ra[i] + d3 * rj[i] + d4 * rs[i])
-        acc += e * e
-    return math.sqrt(acc)
+    # unrolled (the hot path); the sum in the loop's order, (e1^2 + e2^2) + e3^2
+    e1 = float(p[0]) - (rp[0] + d * rv[0] + d2 * ra[0] + d3 * rj[0] + d4 * rs[0])
+    e2 = float(p[1]) - (rp[1] + d * rv[1] + d2 * ra[1] + d3 * rj[1] + d4 * rs[1])
+    e3 = float(p[2]) - (rp[2] + d * rv[2] + d2 * ra[2] + d3 * rj[2] + d4 * rs[2])
+    return math.sqrt(e1 * e1 + e2 * e2 + e3 * e3)
 
 
 class Command(NamedTuple):
@@ -335,14 +335,33 @@ class Supervisor:
             return False
         if self.imu_t is not None and not t > self.imu_t:
             return False
-        if self.Q_hat is not None and self.omega is not None and t > self.Q_hat_t:
-            # propagate the safe loops' attitude with the previous rate (zero-order hold)
-            dt = min(t - self.Q_hat_t, 0.1)
-            w = self.omega
-            self.Q_hat = multiply_scalar(self.Q_hat, exp_scalar(w[0] * dt, w[1] * dt, w[2] * dt))
+        if self._Q_hat is not None and self.omega is not None and t > self.Q_hat_t:
+            # propagate the safe loops' attitude with the previous rate (zero-order hold), when
+            # it is read: in tracking the next pose replaces it first (see Q_hat)
+            self._Q_steps.append((self.omega, min(t - self.Q_hat_t, 0.1)))
+            if len(self._Q_steps) >= 64:  # applied now and then: no growth in a long outage
+                self._propagate()
             self.Q_hat_t = t
         self.imu_t, self.imu_now, self.omega = t, now, (w1, w2, w3)
         return True
+
+    @property
+    def Q_hat(self):
+        """The safe loops' attitude (q, eta), paper frames: the last pose's, propagated by the
+        gyro samples since (each rate held over its interval); None before any pose."""
+        if self._Q_steps:
+            self._propagate()
+        return self._Q_hat
+
+    @Q_hat.setter
+    def Q_hat(self, Q) -> None:
+        self._Q_hat, self._Q_steps = Q, []
+
+    def _propagate(self) -> None:
+        Q = self._Q_hat
+        for w, dt in self._Q_steps:
+            Q = multiply_scalar(Q, exp_scalar(w[0] * dt, w[1] * dt, w[2] * dt))
+        self._Q_hat, self._Q_steps = Q, []
 
     def reject_reference(self, t: float, what: str = 'sample') -> None:
         """A reference sample (stamp t, s) refused before it reached the supervisor: a NaN or
