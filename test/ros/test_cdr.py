@@ -15,6 +15,7 @@ from geometry_msgs.msg import (  # noqa: E402
     Vector3Stamped,
     WrenchStamped,
 )
+from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
@@ -92,6 +93,30 @@ def test_unpackers_read_what_rclpy_serializes(frame):
     assert deserialize(cdr.ClockPacker().pack(NS), Clock).clock.nanosec == NS % 10**9
 
 
+@pytest.mark.parametrize('frame', FRAMES)
+@pytest.mark.parametrize('child', ['', 'base_link', 'x' * 6])
+def test_odometry_packs_and_unpacks_as_rclpy_serializes_it(frame, child):
+    """Odometry has a second string (child_frame_id) before its float64s: both alignments."""
+    pose7, twist6 = (1.0, 2.0, 3.0, 0.0, 0.0, 0.6, 0.8), (0.1, 0.2, 0.3, -1.0, -2.0, -3.0)
+    m = deserialize(cdr.OdometryPacker(frame, child).pack(NS, pose7, twist6), Odometry)
+    assert (m.header.frame_id, m.child_frame_id) == (frame, child)
+    p, o, v, w = (
+        m.pose.pose.position,
+        m.pose.pose.orientation,
+        m.twist.twist.linear,
+        m.twist.twist.angular,
+    )
+    assert (p.x, p.y, p.z, o.x, o.y, o.z, o.w) == pose7
+    assert (v.x, v.y, v.z, w.x, w.y, w.z) == twist6
+    assert list(m.pose.covariance) == [0.0] * 36
+    r = Odometry()
+    _stamp(r, frame)
+    r.child_frame_id = child
+    r.pose.pose.position.y, r.twist.twist.angular.z = 5.0, -0.5
+    ns, x = cdr.StampedUnpacker(49, strings=1).unpack(serialize(r))
+    assert ns == NS and x[1] == 5.0 and x[48] == -0.5 and x[6] == 1.0  # w of the identity
+
+
 def test_packed_bytes_equal_rclpy_bytes_up_to_padding():
     """Same length and same bytes except the header's alignment padding (rclpy leaves it unset)."""
     m = WrenchStamped()
@@ -109,6 +134,8 @@ def test_packed_bytes_equal_rclpy_bytes_up_to_padding():
 def test_big_endian_or_garbage_is_refused():
     with pytest.raises(cdr.CdrError):
         cdr.header(b'\x00\x00\x00\x00' + bytes(40))
+    with pytest.raises(cdr.CdrError):
+        cdr.StampedUnpacker(3).unpack(b'\x00\x00\x00\x00' + bytes(40))
     assert math.isnan(
         cdr.unpack_vector3_stamped(cdr.StampedPacker('w', 3).pack(0, math.nan, 0.0, 0.0))[1][0]
     )

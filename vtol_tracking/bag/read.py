@@ -38,8 +38,8 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..errors import BagReadError
-from ..ros import topics
+from ..errors import BagReadError, CdrError
+from ..ros import cdr, topics
 from .write import header_stamp_ns, jazzy_typestore, starts_with_stamp
 
 
@@ -228,15 +228,10 @@ _EXTRACT = {
 }
 
 
-# The same fields straight from the CDR bytes (little-endian XCDR1, what ROS 2 writes): every
-# type above is a std_msgs/Header, then ``strings`` more strings, then float64s (8-aligned from
-# the end of the 4-byte encapsulation header); rosgraph_msgs/Clock is one Time. Read with one
-# struct call instead of a tree of rosbags objects (~30 us a message); bytes of any other
-# layout go through rosbags. test_read checks both give the same arrays.
-_ENCAP_LE = b'\x00\x01\x00\x00'
-_HEAD = struct.Struct('<iII')  # sec, nanosec, frame_id length (with its NUL)
-_U32 = struct.Struct('<I')
-_TIME = struct.Struct('<iI')
+# The same fields straight from the CDR bytes (vtol_tracking.ros.cdr's layouts): every type
+# below is a std_msgs/Header, then ``strings`` more strings, then float64s; rosgraph_msgs/Clock
+# is one Time. One struct call instead of a tree of rosbags objects (~30 us a message); bytes
+# of any other layout go through rosbags. test_read checks both give the same arrays.
 #: msgtype -> (strings after the header, float64s to read, ((field, start, stop), ...))
 _LAYOUTS = {
     'geometry_msgs/msg/PoseStamped': (0, 7, (('position', 0, 3), ('orientation', 3, 7))),
@@ -273,31 +268,25 @@ def _raw_extractor(msgtype: str):
     if msgtype == 'rosgraph_msgs/msg/Clock':
 
         def clock(data):
-            if data[:4] != _ENCAP_LE or len(data) < 12:
+            try:
+                ns = cdr.unpack_clock(data)
+            except (CdrError, struct.error):
                 return None
-            sec, nsec = _TIME.unpack_from(data, 4)
-            return sec * 1_000_000_000 + nsec, {'clock': sec + nsec * 1e-9}
+            return ns, {'clock': ns // 1_000_000_000 + (ns % 1_000_000_000) * 1e-9}
 
         return clock
     layout = _LAYOUTS.get(msgtype)
     if layout is None:
         return None
     strings, n, fields = layout
-    doubles = struct.Struct(f'<{n}d')
+    unpack = cdr.StampedUnpacker(n, strings).unpack
 
     def extract(data):
-        if data[:4] != _ENCAP_LE:
-            return None
         try:
-            sec, nsec, length = _HEAD.unpack_from(data, 4)
-            end = 12 + length  # from the end of the encapsulation header
-            for _ in range(strings):
-                end = (end + 3) & ~3
-                end += 4 + _U32.unpack_from(data, 4 + end)[0]
-            x = doubles.unpack_from(data, 4 + ((end + 7) & ~7))
-        except struct.error:
+            ns, x = unpack(data)
+        except (CdrError, struct.error):
             return None
-        return sec * 1_000_000_000 + nsec, {k: x[a:b] for k, a, b in fields}
+        return ns, {k: x[a:b] for k, a, b in fields}
 
     return extract
 

@@ -19,7 +19,6 @@ runs with offline ones by the same tools (``vtol-tracking inspect``, ``plot``).
 
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 
 import numpy as np
@@ -251,23 +250,6 @@ def _status_message(T, header, k: int, trace, sat):
     return T['diagnostic_msgs/msg/DiagnosticArray'](header, [status])
 
 
-def _odometry_packer(frame_id: str, child_frame_id: str):
-    """nav_msgs/Odometry CDR: Header, child_frame_id, pose (7 float64), its covariance (36),
-    twist (6), its covariance (36); the covariances zero, as trace_messages writes them."""
-    a, b = frame_id.encode() + b'\x00', child_frame_id.encode() + b'\x00'
-    end = 12 + len(a)  # offsets count from the end of the 4-byte encapsulation header
-    pad_a = ((end + 3) & ~3) - end
-    end += pad_a + 4 + len(b)
-    pad_b = ((end + 7) & ~7) - end
-    st = struct.Struct(f'<4siII{len(a)}s{pad_a}xI{len(b)}s{pad_b}x7d288x6d288x')
-
-    def pack(ns: int, pose7, twist6) -> bytes:
-        sec, nsec = divmod(ns, 1_000_000_000)
-        return st.pack(b'\x00\x01\x00\x00', sec, nsec, len(a), a, len(b), b, *pose7, *twist6)
-
-    return pack
-
-
 def trace_payloads(
     trace,
     world_frame: str = 'world',
@@ -311,7 +293,7 @@ def trace_payloads(
     w7, w6, w4, w3 = (cdr.StampedPacker(world_frame, n).pack for n in (7, 6, 4, 3))
     b6, b3 = (cdr.StampedPacker(body_frame, n).pack for n in (6, 3))
     imu = cdr.ImuPacker(body_frame).pack
-    odom = _odometry_packer(world_frame, body_frame)
+    odom = cdr.OdometryPacker(world_frame, body_frame).pack
     p, p_d, q, q_d = rows(trace.p), rows(trace.p_d), rows(d['q']), rows(trace.q_d)
     v_d, a_d, j_d, s_d = rows(d['v_d']), rows(d['a_d']), rows(d['j_d']), rows(d['s_d'])
     omega, omega_d, f_body, v_body = (

@@ -104,6 +104,48 @@ class StampedPacker:
         return b + self._tail if self._tail else b
 
 
+class StampedUnpacker:
+    """Reads ``<Header> + strings more strings + n float64`` messages: the reverse of
+    :class:`StampedPacker` (Odometry and TransformStamped carry child_frame_id: strings=1).
+
+    ``unpack(buf)`` returns (stamp ns, the n float64s); it raises CdrError for bytes that are
+    not little-endian XCDR1 and struct.error for bytes too short.
+    """
+
+    def __init__(self, n_doubles: int, strings: int = 0):
+        self._doubles = struct.Struct(f'<{n_doubles}d')
+        self._strings = strings
+
+    def unpack(self, buf):
+        if buf[:4] != _ENCAP_LE:
+            raise CdrError(f'not little-endian XCDR1 (encapsulation {bytes(buf[:4]).hex()})')
+        sec, nsec, n = _HDR.unpack_from(buf, 4)
+        end = 12 + n  # relative to the data start (buf[4])
+        for _ in range(self._strings):
+            end = (end + 3) & ~3
+            end += 4 + _U32.unpack_from(buf, 4 + end)[0]
+        return sec * 1_000_000_000 + nsec, self._doubles.unpack_from(buf, 4 + ((end + 7) & ~7))
+
+
+class OdometryPacker:
+    """nav_msgs/Odometry: Header, child_frame_id, pose (7 float64), its covariance (36), twist
+    (6), its covariance (36); the covariances zero."""
+
+    def __init__(self, frame_id: str, child_frame_id: str):
+        a, b = frame_id.encode() + b'\x00', child_frame_id.encode() + b'\x00'
+        end = 12 + len(a)
+        pad_a = ((end + 3) & ~3) - end
+        end += pad_a + 4 + len(b)
+        pad_b = ((end + 7) & ~7) - end
+        self._struct = struct.Struct(f'<4siII{len(a)}s{pad_a}xI{len(b)}s{pad_b}x7d288x6d288x')
+        self._a, self._b = a, b
+
+    def pack(self, ns: int, pose7, twist6) -> bytes:
+        sec, nsec = divmod(ns, 1_000_000_000)
+        a, b = self._a, self._b
+        return self._struct.pack(_ENCAP_LE, sec, nsec, len(a), a, len(b), b, *pose7, *twist6)
+
+
 class ImuPacker:
     """sensor_msgs/Imu: orientation, angular_velocity, linear_acceleration; covariances zero
     (meaning 'unknown' is -1 in element 0 by REP-145; zero = 'known, not given' as rclpy's
