@@ -126,13 +126,13 @@ def test_attitude_noise_gives_the_closed_form_rate_noise(window):
     sigma, h, w = 1e-3, 1 / 200, np.array([0.3, -0.2, 0.9])
     rng = np.random.default_rng(window)
     est = AngularRateEstimator(window=window)
+    ts = np.arange(4000) * h
+    Qs = rot.multiply(  # every sample at once (the same normals as 3 per sample)
+        rot.multiply(Q0, rot.exp(w * ts[:, None])),
+        rot.exp(sigma * rng.standard_normal((len(ts), 3))),
+    )
     errs = []
-    for k in range(4000):
-        t = k * h
-        Q = rot.multiply(
-            rot.multiply(Q0, rot.exp(w * t)),
-            rot.exp(sigma * rng.standard_normal(3)),
-        )
+    for k, (t, Q) in enumerate(zip(ts, Qs)):
         out = est.update(t, Q)
         if k >= window:
             errs.append(np.array(out) - w)

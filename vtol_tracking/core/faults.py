@@ -32,7 +32,7 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from . import frames
-from .rotation import exp, multiply
+from .rotation import exp_scalar, multiply_scalar
 from .validate import finite_nonneg, finite_positive, require, vec3
 
 #: spawn_key index of each source's generator.
@@ -277,8 +277,8 @@ class PoseSensor:
     def _draws(self):
         # per capture: 2 uniforms (dropout, outlier), 12 normals (outlier direction, axis; noise)
         if self._i == _CHUNK:
-            self._u = self._rng.random((_CHUNK, 2))
-            self._n = self._rng.standard_normal((_CHUNK, 12))
+            self._u = self._rng.random((_CHUNK, 2)).tolist()
+            self._n = self._rng.standard_normal((_CHUNK, 12)).tolist()
             self._i = 0
         i = self._i
         self._i += 1
@@ -302,25 +302,26 @@ class PoseSensor:
         if u[0] < c.pose_dropout_probability:
             self._burst_left = c.pose_dropout_burst - 1
             return None
-        outlier = bool(u[1] < c.pose_outlier_probability)
-        if not (outlier or c.pose_position_noise or c.pose_attitude_noise):
-            # the true pose as floats (rate, latency, dropouts alone): no numpy per sample
-            return PoseSample(k, t, tuple(map(float, p[0:3])), tuple(map(float, Q[0:4])), False)
-        p = np.array(p[0:3], dtype=float)
-        Q = np.array(Q[0:4], dtype=float)
+        outlier = u[1] < c.pose_outlier_probability
+        # on floats (one capture per control step: numpy per sample cost more than the loop)
+        p1, p2, p3 = map(float, p[0:3])
+        Q = tuple(map(float, Q[0:4]))
         if outlier:
             if c.pose_outlier_position:
-                p = p + c.pose_outlier_position * n[0:3] / np.linalg.norm(n[0:3])
+                a, (n1, n2, n3) = c.pose_outlier_position, n[0:3]
+                r = math.sqrt(n1 * n1 + n2 * n2 + n3 * n3)
+                p1, p2, p3 = p1 + a * n1 / r, p2 + a * n2 / r, p3 + a * n3 / r
             if c.pose_outlier_attitude:
-                Q = multiply(
-                    Q,
-                    exp(c.pose_outlier_attitude * n[3:6] / np.linalg.norm(n[3:6])),
-                )
-        if c.pose_position_noise:
-            p = p + c.pose_position_noise * n[6:9]
-        if c.pose_attitude_noise:
-            Q = multiply(Q, exp(c.pose_attitude_noise * n[9:12]))
-        return PoseSample(k, t, tuple(p.tolist()), tuple(Q.tolist()), outlier)
+                a, (n1, n2, n3) = c.pose_outlier_attitude, n[3:6]
+                r = math.sqrt(n1 * n1 + n2 * n2 + n3 * n3)
+                Q = multiply_scalar(Q, exp_scalar(a * n1 / r, a * n2 / r, a * n3 / r))
+        s = c.pose_position_noise
+        if s:
+            p1, p2, p3 = p1 + s * n[6], p2 + s * n[7], p3 + s * n[8]
+        s = c.pose_attitude_noise
+        if s:
+            Q = multiply_scalar(Q, exp_scalar(s * n[9], s * n[10], s * n[11]))
+        return PoseSample(k, t, (p1, p2, p3), Q, outlier)
 
     def measure(self, t: float, p, Q) -> PoseSample | None:
         """The true pose (p m world, Q (q, eta)) at this step's time t (s) -> the sample
