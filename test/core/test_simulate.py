@@ -100,7 +100,9 @@ def test_summary_reports_settle_time_final_errors_and_peaks(paper_trace):
     assert s['final_e_m'] < 1e-3 and s['peak_thrust_N'] > 29.4 and s['saturated_steps'] == 0
 
 
-def test_csv_has_the_documented_columns(paper_trace, tmp_path):
+def test_csv_has_the_documented_columns(tmp_path):
+    # a 1 s run: the columns are the point, and formatting the 40 s trace cost a second
+    paper_trace = simulate(load_scenario(PAPER), duration=1.0)
     out = tmp_path / 'run.csv'
     paper_trace.to_csv(out)
     header = out.read_text().splitlines()[0].split(',')
