@@ -249,8 +249,18 @@ def closed_loop(fast, n=3000, rate=1000.0, sign_flips=None, p0=(-2.0, 5.0, -1.0)
     return np.array(outs)
 
 
+_FAST_RUN = []
+
+
+def fast_run():
+    """closed_loop(True), run once for the tests that read it (or its first steps)."""
+    if not _FAST_RUN:
+        _FAST_RUN.append(closed_loop(True))
+    return _FAST_RUN[0]
+
+
 def test_fast_form_equals_reference_form():
-    np.testing.assert_allclose(closed_loop(True), closed_loop(False), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast_run(), closed_loop(False), rtol=0, atol=1e-10)
 
 
 def test_fast_form_diagnostics_equal_reference_form(rng):
@@ -282,7 +292,7 @@ def test_fast_form_diagnostics_equal_reference_form(rng):
 
 # --- invariances and interface -------------------------------------------------------------------
 def test_commands_are_identical_for_Q_and_minus_Q(rng):
-    base = closed_loop(True, n=1500)
+    base = fast_run()[:1500]  # = closed_loop(True, n=1500): the same steps, run longer
     np.testing.assert_array_equal(closed_loop(True, n=1500, sign_flips=np.ones(1500, bool)), base)
     np.testing.assert_array_equal(
         closed_loop(True, n=1500, sign_flips=rng.random(1500) < 0.5), base
