@@ -5,6 +5,9 @@ PYTHON ?= python3
 # Bytecode is cached whatever the caller's environment says: with PYTHONDONTWRITEBYTECODE set,
 # every node process the demo and the tests start recompiles the package (~0.25 s of CPU each).
 unexport PYTHONDONTWRITEBYTECODE
+# One OpenBLAS thread per process (the node processes default to it themselves): the pool does
+# nothing for 3-vectors but costs about 0.1 s of CPU to start in each of the tests' processes.
+export OPENBLAS_NUM_THREADS ?= 1
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vtol_tracking-installed

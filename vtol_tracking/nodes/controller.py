@@ -47,7 +47,7 @@ from ..core.gains import Gains
 from ..errors import ParameterError
 from ..ros import convert, io, markers, params, status, topics
 from ..ros.pipeline import build_control
-from ..ros.runtime import ManagedNode, run
+from ..ros.runtime import ManagedNode, Throttle, run
 from ..ros.sync import ACCEL, JERK, POSE, SNAP, LockstepGate
 
 _DIAG_INDEX = {name: i for i, (name, _) in enumerate(DIAGNOSTIC_FIELDS)}
@@ -206,6 +206,7 @@ class ControllerNode(ManagedNode):
         self.last_e = float('nan')
         self.last_t = float('nan')
         self.counts = dict(resent=0, deferred=0, sync_timeouts=0, pending_dropped=0)
+        self._warn_timeout = Throttle(1.0)
         self.input_publishers = {}
         self.win = _Window()
         self.active = False
@@ -412,11 +413,10 @@ class ControllerNode(ManagedNode):
 
     def _run(self, items) -> None:
         for ns, payload, timed_out in items:
-            if timed_out:
+            if timed_out and self._warn_timeout():
                 self.get_logger().warning(
                     f'no imu or reference sample for pose stamp {ns * 1e-9:.6f} s within '
-                    f'sync_timeout = {self.gate.sync_timeout:g} s: using the latest, extrapolated',
-                    throttle_duration_sec=1.0,
+                    f'sync_timeout = {self.gate.sync_timeout:g} s: using the latest, extrapolated'
                 )
             self._step(ns, payload)
 

@@ -51,7 +51,7 @@ from ..core.plant import PlantParams, PlantState, RigidBodyPlant
 from ..errors import ParameterError
 from ..exit_codes import EXIT_TIMEOUT
 from ..ros import cdr, convert, io, markers, params, status, topics
-from ..ros.runtime import RuntimeNode, run
+from ..ros.runtime import RuntimeNode, Throttle, run
 from . import sim_autopilot
 
 _NAN_POSE = (math.nan,) * 3, (math.nan,) * 4
@@ -204,6 +204,7 @@ class SimulatorNode(RuntimeNode):
         self.wrench = (0.0, (0.0, 0.0, 0.0))
         self.wrench_ns = -1  # stamp of the latest applied/received wrench
         self.state = 'waiting'
+        self._warn_nonfinite = Throttle(1.0)
         self.counts = dict(
             wrenches=0,
             rejected_nonfinite=0,
@@ -467,7 +468,8 @@ class SimulatorNode(RuntimeNode):
             self.last_error = (
                 f'rejected a non-finite wrench at stamp {ns * 1e-9:.6f} s (holding the last one)'
             )
-            self.get_logger().warning(self.last_error, throttle_duration_sec=1.0)
+            if self._warn_nonfinite():
+                self.get_logger().warning(self.last_error)
             if not self.lockstep or ns != self.await_ns:
                 return
             u = self.wrench  # lockstep: the answer is there but unusable; hold the last input

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 import traceback
 
 from rclpy.node import Node
@@ -53,6 +54,30 @@ class RuntimeNode(Node):
 
     def start(self) -> None:
         self.setup()
+
+
+class Throttle:
+    """True at most once per ``period`` seconds of ``clock`` (monotonic by default): the guard of
+    a warning on a per-message path.
+
+    rclpy's ``throttle_duration_sec`` decides only after it has looked up the caller's source
+    line, about 1 ms of CPU per call on a slow core: a bad message at 500 Hz would cost half a
+    core in suppressed warnings. This decides first, for a few hundred nanoseconds.
+    """
+
+    __slots__ = ('period', '_clock', '_next')
+
+    def __init__(self, period: float, clock=time.monotonic):
+        self.period = float(period)
+        self._clock = clock
+        self._next = float('-inf')
+
+    def __call__(self) -> bool:
+        now = self._clock()
+        if now < self._next:
+            return False
+        self._next = now + self.period
+        return True
 
 
 def _lifecycle_base():
