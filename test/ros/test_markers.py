@@ -187,6 +187,65 @@ def test_an_array_round_trips_through_rclpy_serialization():
         assert [(q.x, q.y, q.z) for q in a.points] == [(q.x, q.y, q.z) for q in b.points]
 
 
+def test_a_restart_sends_the_whole_scene_again_after_a_clear():
+    s = markers.SceneMarkers(parts=markers.PARTS, trail_length=100, trail_spacing=0.1)
+    s.set_path([(0.0, 0.0, 0.0), (5.0, 0.0, 0.0)])
+    kw = dict(attitude=(0.0, 0.0, 0.0, 1.0), thrust=30.0, p_d=(0.0, 0.0, 0.0))
+    kw.update(Q_d=(0.0, 0.0, 0.0, 1.0), text='x')
+    for k in range(120):
+        s.update(k, position=(0.2 * k, 0.0, 0.0), **kw)
+    strips = [m for m in s.m_trail if len(m.points) >= 2]
+    assert len(strips) >= 3  # the trail spans several strips
+    usual = s.update(120, position=(24.0, 0.0, 0.0), **kw).markers
+    assert usual[0].action == 0 and sum(m.ns == 'trail' for m in usual) == 1
+    assert not any(m.ns == 'reference_path' for m in usual)
+    s.restart()
+    whole = s.update(121, position=(24.2, 0.0, 0.0), **kw).markers
+    assert whole[0].action == 3  # DELETEALL first
+    keys = [_key(m) for m in whole[1:]]
+    assert len(keys) == len(set(keys))
+    assert {m.ns for m in whole[1:]} == set(markers.NAMESPACES.values())
+    assert {m.id for m in whole if m.ns == 'trail'} == {m.id for m in strips}
+    after = s.update(122, position=(24.4, 0.0, 0.0), **kw).markers
+    assert after[0].action == 0 and sum(m.ns == 'trail' for m in after) == 1
+
+
+class _CountingPublisher:
+    def __init__(self):
+        self.subscribers, self.sent = 0, []
+
+    def get_subscription_count(self):
+        return self.subscribers
+
+    def publish(self, array):
+        self.sent.append([(m.action, m.ns) for m in array.markers])
+
+
+class _Node:
+    def create_publisher(self, *_args):
+        self.publisher = _CountingPublisher()
+        return self.publisher
+
+
+def test_the_publisher_sends_nothing_without_a_subscriber_and_a_new_one_gets_the_whole_scene():
+    node = _Node()
+    scene = markers.SceneMarkers(parts=('body', 'trail'), trail_spacing=0.1)
+    sp = markers.ScenePublisher(node, scene, topics.MARKERS, rate=25.0)
+    pub = node.publisher
+    for k in range(60):  # nobody listens: the trail still grows
+        sp.publish(k, position=(0.2 * k, 0.0, 0.0), attitude=(0.0, 0.0, 0.0, 1.0))
+    assert pub.sent == [] and sum(len(m.points) >= 2 for m in scene.m_trail) >= 2
+    pub.subscribers = 1
+    for k in range(60, 63):
+        sp.publish(k, position=(0.2 * k, 0.0, 0.0), attitude=(0.0, 0.0, 0.0, 1.0))
+    first, *rest = pub.sent
+    assert first[0] == (3, '') and sum(ns == 'trail' for _, ns in first) >= 2
+    assert all(a == 0 for r in rest for a, _ in r)
+    pub.subscribers = 0
+    sp.publish(63, position=(12.6, 0.0, 0.0), attitude=(0.0, 0.0, 0.0, 1.0))
+    assert len(pub.sent) == 3
+
+
 def test_bad_arguments_name_what_to_fix():
     with pytest.raises(ValueError, match='unknown'):
         markers.SceneMarkers(parts=('body', 'wings'))

@@ -150,6 +150,7 @@ class SceneMarkers:
         )
         self._delete_all = Marker(action=DELETEALL)
         self._delete_all.header.frame_id = frame_id
+        self._resend_trail = False
 
     # --- inputs ------------------------------------------------------------------------------
     def set_path(self, points) -> None:
@@ -167,6 +168,13 @@ class SceneMarkers:
         pts = [(q.pose.position.x, q.pose.position.y, q.pose.position.z) for q in msg.poses]
         if len(pts) >= 2:
             self.set_path(pts)
+
+    def restart(self) -> None:
+        """The next array is a whole scene again, for a viewer that missed the ones before it:
+        a DELETEALL, then every part with its inputs, the path and every trail strip."""
+        self._n = 0
+        self._path_sent_at = None
+        self._resend_trail = True
 
     # --- the array ---------------------------------------------------------------------------
     def update(
@@ -214,6 +222,10 @@ class SceneMarkers:
             out.append(m)
         if 'trail' in want and position is not None:
             self._extend_trail(tuple(float(c) for c in position), out)
+        if self._resend_trail:
+            self._resend_trail = False
+            if 'trail' in want:
+                out.extend(m for m in self.m_trail if len(m.points) >= 2 and m not in out)
         if 'path' in want and self._path_set:
             if self._path_sent_at is None or self._n - self._path_sent_at >= self.path_every:
                 self._path_sent_at = self._n
@@ -306,6 +318,7 @@ class ScenePublisher:
         self.rate = float(rate)
         self.grid = Grid(self.rate)
         self.publisher = node.create_publisher(MarkerArray, topic.name, topic.qos.profile())
+        self._unsent = False  # an array went unsent (no subscriber) since the last one sent
         self.tf = None
         if tf_frames is not None:
             from . import tf
@@ -332,8 +345,22 @@ class ScenePublisher:
 
     def publish(self, stamp_ns: int, **inputs) -> None:
         """Publish the scene for ``stamp_ns`` (inputs as :meth:`SceneMarkers.update`) and, with
-        TF on, the transform parent -> child at ``position`` / ``attitude``."""
-        self.publisher.publish(self.scene.update(stamp_ns, **inputs))
+        TF on, the transform parent -> child at ``position`` / ``attitude``.
+
+        With no subscriber on the topic the scene is updated (the trail grows) but not sent:
+        sending a MarkerArray costs about 0.7 ms of CPU on a slow core, 2 % of one at 25 Hz, on
+        a vehicle that nobody watches. The first array a new viewer gets is the whole scene
+        (:meth:`SceneMarkers.restart`).
+        """
+        viewers = self.publisher.get_subscription_count() > 0
+        if viewers and self._unsent:
+            self.scene.restart()
+            self._unsent = False
+        array = self.scene.update(stamp_ns, **inputs)
+        if viewers:
+            self.publisher.publish(array)
+        else:
+            self._unsent = True
         pos, att = inputs.get('position'), inputs.get('attitude')
         if self.tf is not None and pos is not None and att is not None:
             self.tf.publish(stamp_ns, pos, att)
