@@ -363,7 +363,7 @@ MARKERS = Topic(
     msgtype='visualization_msgs/msg/MarkerArray',
     qos=VISUALIZATION,
     frame='`world_frame`',
-    rate='visualization_rate (25 Hz, sim time)',
+    rate='visualization_rate (25 Hz, sim time), sent only while subscribed',
     publisher='simulator',
     what=(
         'the vehicle (X frame, front rotors orange), its thrust arrow (length T/(m g) x 0.5 m), '
@@ -377,7 +377,7 @@ CONTROLLER_MARKERS = Topic(
     msgtype='visualization_msgs/msg/MarkerArray',
     qos=VISUALIZATION,
     frame='`world_frame`',
-    rate='visualization_rate (25 Hz, sim time)',
+    rate='visualization_rate (25 Hz, sim time), sent only while subscribed',
     publisher='controller',
     what='p_d (sphere), the error line p_d -> p, Q_d as a translucent ghost body at p, a label',
     record=None,
