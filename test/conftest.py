@@ -170,3 +170,22 @@ def _machine_share(request, tmp_path_factory):
     with open(shared / 'machine.lock', 'w') as lock:
         fcntl.flock(lock, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
         yield
+
+
+@pytest.fixture
+def fifo_allowed():
+    """fifo_allowed(priority) -> whether this machine lets a process of ours run SCHED_FIFO at
+    that priority (root or CAP_SYS_NICE, or an rtprio limit): tried on a child of its own."""
+
+    def allowed(priority: int) -> bool:
+        p = subprocess.Popen(['sleep', '30'])
+        try:
+            os.sched_setscheduler(p.pid, os.SCHED_FIFO, os.sched_param(priority))
+            return True
+        except PermissionError:
+            return False
+        finally:
+            p.kill()
+            p.wait()
+
+    return allowed

@@ -165,6 +165,35 @@ def test_integer_values_are_accepted_for_doubles(ros_env, tmp_path):
     assert 'no controller after start_timeout' in p.stderr
 
 
+def test_realtime_priority_runs_the_controllers_threads_on_sched_fifo(
+    ros_env, tmp_path, fifo_allowed
+):
+    """realtime_priority: every thread of the controller on SCHED_FIFO at that priority where
+    the machine allows it; elsewhere one warning saying what to allow, and the node runs."""
+    import os
+    import time
+
+    argv = node_command('controller', CONFIG / 'paper.yaml', params={'realtime_priority': 5})
+    proc = start_node('controller', argv, ros_env, tmp_path)
+    try:
+        end = time.monotonic() + 60.0
+        while 'realtime_priority' not in proc.log_text() and proc.poll() is None:
+            assert time.monotonic() < end, proc.log_tail()
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.log_tail()
+        tids = [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
+        policies = {os.sched_getscheduler(t) for t in tids}
+        if fifo_allowed(5):
+            assert 'every thread at SCHED_FIFO 5' in proc.log_text()
+            assert len(tids) > 1 and policies == {os.SCHED_FIFO}  # DDS's threads too
+            assert {os.sched_getparam(t).sched_priority for t in tids} == {5}
+        else:
+            assert 'CAP_SYS_NICE' in proc.log_text() and policies == {os.SCHED_OTHER}
+    finally:
+        codes = stop_processes({'controller': proc})
+    assert codes['controller'] == 0, proc.log_tail()
+
+
 def _param_client(node, fqn):
     from rcl_interfaces.srv import GetParameters, SetParameters
 

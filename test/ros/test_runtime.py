@@ -16,3 +16,41 @@ def test_a_throttle_passes_once_per_period_of_its_clock():
 def test_a_throttle_first_passes_whatever_the_clock_reads():
     assert Throttle(10.0, clock=lambda: -1e9)()
     assert Throttle(10.0, clock=lambda: 0.0)()
+
+
+def test_realtime_priority_puts_every_thread_on_sched_fifo_or_says_why_not(fifo_allowed):
+    import os
+    import subprocess
+    import sys
+
+    from vtol_tracking.ros.runtime import set_realtime_priority
+
+    # a child with four threads: each one must be moved, not only the first
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            '-c',
+            'import threading, time\n'
+            'for _ in range(3):\n'
+            '    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n'
+            'print(flush=True); time.sleep(30)',
+        ],
+        stdout=subprocess.PIPE,
+    )
+    try:
+        child.stdout.readline()  # its threads run
+        tids = [int(t) for t in os.listdir(f'/proc/{child.pid}/task')]
+        assert len(tids) == 4
+        assert set_realtime_priority(0, child.pid) is None
+        assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
+        why = set_realtime_priority(7, child.pid)
+        if fifo_allowed(7):
+            assert why is None
+            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_FIFO}
+            assert {os.sched_getparam(t).sched_priority for t in tids} == {7}
+        else:
+            assert 'CAP_SYS_NICE' in why and 'ulimit -r' in why
+            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
+    finally:
+        child.kill()
+        child.wait()

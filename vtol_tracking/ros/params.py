@@ -60,6 +60,18 @@ NODE_PARAMETERS: tuple = (
         nodes=_ALL,
     ),
     ParamSpec(
+        'realtime_priority',
+        0,
+        'SCHED_FIFO priority (1-99) of every thread of the node, as `chrt -a -f` sets it (what '
+        "ros2_control's thread_priority does); 0 = the normal scheduler. It needs CAP_SYS_NICE "
+        'or an rtprio limit (`ulimit -r`); without them the node warns and runs normally',
+        '',
+        0,
+        99,
+        read_only=True,
+        nodes=(CONTROLLER, *_BRIDGES),
+    ),
+    ParamSpec(
         'raw_io',
         True,
         'hot-path topics are read and written as CDR bytes (raw subscriptions, publish(bytes)) '

@@ -11,6 +11,9 @@
   (callbacks dispatched from C++; several times less overhead per message) or ``single`` =
   SingleThreadedExecutor. Both are driven by ``spin_once(timeout)`` so the loop can notice
   signals and the node's own ``done`` flag.
+* ``realtime_priority`` (controller, bridges): once the executor holds the node, every thread
+  of the process runs SCHED_FIFO at that priority (:func:`set_realtime_priority`); refused, the
+  node warns once and runs on the normal scheduler.
 
 Two kinds of node:
 
@@ -25,6 +28,7 @@ Two kinds of node:
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -80,6 +84,36 @@ class Throttle:
         return True
 
 
+def set_realtime_priority(priority: int, pid: int | None = None) -> str | None:
+    """SCHED_FIFO at ``priority`` (1-99) for every thread of process ``pid`` (default: this
+    one), as ``chrt -a -f -p`` sets it; threads started later inherit it from their creator.
+
+    Returns None when done, or why not, in words: no privilege (neither CAP_SYS_NICE nor an
+    rtprio limit of at least ``priority``), or no SCHED_FIFO on this system. 0 changes nothing.
+    """
+    if priority <= 0:
+        return None
+    if not hasattr(os, 'sched_setscheduler'):
+        return 'this system has no SCHED_FIFO (Linux only)'
+    task = f'/proc/{pid or os.getpid()}/task'
+    try:
+        tids = sorted(int(t) for t in os.listdir(task))
+    except OSError:
+        tids = [pid or 0]  # no /proc: the calling thread only
+    param = os.sched_param(priority)
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+        except ProcessLookupError:  # a thread that has ended
+            continue
+        except OSError as exc:
+            return (
+                f'SCHED_FIFO {priority} refused ({exc.strerror}): allow it with CAP_SYS_NICE or '
+                f'an rtprio limit >= {priority} (`ulimit -r`, /etc/security/limits.conf)'
+            )
+    return None
+
+
 def _lifecycle_base():
     from rclpy.lifecycle import LifecycleNode
 
@@ -102,6 +136,7 @@ class ManagedNode(_lifecycle_base()):
         self.exit_code = EXIT_OK
         self.configure_error: ParameterError | None = None
         self.executor_kind, self.autostart = self.process_parameters()
+        self.realtime_priority = int(getattr(self, 'values', {}).get('realtime_priority', 0))
 
     def process_parameters(self) -> tuple:
         """(executor kind, autostart), declared at construction (before configure)."""
@@ -262,6 +297,14 @@ def run(node_cls, args=None, name: str | None = None) -> int:
         kind = getattr(node, 'executor_kind', 'events')
         executor = make_executor(kind)
         executor.add_node(node)
+        priority = int(getattr(node, 'realtime_priority', 0))
+        if priority:  # now: DDS's and the executor's threads exist
+            why = set_realtime_priority(priority)
+            log = node.get_logger()
+            if why:
+                log.warning(f'realtime_priority {priority}: {why}; running at normal priority')
+            else:
+                log.info(f'realtime_priority: every thread at SCHED_FIFO {priority}')
         ok = rclpy.ok
         if kind == 'events':
             # stay in the C++ event loop for up to 0.1 s per call (a future that never
