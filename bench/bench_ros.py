@@ -47,6 +47,7 @@ def run_case(
     extra_sim: dict | None = None,
     timeout: float = 300.0,
     dds_profile: bool = True,
+    reference_rate: float | None = None,
 ) -> dict:
     """One run; returns speed / latency figures and CPU % per node."""
     with reserve_domain() as lease:
@@ -56,7 +57,9 @@ def run_case(
             '*': {
                 'executor': executor,
                 'control_rate': float(rate),
-                'reference_rate': float(rate),
+                # the config's reference rate (paper.yaml: 100 Hz, Taylor to each pose) unless
+                # asked; it must divide the control rate
+                **({} if reference_rate is None else {'reference_rate': float(reference_rate)}),
             },
             'simulator': {
                 'imu_rate': float(rate),
@@ -106,6 +109,12 @@ def main(argv=None) -> int:
         '--realtime-seconds', type=float, default=10.0, help='seconds of the realtime run'
     )
     ap.add_argument('--executors', default='events,single')
+    ap.add_argument(
+        '--reference-rate',
+        type=float,
+        default=None,
+        help="the generator's rate (Hz); default: the config's (paper.yaml: 100 Hz)",
+    )
     ap.add_argument('--json', action='store_true')
     ap.add_argument(
         '--no-dds-profile',
@@ -127,6 +136,7 @@ def main(argv=None) -> int:
                     ex,
                     log_root,
                     dds_profile=not args.no_dds_profile,
+                    reference_rate=args.reference_rate,
                 )
             )
             _print(results[-1])
@@ -140,6 +150,7 @@ def main(argv=None) -> int:
                 ex,
                 log_root,
                 dds_profile=not args.no_dds_profile,
+                reference_rate=args.reference_rate,
             )
         )
         _print(results[-1])
