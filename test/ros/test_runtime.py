@@ -54,3 +54,30 @@ def test_realtime_priority_puts_every_thread_on_sched_fifo_or_says_why_not(fifo_
     finally:
         child.kill()
         child.wait()
+
+
+def test_a_thread_refused_leaves_every_thread_on_the_normal_scheduler(monkeypatch):
+    import os
+    import threading
+
+    from vtol_tracking.ros import runtime
+
+    stop = threading.Event()
+    extra = [threading.Thread(target=stop.wait, daemon=True) for _ in range(2)]
+    for t in extra:
+        t.start()
+    tids = sorted(int(t) for t in os.listdir(f'/proc/{os.getpid()}/task'))
+    assert len(tids) >= 3
+    policy = dict.fromkeys(tids, os.SCHED_OTHER)
+    refused = tids[-1]  # the last: the others are moved first
+
+    def fake(tid, pol, _param):
+        if tid == refused and pol == os.SCHED_FIFO:
+            raise PermissionError(1, 'Operation not permitted')
+        policy[tid] = pol
+
+    monkeypatch.setattr(runtime.os, 'sched_setscheduler', fake)
+    why = runtime.set_realtime_priority(20)
+    assert 'refused (Operation not permitted)' in why
+    assert set(policy.values()) == {os.SCHED_OTHER}  # the ones moved before it are moved back
+    stop.set()

@@ -101,12 +101,19 @@ def set_realtime_priority(priority: int, pid: int | None = None) -> str | None:
     except OSError:
         tids = [pid or 0]  # no /proc: the calling thread only
     param = os.sched_param(priority)
+    moved = []
     for tid in tids:
         try:
             os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            moved.append(tid)
         except ProcessLookupError:  # a thread that has ended
             continue
         except OSError as exc:
+            for t in moved:  # all or none: back to the normal scheduler
+                try:
+                    os.sched_setscheduler(t, os.SCHED_OTHER, os.sched_param(0))
+                except OSError:
+                    pass
             return (
                 f'SCHED_FIFO {priority} refused ({exc.strerror}): allow it with CAP_SYS_NICE or '
                 f'an rtprio limit >= {priority} (`ulimit -r`, /etc/security/limits.conf)'
