@@ -21,5 +21,5 @@ def _threads(**env) -> int:
 def test_a_node_process_runs_openblas_on_one_thread_unless_told_otherwise():
     default, one = _threads(), _threads(OPENBLAS_NUM_THREADS='1')
     assert default == one  # the package's default: one thread
-    if (os.cpu_count() or 1) >= 2:  # OpenBLAS caps its pool at the CPUs
+    if len(os.sched_getaffinity(0)) >= 2:  # OpenBLAS caps its pool at the CPUs it may use
         assert _threads(OPENBLAS_NUM_THREADS='2') == one + 1  # the user's value is kept
