@@ -457,7 +457,6 @@ def attitude_gain_margins(
 def _gain_margins(
     gains, vehicle, control_rate, angular_velocity_source, rate_window, latency_steps, upper
 ) -> tuple:
-
     setup = _loop_setup(control_rate, angular_velocity_source, rate_window, latency_steps)
 
     def rho(axis, s):  # only the axis asked for: the bisection calls this ~100 times per axis
