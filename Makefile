@@ -44,9 +44,11 @@ simulate: $(STAMP)
 interfaces: $(STAMP)
 	$(PY) -m vtol_tracking.interfaces_cli build
 
-# Two workers (pytest-xdist) by default: most ROS tests wait on discovery and processes, so two
-# share the cores well; TEST_WORKERS=1 runs serially, TEST_WORKERS=auto one per core.
-TEST_WORKERS ?= 2
+# Three workers (pytest-xdist) by default, on 2 cores too: the ROS tests wait on discovery and on
+# their lockstep loops' round trips, and a third worker fills those gaps (on C: the whole suite
+# 402 s against 500 s with two, the node tests 190 s against 217 s). TEST_WORKERS=1 runs
+# serially, TEST_WORKERS=auto one per core.
+TEST_WORKERS ?= 3
 test: $(STAMP) interfaces
 	$(PY) -m pytest -n $(TEST_WORKERS)
 

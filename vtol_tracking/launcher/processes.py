@@ -3,6 +3,9 @@
 * Each node is its own process: ``[python, -P, -m, vtol_tracking.nodes.<name>, --ros-args,
   --params-file CFG, -p use_sim_time:=true, -r __ns:=/<ns>, ...]``, or an installed console
   script (install/<pkg>/lib/<pkg>/<name>).
+* With ``VTOL_TRACKING_SPAWN=fork`` in the environment (the test suite sets it) a ``python -m``
+  node is forked from a server that has already imported the nodes (:mod:`.forkserver`):
+  the same process, without its second of imports.
 * Children run in their own session (a Ctrl-C in the terminal reaches the launcher only), get
   SIGTERM if the launcher dies, and log to files; shutdown is ordered: SIGINT, wait, then
   SIGTERM, then SIGKILL.
@@ -20,6 +23,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from . import forkserver
 
 NODE_NAMES = ('trajectory_generator', 'controller', 'simulator')
 RECORDER = 'recorder'
@@ -137,6 +142,12 @@ def start_node(name: str, argv: list, env: dict, log_dir: Path, tag: str = '') -
     env = dict(env)
     env.setdefault('PYTHONUNBUFFERED', '1')
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    module = _module_args(name, argv)
+    if module is not None:  # VTOL_TRACKING_SPAWN=fork: from the preloaded fork server
+        forked = forkserver.spawn(name, module, env, log_path)
+        if forked is not None:
+            fh.close()
+            return NodeProcess(name, argv, forked, log_path)
     p = subprocess.Popen(
         argv,
         env=env,
@@ -148,6 +159,16 @@ def start_node(name: str, argv: list, env: dict, log_dir: Path, tag: str = '') -
     )
     fh.close()
     return NodeProcess(name, argv, p, log_path)
+
+
+def _module_args(name: str, argv: list) -> list | None:
+    """The node's own arguments when ``argv`` is node_command's ``python -m`` form, else None
+    (an installed console script)."""
+    if argv and argv[0] == sys.executable and f'vtol_tracking.nodes.{name}' in argv:
+        i = argv.index(f'vtol_tracking.nodes.{name}')
+        if i > 0 and argv[i - 1] == '-m':
+            return argv[i + 1 :]
+    return None
 
 
 def start_vehicle(
