@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vtol_tracking.launcher import forkserver
 from vtol_tracking.ros.private import PrivateNode
 
 REPO = Path(__file__).resolve().parents[2]
@@ -30,7 +31,12 @@ class Proc:
         self.name = name
         self.log = Path(log_dir) / f'{name}.log'
         self._fh = open(self.log, 'w')
-        self.popen = subprocess.Popen(
+        # ``python -m <module>``: forked from the preloaded server when the suite says so
+        # (VTOL_TRACKING_SPAWN=fork, test/conftest.py), as the nodes of start_node are
+        forked = None
+        if argv[:2] == [sys.executable, '-m']:
+            forked = forkserver.spawn(argv[2], argv[3:], env, self.log, cwd=log_dir)
+        self.popen = forked or subprocess.Popen(
             argv, env=env, stdout=self._fh, stderr=subprocess.STDOUT, cwd=str(log_dir)
         )
 

@@ -151,7 +151,8 @@ def test_the_children_get_sigterm_when_their_server_goes(ros_env, tmp_path):
     server = forkserver.ForkServer(env)
     try:
         args = _module_args('controller', node_command('controller', CONFIG / 'paper.yaml'))
-        child = server.spawn('controller', args, env, str(tmp_path), tmp_path / 'c.log')
+        module = 'vtol_tracking.nodes.controller'
+        child = server.spawn(module, args, env, str(tmp_path), tmp_path / 'c.log')
         assert child.poll() is None
     finally:
         server.close()  # its stdin closes: it sends SIGTERM to its children and exits

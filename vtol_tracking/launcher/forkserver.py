@@ -12,14 +12,15 @@ It is used when the environment says ``VTOL_TRACKING_SPAWN=fork`` (the test suit
 starts several hundred node processes). The default is ``exec``, what ``ros2 run`` does. A
 request still goes to exec when
 
-* the node is an installed console script (``executable``), or not one of :data:`PRELOADED`;
+* the node is an installed console script (``executable``), or its module is not one of
+  :data:`PRELOADED`;
 * :data:`MAX_SERVERS` servers run already: there is one per start-up environment, what the
   interpreter and the dynamic loader only read when a process starts (``PYTHON*``, ``LD_*``,
   thread-pool sizes, ``RMW_IMPLEMENTATION``; the bridges' vehicles carry their vendored
   messages' paths in it);
 * the server could not start.
 
-Protocol: one JSON line per request on the server's stdin (``{"id", "node", "argv", "env",
+Protocol: one JSON line per request on the server's stdin (``{"id", "module", "argv", "env",
 "cwd", "log"}``); on its stdout one JSON line per answer (``{"id", "pid"}`` or
 ``{"id", "error"}``) and per exit of a child (``{"exit": pid, "rc": returncode}``, negative
 for a signal, as :class:`subprocess.Popen`). When its stdin closes (the client exited), the
@@ -40,9 +41,16 @@ import time
 #: The environment variable that selects how nodes start: 'exec' (default) or 'fork'.
 SPAWN_ENV = 'VTOL_TRACKING_SPAWN'
 SPAWN_MODES = ('exec', 'fork')
-#: The node modules the server imports (vtol_tracking.nodes.<name>). The bridges and the
-#: simulated autopilot need the vendored messages' paths at start-up: they are always exec'd.
-PRELOADED = ('trajectory_generator', 'controller', 'simulator', 'recorder')
+#: The modules the server imports and runs the ``main()`` of: the nodes, and the bag tests'
+#: load generator. The bridges and the simulated autopilot need the vendored messages' paths
+#: at start-up: they are always exec'd.
+PRELOADED = (
+    'vtol_tracking.nodes.trajectory_generator',
+    'vtol_tracking.nodes.controller',
+    'vtol_tracking.nodes.simulator',
+    'vtol_tracking.nodes.recorder',
+    'vtol_tracking.bag.loadgen',
+)
 #: Variables read only when a process starts (interpreter, loader, thread pools, rmw choice).
 _STARTUP_PREFIXES = ('PYTHON', 'LD_', 'OPENBLAS_', 'OMP_', 'MKL_', 'GLIBC_', 'MALLOC_')
 _STARTUP_NAMES = ('RMW_IMPLEMENTATION',)
@@ -142,8 +150,11 @@ class ForkServer:
     def alive(self) -> bool:
         return self._proc.poll() is None
 
-    def spawn(self, node: str, argv: list, env: dict, cwd: str, log_path) -> ForkedProcess:
-        req = {'node': node, 'argv': argv, 'env': dict(env), 'cwd': cwd, 'log': str(log_path)}
+    def spawn(self, module: str, argv: list, env: dict, cwd: str, log_path) -> ForkedProcess:
+        """Fork ``python -m module *argv`` (a :data:`PRELOADED` module) in ``cwd``, with ``env``,
+        its output to ``log_path``."""
+        req = {'module': module, 'argv': argv, 'env': dict(env), 'cwd': cwd}
+        req['log'] = str(log_path)
         with self._lock:
             self._next_id += 1
             rid = req['id'] = self._next_id
@@ -152,7 +163,7 @@ class ForkServer:
             self._read_until(lambda: rid in self._answers, READY_TIMEOUT_S)
             ans = self._answers.pop(rid, {'error': 'no answer'})
         if 'error' in ans:
-            raise RuntimeError(f'the fork server could not start {node}: {ans["error"]}')
+            raise RuntimeError(f'the fork server could not start {module}: {ans["error"]}')
         return ForkedProcess(self, ans['pid'], argv)
 
     def returncode(self, pid: int, timeout: float | None) -> int | None:
@@ -213,10 +224,10 @@ _servers: dict = {}
 _servers_lock = threading.Lock()
 
 
-def spawn(name: str, args: list, env: dict, log_path) -> ForkedProcess | None:
-    """Fork node ``name`` (``args``: its arguments, after the module) from the server of
-    ``env``'s start-up environment when ``env`` asks for it and it can; None: exec it."""
-    if name not in PRELOADED or spawn_mode(env) != 'fork':
+def spawn(module: str, args: list, env: dict, log_path, cwd=None) -> ForkedProcess | None:
+    """Fork ``python -m module *args`` from the server of ``env``'s start-up environment when
+    ``env`` asks for it and it can (``cwd``: default this process's); None: exec it."""
+    if module not in PRELOADED or spawn_mode(env) != 'fork':
         return None
     key = tuple(sorted(startup_environment(env).items()))
     with _servers_lock:
@@ -235,7 +246,7 @@ def spawn(name: str, args: list, env: dict, log_path) -> ForkedProcess | None:
 
             atexit.register(server.close)
     try:
-        return server.spawn(name, args, env, os.getcwd(), log_path)
+        return server.spawn(module, args, env, str(cwd or os.getcwd()), log_path)
     except (OSError, RuntimeError, ValueError):
         return None
 
@@ -256,8 +267,8 @@ def _preload() -> int:
     lttng = _threads() - before
     if lttng and not _lttng_fork_hooks():
         return before
-    for name in PRELOADED:
-        importlib.import_module(f'vtol_tracking.nodes.{name}')
+    for module in PRELOADED:
+        importlib.import_module(module)
     import rclpy.executors  # noqa: F401
     import rclpy.experimental  # noqa: F401
     import rclpy.task  # noqa: F401
@@ -339,7 +350,7 @@ def _child(req: dict, close: list) -> None:
 
         sys.stdout, sys.stderr = stream(1), stream(2)
         sys.stdin = open(0, closefd=False)  # noqa: SIM115
-        module = importlib.import_module(f'vtol_tracking.nodes.{req["node"]}')
+        module = importlib.import_module(req['module'])
         sys.argv = [module.__file__, *req['argv']]  # as python -m sets it
         main = module.main
         try:

@@ -144,7 +144,7 @@ def start_node(name: str, argv: list, env: dict, log_dir: Path, tag: str = '') -
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     module = _module_args(name, argv)
     if module is not None:  # VTOL_TRACKING_SPAWN=fork: from the preloaded fork server
-        forked = forkserver.spawn(name, module, env, log_path)
+        forked = forkserver.spawn(f'vtol_tracking.nodes.{name}', module, env, log_path)
         if forked is not None:
             fh.close()
             return NodeProcess(name, argv, forked, log_path)
