@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: In CI (CI=true) every dependency must be there: a skip is a failure (see the hooks below).
 IN_CI = bool(os.environ.get('CI'))
 CI_SKIP = 'skipped in CI, where every dependency must be present'
-# The suite starts about 150 node processes: they fork from one preloaded interpreter per
+# The suite starts about 140 node processes: they fork from one preloaded interpreter per
 # worker (vtol_tracking.launcher.forkserver) instead of each importing rclpy and numpy anew.
 # VTOL_TRACKING_SPAWN=exec runs the suite with exec'd nodes, as ros2 run starts them.
 os.environ.setdefault('VTOL_TRACKING_SPAWN', 'fork')
