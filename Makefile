@@ -44,11 +44,10 @@ simulate: $(STAMP)
 interfaces: $(STAMP)
 	$(PY) -m vtol_tracking.interfaces_cli build
 
-# Three workers (pytest-xdist) by default, on 2 cores too: the ROS tests wait on discovery and on
-# their lockstep loops' round trips, and a third worker fills those gaps (on C: the whole suite
-# 402 s against 500 s with two, the node tests 190 s against 217 s). TEST_WORKERS=1 runs
-# serially, TEST_WORKERS=auto one per core.
-TEST_WORKERS ?= 3
+# Two workers (pytest-xdist) by default: most ROS tests wait on discovery and processes, so two
+# share the cores well. TEST_WORKERS=3 was faster on C (402 s against 500 s) but starved the
+# realtime fault tests once on a slow hour; TEST_WORKERS=1 runs serially, auto one per core.
+TEST_WORKERS ?= 2
 test: $(STAMP) interfaces
 	$(PY) -m pytest -n $(TEST_WORKERS)
 

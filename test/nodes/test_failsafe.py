@@ -165,8 +165,11 @@ def test_lifecycle_deactivate_sends_a_final_command_then_silence_and_activate_re
     req.transition.id = Transition.TRANSITION_ACTIVATE
     assert c.call(change, req, idempotent=False).success
     t_on = time.time_ns()
-    mocap.fly(0.6)
-    assert sum(ns > t_on for ns in mocap.wrench) > 0.3 * 0.6 * RATE
+    # commands resume: counted, not timed (a loaded machine answers fewer poses per second)
+    end = time.monotonic() + 60.0
+    while sum(ns > t_on for ns in mocap.wrench) < 0.1 * RATE and time.monotonic() < end:
+        mocap.fly(0.2)
+    assert sum(ns > t_on for ns in mocap.wrench) >= 0.1 * RATE
     assert 'deactivated: final command thrust 0 N' in procs['controller'].log_text()
 
 
@@ -196,9 +199,20 @@ def test_a_rogue_pose_publisher_is_refused_when_asked(ros_env, in_process_ros, t
     try:
         mocap = Mocap(c)
         assert c.spin_until(lambda: mocap.p_pose.get_subscription_count() >= 1, 30.0)
-        mocap.fly(0.6)
+        # tracking before the rogue comes (a loaded machine starts the controller late)
+        end = time.monotonic() + 60.0
+        while not _transitions(procs['controller'].log_text()) and time.monotonic() < end:
+            mocap.fly(0.2)
+        assert ('WAITING', 'TRACKING') in [
+            (a, b) for a, b, _ in _transitions(procs['controller'].log_text())
+        ], procs['controller'].log_text()
         rogue = c.node.create_publisher(topics.POSE.msg_class(), 'pose', topics.POSE.qos.profile())
         mocap.fly(2.5)  # the graph check runs every second
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and ('TRACKING', 'HOLD') not in [
+            (a, b) for a, b, _ in _transitions(procs['controller'].log_text())
+        ]:
+            mocap.fly(0.2)
         c.node.destroy_publisher(rogue)
         log = procs['controller'].log_text()
         assert '2 publishers on pose' in log and 'refusing those inputs' in log, log
