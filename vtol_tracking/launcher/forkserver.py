@@ -9,7 +9,7 @@ given environment, argv and working directory) and runs the node module's ``main
 children are separate processes with their own DDS participants, exactly as before.
 
 It is used when the environment says ``VTOL_TRACKING_SPAWN=fork`` (the test suite sets it: it
-starts several hundred node processes). The default is ``exec``, what ``ros2 run`` does. A
+starts about 140 node processes). The default is ``exec``, what ``ros2 run`` does. A
 request still goes to exec when
 
 * the node is an installed console script (``executable``), or its module is not one of
@@ -316,10 +316,9 @@ def _threads() -> int:
         return threading.active_count()
 
 
-def _child(req: dict, close: list) -> None:
-    """In the forked child: become the node process that ``start_node`` would exec; never
-    returns."""
-    import ctypes
+def _child(req: dict, close: list, server: int) -> None:
+    """In the forked child of ``server`` (its pid): become the node process that
+    ``start_node`` would exec; never returns."""
     import importlib
     import io
     import traceback
@@ -329,9 +328,10 @@ def _child(req: dict, close: list) -> None:
         for fd in close:
             os.close(fd)
         os.setsid()
-        parent = os.getppid()
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        if os.getppid() != parent:  # the server died before the line above
+        from .processes import _pdeathsig
+
+        _pdeathsig()
+        if os.getppid() != server:  # the server died before PDEATHSIG was set
             os._exit(1)
         null = os.open(os.devnull, os.O_RDONLY)
         log = os.open(req['log'], os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
@@ -387,7 +387,8 @@ def serve() -> int:
     def send(msg):
         os.write(out, json.dumps(msg).encode() + b'\n')
 
-    send({'ready': os.getpid()})
+    server = os.getpid()
+    send({'ready': server})
     children: dict = {}  # pidfd -> pid
     buf = b''
     while True:
@@ -417,7 +418,7 @@ def serve() -> int:
                     send({'id': req['id'], 'error': str(exc)})
                     continue
                 if pid == 0:
-                    _child(req, list(children))
+                    _child(req, list(children), server)
                 children[os.pidfd_open(pid)] = pid
                 send({'id': req['id'], 'pid': pid})
 
