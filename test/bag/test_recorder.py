@@ -364,8 +364,12 @@ def test_receive_time_is_sim_time_under_use_sim_time(ros_env, in_process_ros, tm
     pose = read_bag(bag).series['/pose']
     last_clock = res['start_ns'] + 59 * res['period_ns']
     assert pose.t_log_ns.max() <= last_clock  # never ahead of the simulated clock
-    near = np.abs(pose.t_log_ns - pose.t_ns) <= res['period_ns']
-    assert np.count_nonzero(near) >= 0.9 * len(pose)  # a pose is received at (about) its sim time
+    # sim time takes only the values /clock carried (0 before the first one), however late a
+    # starved recorder takes the poses: never the wall's
+    on_clock = np.isin(pose.t_log_ns, res['start_ns'] + res['period_ns'] * np.arange(60))
+    assert np.all(on_clock | (pose.t_log_ns == 0))
+    assert np.all(np.diff(pose.t_log_ns) >= 0)
+    assert np.count_nonzero(on_clock) >= 0.9 * len(pose)
 
 
 def test_header_timestamps_when_asked(ros_env, in_process_ros, tmp_path):
