@@ -44,10 +44,10 @@ simulate: $(STAMP)
 interfaces: $(STAMP)
 	$(PY) -m vtol_tracking.interfaces_cli build
 
-# Two workers (pytest-xdist) by default: most ROS tests wait on discovery and processes, so two
-# share the cores well. TEST_WORKERS=3 was faster on C (402 s against 500 s) but starved the
-# realtime fault tests once on a slow hour; TEST_WORKERS=1 runs serially, auto one per core.
-TEST_WORKERS ?= 2
+# Three workers (pytest-xdist) on two cores by default: most ROS tests wait on discovery,
+# processes and lockstep round trips, and the third worker fills those gaps (124 s against 146 s
+# on C). TEST_WORKERS=1 runs serially, auto one per core.
+TEST_WORKERS ?= 3
 test: $(STAMP) interfaces
 	$(PY) -m pytest -n $(TEST_WORKERS)
 

@@ -34,8 +34,8 @@ Figures over a window that starts ``--warmup`` s after the first wrench reached 
 * CPU of each process (utime + stime from /proc/<pid>/stat over the window), % of one core;
 * |e|: the controller's last position error (its log at exit; not with diagnostics off).
 
-    python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate 100]
-        [--lookahead 0.02] [--reference-source topics|internal] [--diagnostics-decimation 5]
+    python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate HZ]
+        [--lookahead S] [--reference-source topics|internal] [--diagnostics-decimation N]
         [--best-effort] [--sink-best-effort] [--chrt PRIORITY] [--set NAME=VALUE] [--matrix]
 
 ``--matrix`` runs the options matrix of issue 12 (reference 500 / 100 Hz, internal reference,
@@ -253,6 +253,29 @@ def _save(path: str, **arrays) -> None:
 
 
 # --- the orchestrator ---------------------------------------------------------------------------
+def _settings(config, reference_rate, lookahead, decimation) -> tuple:
+    """(reference_rate Hz, lookahead s, diagnostics_decimation) of a case: the ones given, else
+    the config file's, else the parameters' defaults."""
+    from vtol_tracking.config import parameters_from_yaml
+    from vtol_tracking.ros import params
+
+    if reference_rate is not None and lookahead is None:
+        lookahead = max(0.01, 2.0 / reference_rate)
+    gen = parameters_from_yaml(config, 'trajectory_generator')
+    ctl = parameters_from_yaml(config, 'controller')
+
+    def default(values, name):
+        return values[name] if name in values else params.SPEC_BY_NAME[name].default
+
+    if reference_rate is None:
+        reference_rate = float(default(gen, 'reference_rate'))
+    if lookahead is None:
+        lookahead = float(default(gen, 'lookahead'))
+    if decimation is None:
+        decimation = int(default(ctl, 'diagnostics_decimation'))
+    return reference_rate, lookahead, decimation
+
+
 LAST_STEP = re.compile(
     r'(\d+) steps; last t = [-\d.naife]+ s, \|e\| = ([-\d.naife+]+) m, mode (\w+)'
 )
@@ -261,10 +284,10 @@ LAST_STEP = re.compile(
 def run_case(
     config,
     rate: float = 500.0,
-    reference_rate: float = 500.0,
+    reference_rate: float | None = None,
     lookahead: float | None = None,
     reference_source: str = 'topics',
-    decimation: int = 5,
+    decimation: int | None = None,
     seconds: float = 20.0,
     warmup: float = 3.0,
     best_effort: bool = False,
@@ -279,7 +302,10 @@ def run_case(
 ) -> dict:
     """One run; returns the latency, late/unanswered fractions and CPU per process.
 
-    ``lookahead`` defaults to max(0.01 s, 2 reference periods). ``rt_priority``: run all four
+    ``reference_rate``, ``lookahead`` and ``decimation`` (the controller's
+    diagnostics_decimation) default to what the config file gives (else the parameters'
+    defaults); a ``reference_rate`` given without ``lookahead`` gets max(0.01 s, 2 reference
+    periods). ``rt_priority``: run all four
     processes SCHED_FIFO at that priority (``chrt -f``; root or CAP_SYS_NICE), as a vehicle's
     companion computer would run its control chain. ``during(procs, seconds)`` is
     called at the start of the measured window and must return after about ``seconds`` (a
@@ -291,8 +317,9 @@ def run_case(
     from vtol_tracking.launcher import node_command, start_node, stop_processes
     from vtol_tracking.ros.domain import reserve_domain
 
-    if lookahead is None:
-        lookahead = max(0.01, 2.0 / reference_rate)
+    reference_rate, lookahead, decimation = _settings(
+        config, reference_rate, lookahead, decimation
+    )
     log_root = Path(log_root or tempfile.mkdtemp(prefix='bench_realtime_'))
     log_dir = Path(tempfile.mkdtemp(prefix='case_', dir=log_root))
     slot_dir = '/dev/shm' if os.path.isdir('/dev/shm') else str(log_dir)
@@ -557,12 +584,19 @@ def main(argv=None) -> int:
     ap.add_argument('--seconds', type=float, default=20.0, help='measured window (s)')
     ap.add_argument('--warmup', type=float, default=3.0, help='s after the first wrench')
     ap.add_argument('--rate', type=float, default=500.0, help='pose rate = control_rate (Hz)')
-    ap.add_argument('--reference-rate', type=float, default=500.0)
     ap.add_argument(
-        '--lookahead', type=float, default=None, help='s (default: 2 reference periods, >= 0.01)'
+        '--reference-rate', type=float, default=None, help="Hz (default: the config's)"
+    )
+    ap.add_argument(
+        '--lookahead',
+        type=float,
+        default=None,
+        help="s (default: the config's; with --reference-rate, 2 reference periods, >= 0.01)",
     )
     ap.add_argument('--reference-source', choices=('topics', 'internal'), default='topics')
-    ap.add_argument('--diagnostics-decimation', type=int, default=5)
+    ap.add_argument(
+        '--diagnostics-decimation', type=int, default=None, help="default: the config's"
+    )
     ap.add_argument('--best-effort', action='store_true', help='sensor-data QoS on pose and imu')
     ap.add_argument(
         '--sink-best-effort', action='store_true', help='the sink reads cmd/wrench best effort'

@@ -21,8 +21,8 @@ profiled with
 Prints the top ``--top`` (25) entries by total (cumulative) and by self time.
 
     python bench/profile_controller.py [--seconds 15] [--profiler py-spy|cprofile] [--native]
-        [--reference-rate 500] [--reference-source topics|internal]
-        [--diagnostics-decimation 5] [--best-effort]
+        [--reference-rate HZ] [--reference-source topics|internal]
+        [--diagnostics-decimation N] [--best-effort]
 """
 
 from __future__ import annotations
@@ -163,10 +163,14 @@ def main(argv=None) -> int:
     ap.add_argument('--seconds', type=float, default=15.0, help='profiled window (s)')
     ap.add_argument('--warmup', type=float, default=3.0)
     ap.add_argument('--rate', type=float, default=500.0)
-    ap.add_argument('--reference-rate', type=float, default=500.0)
+    ap.add_argument(
+        '--reference-rate', type=float, default=None, help="Hz (default: the config's)"
+    )
     ap.add_argument('--lookahead', type=float, default=None)
     ap.add_argument('--reference-source', choices=('topics', 'internal'), default='topics')
-    ap.add_argument('--diagnostics-decimation', type=int, default=5)
+    ap.add_argument(
+        '--diagnostics-decimation', type=int, default=None, help="default: the config's"
+    )
     ap.add_argument('--best-effort', action='store_true')
     ap.add_argument('--profiler', choices=('py-spy', 'cprofile'), default=None)
     ap.add_argument('--native', action='store_true', help='py-spy: C/C++ frames too')
