@@ -13,7 +13,8 @@ from .harness import CONFIG, Collector
 
 
 class FakeSensors:
-    """The test process in the simulator's place: publishes pose and imu, reads cmd/wrench."""
+    """The test process in the simulator's place: publishes pose and imu, reads cmd/wrench
+    (the latest per stamp) and cmd/attitude_target (every copy per stamp, as CDR bytes)."""
 
     def __init__(self, collector: Collector):
         from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -35,6 +36,14 @@ class FakeSensors:
             'cmd/wrench',
             lambda b: self.wrench.__setitem__(*cdr.unpack_wrench_stamped(b)),
             topics.STREAM.profile(),
+            raw=True,
+        )
+        self.targets = {}
+        n.create_subscription(
+            Imu,
+            'cmd/attitude_target',
+            lambda b: self.targets.setdefault(cdr.header(b)[0], []).append(bytes(b)),
+            topics.ATTITUDE_TARGET.sub_qos.profile(),
             raw=True,
         )
 
@@ -70,7 +79,10 @@ def controller_alone(ros_env, in_process_ros, tmp_path):
             node_command(
                 n,
                 CONFIG / 'paper.yaml',
-                params={'reference_rate': 500.0, **({'lookahead': 0.05} if n[0] == 't' else {})},
+                params={
+                    'reference_rate': 500.0,
+                    **({'lookahead': 0.05} if n[0] == 't' else {'publish_attitude_target': True}),
+                },
             ),
             ros_env,
             tmp_path,
@@ -198,13 +210,19 @@ def test_simulator_rejects_a_nan_wrench_and_keeps_its_state_finite(
     assert 'rejected a non-finite wrench at stamp 0.004000 s' in sim.log_text()
 
 
-def test_a_resent_pose_gets_the_same_wrench_again(controller_alone):
+def test_a_resent_pose_gets_the_same_wrench_and_attitude_target_again(controller_alone):
+    """A lockstep resend is answered again on every output a chain may wait on: the wrench,
+    and the attitude target that a bridge flies (a first target lost in discovery would
+    otherwise stall the bridge's loop for good)."""
     fake = controller_alone
     assert fake.answered(0, resend=lambda: fake.send(0))
-    first = fake.wrench.pop(0)
+    assert fake.c.spin_until(lambda: fake.targets.get(0), 5.0)
+    first, sent = fake.wrench.pop(0), len(fake.targets[0])
     fake.send(0)  # the lockstep simulator re-publishes an unanswered sample: same stamp
     assert fake.answered(0)
     assert fake.wrench[0] == first
+    assert fake.c.spin_until(lambda: len(fake.targets[0]) > sent, 5.0)
+    assert all(b == fake.targets[0][0] for b in fake.targets[0])  # the same answer
     assert fake.c.spin_until(lambda: fake.c.status().get('resent') not in (None, '0'), 5.0)
 
 

@@ -202,6 +202,7 @@ class ControllerNode(ManagedNode):
 
         self._k = 0
         self._last_wrench = None  # (ns, values) of the last command
+        self._last_target = None  # (ns, Q_d, omega_d, accel) of the last attitude target
         self._last_pub = -math.inf  # now (s) of the last published command
         self.last_e = float('nan')
         self.last_t = float('nan')
@@ -393,9 +394,12 @@ class ControllerNode(ManagedNode):
         if not self.active:
             return
         if ns == self.ctl.last_ns and self._last_wrench is not None:
-            # the same sample again (a lockstep resend): the answer is the one already sent
+            # the same sample again (a lockstep resend): the answer is the one already sent,
+            # on every output a chain may be waiting on (a bridge flies the attitude target)
             self.counts['resent'] += 1
             self.o_wrench.publish(*self._last_wrench)
+            if self.o_target is not None and self._last_target is not None:
+                self.o_target.publish_imu(*self._last_target)
             return
         self.win.pose += 1
         self._viz_p = vals[0:3]
@@ -498,7 +502,13 @@ class ControllerNode(ManagedNode):
         else:
             Q_d, w_d = self.sup.safe_attitude(), (0.0, 0.0, 0.0)
         a = cmd.thrust / self.vehicle.mass
-        self.o_target.publish_imu(ns, convert.quat_p2r(Q_d), convert.vec_p2r(w_d), (0.0, 0.0, a))
+        target = self._last_target = (
+            ns,
+            convert.quat_p2r(Q_d),
+            convert.vec_p2r(w_d),
+            (0.0, 0.0, a),
+        )
+        self.o_target.publish_imu(*target)
 
     def _log_transitions(self) -> None:
         tr = self.sup.failsafe.transitions
