@@ -398,8 +398,9 @@ class ControllerNode(ManagedNode):
             # on every output a chain may be waiting on (a bridge flies the attitude target)
             self.counts['resent'] += 1
             self.o_wrench.publish(*self._last_wrench)
-            if self.o_target is not None and self._last_target is not None:
-                self.o_target.publish_imu(*self._last_target)
+            target = self._last_target
+            if self.o_target is not None and target is not None and target[0] == ns:
+                self.o_target.publish_imu(*target)
             return
         self.win.pose += 1
         self._viz_p = vals[0:3]
