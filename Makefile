@@ -28,7 +28,7 @@ BUILD_DEPS := colcon-cmake colcon-package-selection colcon-parallel-executor "em
 
 venv: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml Makefile
+$(STAMP): setup.py setup.cfg package.xml Makefile vtol_tracking/core/_claw.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check $(DEPS) $(BUILD_DEPS)
 	$(PY) -m pip install -q --disable-pip-version-check -e .

@@ -11,6 +11,9 @@
   <maintainer email="maintainers@vtol-tracking.invalid">vtol_tracking maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- the optional compiled law (vtol_tracking/core/_claw.c): without them the Python form runs -->
+  <build_depend>python3-dev</build_depend>
+  <build_depend>python3-setuptools</build_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

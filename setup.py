@@ -2,7 +2,16 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
+
+# The compiled form of core/_fastlaw.py (core/_claw.c). Optional: without a C compiler the
+# install goes on and the Python form runs. No fused multiply-adds: the same doubles as Python.
+_claw = Extension(
+    'vtol_tracking.core._claw',
+    ['vtol_tracking/core/_claw.c'],
+    extra_compile_args=['-O2', '-ffp-contract=off', '-fno-fast-math'],
+    optional=True,
+)
 
 package_name = 'vtol_tracking'
 
@@ -20,9 +29,10 @@ setup(
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + package_name + '/config/plotjuggler', glob('config/plotjuggler/*.xml')),
     ],
+    ext_modules=[_claw],
     install_requires=['setuptools', 'numpy', 'pyyaml'],
     extras_require={'bag': ['mcap', 'rosbags'], 'plot': ['matplotlib']},
-    zip_safe=True,
+    zip_safe=False,
     maintainer='vtol_tracking maintainers',
     maintainer_email='maintainers@vtol-tracking.invalid',
     description='Velocity-free trajectory tracking for VTOL UAVs (Abdessameud & Tayebi 2010).',

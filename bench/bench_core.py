@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from vtol_tracking.config import load_scenario
-from vtol_tracking.core import frames
+from vtol_tracking.core import _fastlaw, frames
 from vtol_tracking.core.controller import VelocityFreeController
 from vtol_tracking.core.simulate import simulate
 
@@ -60,12 +60,20 @@ def main() -> None:
     ap.add_argument('--duration', type=float, default=40.0)
     args = ap.parse_args()
     print(f'machine: {machine()}')
-    for fast in (True, False):
+    # the float form in Python is the key that compares machines (issue 12's rule: B runs it in
+    # 39.4 us); the compiled form (core/_claw.c, the same doubles) is what runs by default
+    forms = [('float form, Python: the machine key', True, False)]
+    if _fastlaw.BUILT:
+        forms.insert(0, ('float form, compiled: the default', True, True))
+    else:
+        print('(core/_claw.c is not built: the float form runs in Python)')
+    forms.append(('numpy reference form', False, False))
+    was = _fastlaw.COMPILED
+    for label, fast, compiled in forms:
+        _fastlaw.set_compiled(compiled)
         med, p99 = bench_step(fast, args.steps if fast else args.steps // 10)
-        print(
-            f'controller step ({"float form, default" if fast else "numpy reference form"}): '
-            f'median {med:.1f} us, p99 {p99:.1f} us'
-        )
+        print(f'controller step ({label}): median {med:.1f} us, p99 {p99:.1f} us')
+    _fastlaw.set_compiled(was)
     scen = load_scenario(REPO / 'config' / 'paper.yaml')
     tr = simulate(scen, duration=args.duration, control_rate=1000.0, plant_rate=1000.0)
     print(

@@ -1,6 +1,7 @@
 """The ROS install path: colcon build, then the executables under install/<pkg>/lib/<pkg>/."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -34,6 +35,8 @@ def test_colcon_installs_executables_config_launch_and_the_ament_marker(colcon_i
     for layout in ('rviz/vtol_tracking.rviz', 'foxglove/vtol_tracking.json'):
         assert (share / 'config' / layout).exists(), f'{layout}: the README opens it from share/'
     assert (share / 'config' / 'plotjuggler' / 'vtol_tracking.xml').exists()
+    if shutil.which('cc'):  # the compiled law: optional, but built wherever a compiler is
+        assert list(pkg.glob('lib/python3*/site-packages/vtol_tracking/core/_claw*.so'))
 
 
 def test_installed_cli_runs_from_the_install_space_and_finds_its_config_by_name(

@@ -4,16 +4,45 @@ Same equations, same order, on Python floats: numpy costs ~1 us per call on 3-ve
 would make one step several hundred us. Two deliberate rewrites, both exact identities:
 R(Q~) is formed from Q~ directly instead of R(Q) R(Q_d)^T, and S(a)^T b is written -(a x b).
 ``test/core/test_controller.py::test_fast_form_equals_reference_form`` pins the forms together.
+
+:func:`law` runs the compiled form of :func:`law_python` (``_claw.c``, the same expressions on C
+doubles: the same results bit for bit, ``test/core/test_claw.py``) when it was built, as CPython
+runs ``_heapq`` for ``heapq``; the environment variable ``VTOL_TRACKING_PURE_PYTHON=1`` (read at
+import) turns it off. :data:`COMPILED` says which form runs.
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
 from .law_types import ControlOutput, Diagnostics, ExtractionError
 from .rotation import kinematics_scalar, rotation_scalar
+
+try:
+    from . import _claw as _claw_built
+except ImportError:  # not built (no C compiler at install): the Python form
+    _claw_built = None
+_claw = _claw_built
+if os.environ.get('VTOL_TRACKING_PURE_PYTHON', '') not in ('', '0'):
+    _claw = None
+#: True when :func:`law` runs the compiled form
+COMPILED = _claw is not None
+#: True when the compiled form was built (whether or not it runs)
+BUILT = _claw_built is not None
+
+
+def set_compiled(enabled: bool) -> bool:
+    """Run the compiled form (``True``; only if :data:`BUILT`) or the Python form (``False``)
+    from now on, in this process; returns the previous setting. For benchmarks and tests."""
+    global _claw, COMPILED
+    before = COMPILED
+    _claw = _claw_built if enabled else None
+    COMPILED = _claw is not None
+    return before
+
 
 _tanh = math.tanh
 _sqrt = math.sqrt
@@ -27,8 +56,46 @@ def _fl(v):
     return float(a), float(b), float(c)
 
 
+_consts_key = (None, None)
+_consts = ()
+
+
+def constants(gains, vehicle) -> tuple:
+    """The law's 15 constants in ``_claw.law``'s order (cached for the last gains and vehicle:
+    both are frozen, so a change of gains is a new object)."""
+    global _consts_key, _consts
+    if _consts_key[0] is not gains or _consts_key[1] is not vehicle:
+        G, V = gains, vehicle
+        J1, J2, J3 = V.inertia
+        _consts = tuple(
+            float(c)
+            for c in (
+                G.k_p, G.k_d, G.lam, G.k_theta1, G.k_theta2, G.k_beta, G.k_q, G.k_Omega,
+                G.L_p, G.L_v, V.mass, V.gravity, J1, J2, J3,
+            )
+        )  # fmt: skip
+        _consts_key = (gains, vehicle)
+    return _consts
+
+
 def law(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
-    """Evaluate the law; returns (ControlOutput, state derivative as a list of 15 floats)."""
+    """Evaluate the law; returns (ControlOutput, state derivative as a list of 15 floats).
+
+    The compiled form when built (:data:`COMPILED`), else :func:`law_python`; the same values.
+    """
+    if _claw is not None:
+        r = _claw.law(
+            constants(gains, vehicle), x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d
+        )
+        if r is not None:
+            T, tau, raw, x_dot = r
+            return ControlOutput(T, tau, Diagnostics(*raw)), x_dot
+        # None: condition (8) fails; the Python form raises the ExtractionError that says so
+    return law_python(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d)
+
+
+def law_python(gains, vehicle, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d):
+    """:func:`law` in Python: the spec of the compiled form."""
     G = gains
     kp, kd, lam, k1, k2 = G.k_p, G.k_d, G.lam, G.k_theta1, G.k_theta2
     kb, kq, kO, Lp, Lv = G.k_beta, G.k_q, G.k_Omega, G.L_p, G.L_v

@@ -8,7 +8,8 @@ Two forms of one law:
 * :func:`law_reference` - numpy, written as the paper writes it, equation by equation. It is
   the source of truth and what the derivative tests check.
 * :mod:`vtol_tracking.core._fastlaw` - the same arithmetic on Python floats (the hot path,
-  ~10x faster than numpy on 3-vectors). In test/core/test_controller.py,
+  ~10x faster than numpy on 3-vectors), run compiled (``_claw.c``, the same doubles bit for
+  bit) where the extension was built. In test/core/test_controller.py,
   ``test_fast_form_equals_reference_form`` pins the two together to 1e-10 (absolute) on thrust,
   torque and v_hat along 3 s of the paper's closed loop at 1 kHz, and
   ``test_fast_form_diagnostics_equal_reference_form`` compares every diagnostic and the state

@@ -128,6 +128,9 @@ class Output:
             self._imu = cdr.ImuPacker(frame_id) if raw else None
         elif raw:
             self._pack = cdr.StampedPacker(frame_id, len(fields)).pack
+            # rclpy's Publisher.publish checks the type and enters the handle for every call;
+            # bytes go straight to the rcl publisher (nodes publish from their executor thread)
+            self._publish_raw = self.pub.handle.publish_raw
         self.raw = raw
         if not raw:
             self.msg = topic.msg_class()
@@ -141,7 +144,7 @@ class Output:
             self.publish_imu(ns, values[0:4], values[4:7], values[7:10])
             return
         if self.raw:
-            self.pub.publish(self._pack(ns, *values))
+            self._publish_raw(self._pack(ns, *values))
             return
         m = self.msg
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)

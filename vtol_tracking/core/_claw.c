@@ -1,0 +1,308 @@
+/* Compiled form of vtol_tracking/core/_fastlaw.py: the law of Theorem 1 on C doubles.
+ *
+ * An optional accelerator, as CPython's _heapq is to heapq: _fastlaw.law calls it when it is
+ * built and the Python form otherwise. _fastlaw.py is the spec. This file repeats its
+ * expressions one for one, in the same order and association, so every result is the same
+ * double (IEEE 754 binary64 with round to nearest, tanh and sqrt from the same libm). It must
+ * be compiled without contracting a*b+c into fused multiply-adds (-ffp-contract=off; setup.py)
+ * and without -ffast-math. test/core/test_claw.py checks the two forms bit for bit.
+ *
+ * law(consts, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d)
+ *   consts: (k_p, k_d, lambda, k_theta1, k_theta2, k_beta, k_q, k_Omega, L_p, L_v,
+ *            m, g, J1, J2, J3) floats; x: the 15 states; the rest 3 or 4 numbers each.
+ *   -> (T, (tau1, tau2, tau3), the 19 diagnostics values, x_dot list of 15), or None when
+ *      condition (8) fails (the Python form then raises ExtractionError with its message).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+static int read_n(PyObject *o, double *out, Py_ssize_t n, const char *what)
+{
+    if ((PyTuple_CheckExact(o) || PyList_CheckExact(o)) && PySequence_Fast_GET_SIZE(o) == n) {
+        PyObject **items = PySequence_Fast_ITEMS(o);
+        for (Py_ssize_t i = 0; i < n; i++) {
+            out[i] = PyFloat_AsDouble(items[i]);
+            if (out[i] == -1.0 && PyErr_Occurred()) {
+                return -1;
+            }
+        }
+        return 0;
+    }
+    /* numpy arrays and other sequences: slower, same values */
+    PyObject *seq = PySequence_Fast(o, what);
+    if (seq == NULL) {
+        return -1;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != n) {
+        PyErr_Format(PyExc_ValueError, "%s: expected %zd values, got %zd", what, n,
+                     PySequence_Fast_GET_SIZE(seq));
+        Py_DECREF(seq);
+        return -1;
+    }
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(items[i]);
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return -1;
+        }
+    }
+    Py_DECREF(seq);
+    return 0;
+}
+
+#define V3(a, b, c) Py_BuildValue("(ddd)", (a), (b), (c))
+
+static PyObject *claw_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "law takes 10 arguments");
+        return NULL;
+    }
+    double C[15], x[15], P[3], Q[4], W[3], PD[3], VD[3], AD[3], JD[3], SD[3];
+    if (read_n(args[0], C, 15, "consts") || read_n(args[1], x, 15, "x") ||
+        read_n(args[2], P, 3, "p") || read_n(args[3], Q, 4, "Q") ||
+        read_n(args[4], W, 3, "omega") || read_n(args[5], PD, 3, "p_d") ||
+        read_n(args[6], VD, 3, "p_dot_d") || read_n(args[7], AD, 3, "p_ddot_d") ||
+        read_n(args[8], JD, 3, "p3_d") || read_n(args[9], SD, 3, "p4_d")) {
+        return NULL;
+    }
+    const double kp = C[0], kd = C[1], lam = C[2], k1 = C[3], k2 = C[4];
+    const double kb = C[5], kq = C[6], kO = C[7], Lp = C[8], Lv = C[9];
+    const double m = C[10], g = C[11], J1 = C[12], J2 = C[13], J3 = C[14];
+    const double th1 = x[0], th2 = x[1], th3 = x[2], td1 = x[3], td2 = x[4], td3 = x[5];
+    const double ps1 = x[6], ps2 = x[7], ps3 = x[8], xh1 = x[9], xh2 = x[10], xh3 = x[11];
+    const double up1 = x[12], up2 = x[13], up3 = x[14];
+    const double p1 = P[0], p2 = P[1], p3 = P[2];
+    const double q1 = Q[0], q2 = Q[1], q3 = Q[2], eta = Q[3];
+    const double w1 = W[0], w2 = W[1], w3 = W[2];
+    const double pd1 = PD[0], pd2 = PD[1], pd3 = PD[2];
+    const double vd1 = VD[0], vd2 = VD[1], vd3 = VD[2];
+    const double ad1 = AD[0], ad2 = AD[1], ad3 = AD[2];
+    const double jd1 = JD[0], jd2 = JD[1], jd3 = JD[2];
+    const double sd1 = SD[0], sd2 = SD[1], sd3 = SD[2];
+
+    /* (2), (15) */
+    const double e1 = p1 - pd1, e2 = p2 - pd2, e3 = p3 - pd3;
+    const double xi1 = e1 - th1, xi2 = e2 - th2, xi3 = e3 - th3;
+    /* (22), (21) */
+    const double tt1 = tanh(th1), tt2 = tanh(th2), tt3 = tanh(th3);
+    const double tv1 = tanh(td1), tv2 = tanh(td2), tv3 = tanh(td3);
+    const double s1 = -k1 * tt1 - k2 * tv1;
+    const double s2 = -k1 * tt2 - k2 * tv2;
+    const double s3 = -k1 * tt3 - k2 * tv3;
+    const double tdd1 = s1 + kp * xi1 + kd * (xi1 - ps1);
+    const double tdd2 = s2 + kp * xi2 + kd * (xi2 - ps2);
+    const double tdd3 = s3 + kp * xi3 + kd * (xi3 - ps3);
+    const double mu1 = ad1 + s1, mu2 = ad2 + s2, mu3 = ad3 + s3;
+    /* (6)-(7) */
+    const double gm = g - mu3;
+    const double g1 = sqrt(mu1 * mu1 + mu2 * mu2 + gm * gm);
+    const double arg = g1 > 0.0 ? 0.5 + 0.5 * gm / g1 : 0.0;
+    if (g1 <= 1e-12 || arg <= 1e-15) {
+        /* the Python form raises ExtractionError here (a NaN g1 gives arg = 0 in both) */
+        Py_RETURN_NONE;
+    }
+    const double T = m * g1;
+    const double etad = sqrt(arg);
+    const double c = 1.0 / (2.0 * g1 * etad);
+    const double qa = c * mu2, qb_ = -c * mu1;
+    /* (A.1): F_dot */
+    const double h1 = 1.0 - tt1 * tt1, h2 = 1.0 - tt2 * tt2, h3 = 1.0 - tt3 * tt3;
+    const double hv1 = 1.0 - tv1 * tv1, hv2 = 1.0 - tv2 * tv2, hv3 = 1.0 - tv3 * tv3;
+    const double Fd1 = jd1 - k1 * h1 * td1 - k2 * hv1 * tdd1;
+    const double Fd2 = jd2 - k1 * h2 * td2 - k2 * hv2 * tdd2;
+    const double Fd3 = jd3 - k1 * h3 * td3 - k2 * hv3 * tdd3;
+    /* (10), (9) */
+    const double g2 = g1 + gm;
+    const double den = 1.0 / (g1 * g1 * g2);
+    const double N11 = -mu1 * mu2, N12 = -mu2 * mu2 + g1 * g2, N13 = mu2 * g2;
+    const double N21 = mu1 * mu1 - g1 * g2, N22 = mu1 * mu2, N23 = -mu1 * g2;
+    const double N31 = mu2 * g1, N32 = -mu1 * g1;
+    const double X11 = N11 * den, X12 = N12 * den, X13 = N13 * den;
+    const double X21 = N21 * den, X22 = N22 * den, X23 = N23 * den;
+    const double X31 = N31 * den, X32 = N32 * den;
+    const double wd1 = X11 * Fd1 + X12 * Fd2 + X13 * Fd3;
+    const double wd2 = X21 * Fd1 + X22 * Fd2 + X23 * Fd3;
+    const double wd3 = X31 * Fd1 + X32 * Fd2;
+    /* (11): Q~ = Q_d^-1 . Q */
+    const double qt1 = etad * q1 - eta * qa - qb_ * q3;
+    const double qt2 = etad * q2 - eta * qb_ + qa * q3;
+    const double qt3 = etad * q3 - (qa * q2 - qb_ * q1);
+    const double et = etad * eta + qa * q1 + qb_ * q2;
+    /* rotation.rotation_scalar(qt1, qt2, qt3, et), then of (q1, q2, q3, eta) */
+    const double st = et * et - qt1 * qt1 - qt2 * qt2 - qt3 * qt3;
+    const double Rt11 = st + 2.0 * qt1 * qt1;
+    const double Rt12 = 2.0 * qt1 * qt2 + 2.0 * et * qt3;
+    const double Rt13 = 2.0 * qt1 * qt3 - 2.0 * et * qt2;
+    const double Rt21 = 2.0 * qt2 * qt1 - 2.0 * et * qt3;
+    const double Rt22 = st + 2.0 * qt2 * qt2;
+    const double Rt23 = 2.0 * qt2 * qt3 + 2.0 * et * qt1;
+    const double Rt31 = 2.0 * qt3 * qt1 + 2.0 * et * qt2;
+    const double Rt32 = 2.0 * qt3 * qt2 - 2.0 * et * qt1;
+    const double Rt33 = st + 2.0 * qt3 * qt3;
+    const double sq = eta * eta - q1 * q1 - q2 * q2 - q3 * q3;
+    const double R11 = sq + 2.0 * q1 * q1;
+    const double R12 = 2.0 * q1 * q2 + 2.0 * eta * q3;
+    const double R13 = 2.0 * q1 * q3 - 2.0 * eta * q2;
+    const double R21 = 2.0 * q2 * q1 - 2.0 * eta * q3;
+    const double R22 = sq + 2.0 * q2 * q2;
+    const double R23 = 2.0 * q2 * q3 + 2.0 * eta * q1;
+    const double R31 = 2.0 * q3 * q1 + 2.0 * eta * q2;
+    const double R32 = 2.0 * q3 * q2 - 2.0 * eta * q1;
+    const double R33 = sq + 2.0 * q3 * q3;
+    /* (13) */
+    const double Rwd1 = Rt11 * wd1 + Rt12 * wd2 + Rt13 * wd3;
+    const double Rwd2 = Rt21 * wd1 + Rt22 * wd2 + Rt23 * wd3;
+    const double Rwd3 = Rt31 * wd1 + Rt32 * wd2 + Rt33 * wd3;
+    const double wt1 = w1 - Rwd1, wt2 = w2 - Rwd2, wt3 = w3 - Rwd3;
+    /* (14): f = 2 R(Q)^T (q_bar x q~), q_bar = (q~2, -q~1, -eta~) */
+    const double b1 = qt2, b2 = -qt1, b3 = -et;
+    const double c1 = b2 * qt3 - b3 * qt2;
+    const double c2 = b3 * qt1 - b1 * qt3;
+    const double c3 = b1 * qt2 - b2 * qt1;
+    const double f1 = 2.0 * (R11 * c1 + R21 * c2 + R31 * c3);
+    const double f2 = 2.0 * (R12 * c1 + R22 * c2 + R32 * c3);
+    const double f3 = 2.0 * (R13 * c1 + R23 * c2 + R33 * c3);
+    /* (28) */
+    const double xt1 = xh1 - xi1, xt2 = xh2 - xi2, xt3 = xh3 - xi3;
+    const double zh1 = up1 - Lp * xt1, zh2 = up2 - Lp * xt2, zh3 = up3 - Lp * xt3;
+    /* (35) */
+    const double u1 = R11 * up1 + R12 * up2 + R13 * up3;
+    const double u2 = R21 * up1 + R22 * up2 + R23 * up3;
+    const double u3 = R31 * up1 + R32 * up2 + R33 * up3;
+    const double cT = 2.0 * T / (kq * m);
+    const double be1 = -kb * qt1 - cT * (b2 * u3 - b3 * u2);
+    const double be2 = -kb * qt2 - cT * (b3 * u1 - b1 * u3);
+    const double be3 = -kb * qt3 - cT * (b1 * u2 - b2 * u1);
+    /* (26) */
+    const double O1 = wt1 - be1, O2 = wt2 - be2, O3 = wt3 - be3;
+    /* (34), (A.2) */
+    const double psd1 = lam * (xi1 - ps1), psd2 = lam * (xi2 - ps2), psd3 = lam * (xi3 - ps3);
+    const double tddd1 = -k1 * h1 * td1 - k2 * hv1 * tdd1 - kd * psd1;
+    const double tddd2 = -k1 * h2 * td2 - k2 * hv2 * tdd2 - kd * psd2;
+    const double tddd3 = -k1 * h3 * td3 - k2 * hv3 * tdd3 - kd * psd3;
+    const double Fdd1 = sd1 - k1 * (-2.0 * td1 * h1 * tt1 * td1 + h1 * tdd1) -
+                        k2 * (-2.0 * tdd1 * hv1 * tv1 * tdd1 + hv1 * tddd1);
+    const double Fdd2 = sd2 - k1 * (-2.0 * td2 * h2 * tt2 * td2 + h2 * tdd2) -
+                        k2 * (-2.0 * tdd2 * hv2 * tv2 * tdd2 + hv2 * tddd2);
+    const double Fdd3 = sd3 - k1 * (-2.0 * td3 * h3 * tt3 * td3 + h3 * tdd3) -
+                        k2 * (-2.0 * tdd3 * hv3 * tv3 * tdd3 + hv3 * tddd3);
+    const double g1d = (mu1 * Fd1 + mu2 * Fd2 - gm * Fd3) / g1;
+    const double g2d = g1d - Fd3;
+    const double Nd11 = -(Fd1 * mu2 + mu1 * Fd2);
+    const double Nd12 = -2.0 * mu2 * Fd2 + g1d * g2 + g1 * g2d;
+    const double Nd13 = Fd2 * g2 + mu2 * g2d;
+    const double Nd21 = 2.0 * mu1 * Fd1 - g1d * g2 - g1 * g2d;
+    const double Nd22 = -Nd11;
+    const double Nd23 = -Fd1 * g2 - mu1 * g2d;
+    const double Nd31 = Fd2 * g1 + mu2 * g1d;
+    const double Nd32 = -Fd1 * g1 - mu1 * g1d;
+    const double k = 2.0 * g1d / g1 + g2d / g2;
+    const double Y11 = (Nd11 - N11 * k) * den, Y12 = (Nd12 - N12 * k) * den;
+    const double Y13 = (Nd13 - N13 * k) * den;
+    const double Y21 = (Nd21 - N21 * k) * den, Y22 = (Nd22 - N22 * k) * den;
+    const double Y23 = (Nd23 - N23 * k) * den;
+    const double Y31 = (Nd31 - N31 * k) * den, Y32 = (Nd32 - N32 * k) * den;
+    const double P11 = Y11 * Fd1 + Y12 * Fd2 + Y13 * Fd3 + X11 * Fdd1 + X12 * Fdd2 + X13 * Fdd3;
+    const double P12 = Y21 * Fd1 + Y22 * Fd2 + Y23 * Fd3 + X21 * Fdd1 + X22 * Fdd2 + X23 * Fdd3;
+    const double P13 = Y31 * Fd1 + Y32 * Fd2 + X31 * Fdd1 + X32 * Fdd2;
+    /* (A.3) */
+    const double c4 = k2 * (kp + kd);
+    const double a1 = c4 * hv1, a2 = c4 * hv2, a3 = c4 * hv3;
+    const double S11 = X11 * a1, S12 = X12 * a2, S13 = X13 * a3;
+    const double S21 = X21 * a1, S22 = X22 * a2, S23 = X23 * a3;
+    const double S31 = X31 * a1, S32 = X32 * a2;
+    /* (27) */
+    const double Jw1 = J1 * w1, Jw2 = J2 * w2, Jw3 = J3 * w3;
+    const double x1 = wt2 * Rwd3 - wt3 * Rwd2;
+    const double x2 = wt3 * Rwd1 - wt1 * Rwd3;
+    const double x3 = wt1 * Rwd2 - wt2 * Rwd1;
+    const double RP1 = Rt11 * P11 + Rt12 * P12 + Rt13 * P13;
+    const double RP2 = Rt21 * P11 + Rt22 * P12 + Rt23 * P13;
+    const double RP3 = Rt31 * P11 + Rt32 * P12 + Rt33 * P13;
+    const double H1 = (w2 * Jw3 - w3 * Jw2) - J1 * x1 + J1 * RP1;
+    const double H2 = (w3 * Jw1 - w1 * Jw3) - J2 * x2 + J2 * RP2;
+    const double H3 = (w1 * Jw2 - w2 * Jw1) - J3 * x3 + J3 * RP3;
+    const double G11 = J1 * (Rt11 * S11 + Rt12 * S21 + Rt13 * S31);
+    const double G12 = J1 * (Rt11 * S12 + Rt12 * S22 + Rt13 * S32);
+    const double G13 = J1 * (Rt11 * S13 + Rt12 * S23);
+    const double G21 = J2 * (Rt21 * S11 + Rt22 * S21 + Rt23 * S31);
+    const double G22 = J2 * (Rt21 * S12 + Rt22 * S22 + Rt23 * S32);
+    const double G23 = J2 * (Rt21 * S13 + Rt22 * S23);
+    const double G31 = J3 * (Rt31 * S11 + Rt32 * S21 + Rt33 * S31);
+    const double G32 = J3 * (Rt31 * S12 + Rt32 * S22 + Rt33 * S32);
+    const double G33 = J3 * (Rt31 * S13 + Rt32 * S23);
+    /* (28): upsilon_dot */
+    const double Lv2 = Lv * Lv;
+    const double ud1 = mu1 - tdd1 - ad1 - g1 * f1 + (G11 * O1 + G21 * O2 + G31 * O3) - Lv2 * xt1;
+    const double ud2 = mu2 - tdd2 - ad2 - g1 * f2 + (G12 * O1 + G22 * O2 + G32 * O3) - Lv2 * xt2;
+    const double ud3 = mu3 - tdd3 - ad3 - g1 * f3 + (G13 * O1 + G23 * O2 + G33 * O3) - Lv2 * xt3;
+    /* beta_dot; (12) as rotation.kinematics_scalar(qt1, qt2, qt3, et, wt1, wt2, wt3) */
+    const double qtd1 = 0.5 * (et * wt1 + qt2 * wt3 - qt3 * wt2);
+    const double qtd2 = 0.5 * (et * wt2 + qt3 * wt1 - qt1 * wt3);
+    const double qtd3 = 0.5 * (et * wt3 + qt1 * wt2 - qt2 * wt1);
+    const double etd = -0.5 * (qt1 * wt1 + qt2 * wt2 + qt3 * wt3);
+    const double bd1 = qtd2, bd2 = -qtd1, bd3 = -etd;
+    const double Tdot = m * g1d;
+    const double Ru1 = R11 * ud1 + R12 * ud2 + R13 * ud3;
+    const double Ru2 = R21 * ud1 + R22 * ud2 + R23 * ud3;
+    const double Ru3 = R31 * ud1 + R32 * ud2 + R33 * ud3;
+    const double r1 = Tdot * u1 - T * (w2 * u3 - w3 * u2) + T * Ru1;
+    const double r2 = Tdot * u2 - T * (w3 * u1 - w1 * u3) + T * Ru2;
+    const double r3 = Tdot * u3 - T * (w1 * u2 - w2 * u1) + T * Ru3;
+    const double cc = 2.0 / (kq * m);
+    const double bt1 = -kb * qtd1 - cc * ((b2 * r3 - b3 * r2) + T * (bd2 * u3 - bd3 * u2));
+    const double bt2 = -kb * qtd2 - cc * ((b3 * r1 - b1 * r3) + T * (bd3 * u1 - bd1 * u3));
+    const double bt3 = -kb * qtd3 - cc * ((b1 * r2 - b2 * r1) + T * (bd1 * u2 - bd2 * u1));
+    /* (32) */
+    const double y1 = zh1 + Lv * xt1, y2 = zh2 + Lv * xt2, y3 = zh3 + Lv * xt3;
+    const double tau1 = H1 + J1 * bt1 - kq * qt1 - kO * O1 - (G11 * y1 + G12 * y2 + G13 * y3);
+    const double tau2 = H2 + J2 * bt2 - kq * qt2 - kO * O2 - (G21 * y1 + G22 * y2 + G23 * y3);
+    const double tau3 = H3 + J3 * bt3 - kq * qt3 - kO * O3 - (G31 * y1 + G32 * y2 + G33 * y3);
+
+    /* Diagnostics in DIAGNOSTIC_FIELDS order, as _fastlaw builds them */
+    PyObject *diag = Py_BuildValue(
+        "(NNdNNNNNNNNNNNNNNNN)",
+        V3(e1, e2, e3), V3(mu1, mu2, mu3), T,
+        Py_BuildValue("(dddd)", qa, qb_, 0.0, etad),
+        V3(wd1, wd2, wd3),
+        Py_BuildValue("(dddd)", qt1, qt2, qt3, et),
+        V3(wt1, wt2, wt3), V3(be1, be2, be3), V3(O1, O2, O3),
+        V3(th1, th2, th3), V3(td1, td2, td3), V3(ps1, ps2, ps3), V3(xh1, xh2, xh3),
+        V3(up1, up2, up3), V3(zh1, zh2, zh3),
+        V3(zh1 + td1 + vd1, zh2 + td2 + vd2, zh3 + td3 + vd3),
+        V3(P11, P12, P13),
+        Py_BuildValue("((ddd)(ddd)(ddd))", S11, S12, S13, S21, S22, S23, S31, S32, 0.0),
+        V3(bt1, bt2, bt3));
+    if (diag == NULL) {
+        return NULL;
+    }
+    PyObject *x_dot = Py_BuildValue("[ddddddddddddddd]", td1, td2, td3, tdd1, tdd2, tdd3,
+                                    psd1, psd2, psd3, zh1, zh2, zh3, ud1, ud2, ud3);
+    if (x_dot == NULL) {
+        Py_DECREF(diag);
+        return NULL;
+    }
+    return Py_BuildValue("(dNNN)", T, V3(tau1, tau2, tau3), diag, x_dot);
+}
+
+static PyMethodDef claw_methods[] = {
+    {"law", (PyCFunction)(void (*)(void))claw_law, METH_FASTCALL,
+     "law(consts, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d) -> "
+     "(T, tau, diagnostics values, x_dot) or None: _fastlaw.law_python on doubles."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef claw_module = {
+    PyModuleDef_HEAD_INIT, "_claw",
+    "Compiled form of vtol_tracking.core._fastlaw (the same doubles; see _claw.c).", -1,
+    claw_methods,
+};
+
+PyMODINIT_FUNC PyInit__claw(void)
+{
+    return PyModule_Create(&claw_module);
+}
