@@ -29,6 +29,14 @@ needs_claw = pytest.mark.skipif(
 )
 
 
+@pytest.fixture
+def claw():
+    """The compiled module (skips where it is disabled by VTOL_TRACKING_PURE_PYTHON)."""
+    if _fastlaw._claw is None:
+        pytest.skip('disabled by VTOL_TRACKING_PURE_PYTHON')
+    return _fastlaw._claw
+
+
 def _bits(result) -> str:
     """Every number of a law result, exactly (repr of a float is exact; -0.0 != 0.0)."""
     out, x_dot = result
@@ -57,10 +65,7 @@ def test_the_compiled_form_is_built_where_a_compiler_is():
 
 
 @needs_claw
-def test_compiled_and_python_forms_give_the_same_doubles_at_random_states():
-    claw = _fastlaw._claw
-    if claw is None:
-        pytest.skip('disabled by VTOL_TRACKING_PURE_PYTHON')
+def test_compiled_and_python_forms_give_the_same_doubles_at_random_states(claw):
     rng = np.random.default_rng(7)
     c = _fastlaw.constants(G, V)
     for args in _random_inputs(rng, 3000):
@@ -70,10 +75,7 @@ def test_compiled_and_python_forms_give_the_same_doubles_at_random_states():
 
 
 @needs_claw
-def test_compiled_form_reads_numpy_inputs_as_the_python_form_does():
-    claw = _fastlaw._claw
-    if claw is None:
-        pytest.skip('disabled by VTOL_TRACKING_PURE_PYTHON')
+def test_compiled_form_reads_numpy_inputs_as_the_python_form_does(claw):
     rng = np.random.default_rng(3)
     x, p, Q, w, pd, vd, ad, jd, sd = next(_random_inputs(rng, 1))
     arrays = [np.array(v) for v in (p, Q, w, pd, vd, ad, jd, sd)]

@@ -19,10 +19,25 @@
 
 static int read_n(PyObject *o, double *out, Py_ssize_t n, const char *what)
 {
-    if ((PyTuple_CheckExact(o) || PyList_CheckExact(o)) && PySequence_Fast_GET_SIZE(o) == n) {
-        PyObject **items = PySequence_Fast_ITEMS(o);
+    if (PyTuple_CheckExact(o) && PyTuple_GET_SIZE(o) == n) {  /* immutable: read in place */
         for (Py_ssize_t i = 0; i < n; i++) {
-            out[i] = PyFloat_AsDouble(items[i]);
+            out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(o, i));
+            if (out[i] == -1.0 && PyErr_Occurred()) {
+                return -1;
+            }
+        }
+        return 0;
+    }
+    if (PyList_CheckExact(o) && PyList_GET_SIZE(o) == n) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            if (PyList_GET_SIZE(o) != n) {  /* an item's __float__ may change the list */
+                PyErr_Format(PyExc_ValueError, "%s changed size while read", what);
+                return -1;
+            }
+            PyObject *item = PyList_GET_ITEM(o, i);
+            Py_INCREF(item);
+            out[i] = PyFloat_AsDouble(item);
+            Py_DECREF(item);
             if (out[i] == -1.0 && PyErr_Occurred()) {
                 return -1;
             }
@@ -50,6 +65,21 @@ static int read_n(PyObject *o, double *out, Py_ssize_t n, const char *what)
     }
     Py_DECREF(seq);
     return 0;
+}
+
+/* rotation.rotation_scalar: R(Q) row-major, inertial -> body, the same expressions */
+static void rotation_scalar(double q1, double q2, double q3, double eta, double R[9])
+{
+    const double s = eta * eta - q1 * q1 - q2 * q2 - q3 * q3;
+    R[0] = s + 2.0 * q1 * q1;
+    R[1] = 2.0 * q1 * q2 + 2.0 * eta * q3;
+    R[2] = 2.0 * q1 * q3 - 2.0 * eta * q2;
+    R[3] = 2.0 * q2 * q1 - 2.0 * eta * q3;
+    R[4] = s + 2.0 * q2 * q2;
+    R[5] = 2.0 * q2 * q3 + 2.0 * eta * q1;
+    R[6] = 2.0 * q3 * q1 + 2.0 * eta * q2;
+    R[7] = 2.0 * q3 * q2 - 2.0 * eta * q1;
+    R[8] = s + 2.0 * q3 * q3;
 }
 
 #define V3(a, b, c) Py_BuildValue("(ddd)", (a), (b), (c))
@@ -132,27 +162,14 @@ static PyObject *claw_law(PyObject *self, PyObject *const *args, Py_ssize_t narg
     const double qt2 = etad * q2 - eta * qb_ + qa * q3;
     const double qt3 = etad * q3 - (qa * q2 - qb_ * q1);
     const double et = etad * eta + qa * q1 + qb_ * q2;
-    /* rotation.rotation_scalar(qt1, qt2, qt3, et), then of (q1, q2, q3, eta) */
-    const double st = et * et - qt1 * qt1 - qt2 * qt2 - qt3 * qt3;
-    const double Rt11 = st + 2.0 * qt1 * qt1;
-    const double Rt12 = 2.0 * qt1 * qt2 + 2.0 * et * qt3;
-    const double Rt13 = 2.0 * qt1 * qt3 - 2.0 * et * qt2;
-    const double Rt21 = 2.0 * qt2 * qt1 - 2.0 * et * qt3;
-    const double Rt22 = st + 2.0 * qt2 * qt2;
-    const double Rt23 = 2.0 * qt2 * qt3 + 2.0 * et * qt1;
-    const double Rt31 = 2.0 * qt3 * qt1 + 2.0 * et * qt2;
-    const double Rt32 = 2.0 * qt3 * qt2 - 2.0 * et * qt1;
-    const double Rt33 = st + 2.0 * qt3 * qt3;
-    const double sq = eta * eta - q1 * q1 - q2 * q2 - q3 * q3;
-    const double R11 = sq + 2.0 * q1 * q1;
-    const double R12 = 2.0 * q1 * q2 + 2.0 * eta * q3;
-    const double R13 = 2.0 * q1 * q3 - 2.0 * eta * q2;
-    const double R21 = 2.0 * q2 * q1 - 2.0 * eta * q3;
-    const double R22 = sq + 2.0 * q2 * q2;
-    const double R23 = 2.0 * q2 * q3 + 2.0 * eta * q1;
-    const double R31 = 2.0 * q3 * q1 + 2.0 * eta * q2;
-    const double R32 = 2.0 * q3 * q2 - 2.0 * eta * q1;
-    const double R33 = sq + 2.0 * q3 * q3;
+    /* rotation.rotation_scalar of Q~, then of Q */
+    double Rt[9], R[9];
+    rotation_scalar(qt1, qt2, qt3, et, Rt);
+    rotation_scalar(q1, q2, q3, eta, R);
+    const double Rt11 = Rt[0], Rt12 = Rt[1], Rt13 = Rt[2], Rt21 = Rt[3], Rt22 = Rt[4];
+    const double Rt23 = Rt[5], Rt31 = Rt[6], Rt32 = Rt[7], Rt33 = Rt[8];
+    const double R11 = R[0], R12 = R[1], R13 = R[2], R21 = R[3], R22 = R[4], R23 = R[5];
+    const double R31 = R[6], R32 = R[7], R33 = R[8];
     /* (13) */
     const double Rwd1 = Rt11 * wd1 + Rt12 * wd2 + Rt13 * wd3;
     const double Rwd2 = Rt21 * wd1 + Rt22 * wd2 + Rt23 * wd3;
