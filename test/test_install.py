@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 EXECUTABLES = ('vtol-tracking', 'trajectory_generator', 'controller', 'simulator', 'recorder')
@@ -35,7 +36,9 @@ def test_colcon_installs_executables_config_launch_and_the_ament_marker(colcon_i
     for layout in ('rviz/vtol_tracking.rviz', 'foxglove/vtol_tracking.json'):
         assert (share / 'config' / layout).exists(), f'{layout}: the README opens it from share/'
     assert (share / 'config' / 'plotjuggler' / 'vtol_tracking.xml').exists()
-    if shutil.which('cc'):  # the compiled law: optional, but built wherever a compiler is
+    include = Path(sysconfig.get_paths()['include'])
+    if shutil.which('cc') and (include / 'Python.h').is_file():
+        # the compiled law: optional, but built wherever a compiler and the headers are
         assert list(pkg.glob('lib/python3*/site-packages/vtol_tracking/core/_claw*.so'))
 
 

@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +24,14 @@ CONFIG = Path(__file__).resolve().parents[2] / 'config'
 SCEN = load_scenario(CONFIG / 'paper.yaml')
 G, V = SCEN.gains, SCEN.vehicle
 
+#: a C compiler and the Python headers: what setup.py needs to build the compiled form
+CAN_BUILD = (
+    shutil.which('cc') is not None
+    and (Path(sysconfig.get_paths()['include']) / 'Python.h').is_file()
+)
 needs_claw = pytest.mark.skipif(
-    _fastlaw._claw is None and shutil.which('cc') is None,
-    reason='no C compiler here: the compiled form cannot have been built',
+    not _fastlaw.BUILT and not CAN_BUILD,
+    reason='no C compiler or Python headers here: the compiled form cannot have been built',
 )
 
 
