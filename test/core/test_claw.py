@@ -75,9 +75,8 @@ def test_compiled_and_python_forms_give_the_same_doubles_at_random_states(claw):
     rng = np.random.default_rng(7)
     c = _fastlaw.constants(G, V)
     for args in _random_inputs(rng, 3000):
-        T, tau, raw, x_dot = claw.law(c, *args[:6], *args[6:])
-        py = _fastlaw.law_python(G, V, *args)
-        assert _bits(((type(py[0]))(T, tau, type(py[0].diag)(*raw)), x_dot)) == _bits(py)
+        compiled = repr(claw.law(c, *args))  # (T, tau, diagnostics values, x_dot)
+        assert compiled == _bits(_fastlaw.law_python(G, V, *args))
 
 
 @needs_claw

@@ -128,6 +128,7 @@ class Output:
             self._imu = cdr.ImuPacker(frame_id) if raw else None
         elif raw:
             self._pack = cdr.StampedPacker(frame_id, len(fields)).pack
+        if raw:
             # rclpy's Publisher.publish checks the type and enters the handle for every call;
             # bytes go straight to the rcl publisher (nodes publish from their executor thread)
             self._publish_raw = self.pub.handle.publish_raw
@@ -154,7 +155,7 @@ class Output:
 
     def publish_imu(self, ns: int, q, w, a) -> None:
         if self._imu is not None:
-            self.pub.publish(self._imu.pack(ns, q, w, a))
+            self._publish_raw(self._imu.pack(ns, q, w, a))
             return
         m = self.msg
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
