@@ -22,8 +22,10 @@ Four processes in a private localhost DDS domain, none on sim time:
 4. **wrench sink** (``--role sink``): a bridge. It timestamps each ``cmd/wrench`` on arrival
    (``time.monotonic``, the clock the source timestamps its sends with) and hands the latest
    wrench to the source through a 64-byte shared-memory seqlock (bridge -> autopilot ->
-   vehicle), so no second DDS reader sits on ``cmd/wrench``. It subscribes reliable, depth 10,
-   or best effort with ``--sink-best-effort``.
+   vehicle), so no second DDS reader sits on ``cmd/wrench``. It subscribes as the package's
+   bridges do (best effort, depth 1: ``topics.CMD_WRENCH.sub_qos``), or reliable, depth 10,
+   with ``--sink-reliable`` (the controller's writer then keeps and acknowledges every
+   command: about 1.4 % of a core more at 500 Hz on C).
 
 Figures over a window that starts ``--warmup`` s after the first wrench reached the sink:
 
@@ -36,7 +38,7 @@ Figures over a window that starts ``--warmup`` s after the first wrench reached 
 
     python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate HZ]
         [--lookahead S] [--reference-source topics|internal] [--diagnostics-decimation N]
-        [--best-effort] [--sink-best-effort] [--chrt PRIORITY] [--set NAME=VALUE] [--matrix]
+        [--best-effort] [--sink-reliable] [--chrt PRIORITY] [--set NAME=VALUE] [--matrix]
 
 ``--matrix`` runs the options matrix of issue 12 (reference 500 / 100 Hz, internal reference,
 diagnostics decimation 5 / 25 / off) one case after the other and prints one table.
@@ -207,7 +209,7 @@ def sink_main(argv) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--slot', required=True)
     ap.add_argument('--out', required=True)
-    ap.add_argument('--best-effort', action='store_true')
+    ap.add_argument('--reliable', action='store_true')
     a = ap.parse_args(argv)
 
     from vtol_tracking.ros import cdr, topics
@@ -234,7 +236,7 @@ def sink_main(argv) -> int:
                 topics.CMD_WRENCH.msg_class(),
                 topics.CMD_WRENCH.name,
                 on_wrench,
-                topics.Qos(reliable=not a.best_effort, depth=10).profile(),
+                (topics.Qos(True, 10) if a.reliable else topics.CMD_WRENCH.sub_qos).profile(),
                 raw=True,
             )
 
@@ -291,7 +293,7 @@ def run_case(
     seconds: float = 20.0,
     warmup: float = 3.0,
     best_effort: bool = False,
-    sink_best_effort: bool = False,
+    sink_reliable: bool = False,
     rt_priority: int | None = None,
     controller_params: dict | None = None,
     executor: str = 'events',
@@ -345,7 +347,7 @@ def run_case(
         'reference_source': reference_source,
         'decimation': decimation,
         'best_effort': best_effort,
-        'sink_best_effort': sink_best_effort,
+        'sink_reliable': sink_reliable,
         'rt_priority': rt_priority,
         'controller_params': controller_params or {},
         'logs': str(log_dir),
@@ -364,7 +366,7 @@ def run_case(
                 argv = controller_argv(argv)
             procs['controller'] = start_node('controller', pre + argv, env, log_dir)
             sink = me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out]
-            sink += ['--best-effort'] if sink_best_effort else []
+            sink += ['--reliable'] if sink_reliable else []
             procs['sink'] = start_node('sink', pre + sink, env, log_dir)
             procs['source'] = start_node(
                 'source',
@@ -525,7 +527,7 @@ def matrix_cases(args) -> list:
         seconds=args.seconds,
         warmup=args.warmup,
         best_effort=args.best_effort,
-        sink_best_effort=args.sink_best_effort,
+        sink_reliable=args.sink_reliable,
         rt_priority=args.chrt,
         controller_params=args.controller_params,
     )
@@ -599,7 +601,9 @@ def main(argv=None) -> int:
     )
     ap.add_argument('--best-effort', action='store_true', help='sensor-data QoS on pose and imu')
     ap.add_argument(
-        '--sink-best-effort', action='store_true', help='the sink reads cmd/wrench best effort'
+        '--sink-reliable',
+        action='store_true',
+        help='the sink reads cmd/wrench reliable, depth 10 (default: as the bridges, best effort)',
     )
     ap.add_argument(
         '--chrt', type=int, default=None, metavar='PRIORITY', help='SCHED_FIFO for all four'
@@ -633,7 +637,7 @@ def main(argv=None) -> int:
                     seconds=args.seconds,
                     warmup=args.warmup,
                     best_effort=args.best_effort,
-                    sink_best_effort=args.sink_best_effort,
+                    sink_reliable=args.sink_reliable,
                     rt_priority=args.chrt,
                     controller_params=args.controller_params,
                 ),
@@ -647,7 +651,7 @@ def main(argv=None) -> int:
     print(
         f'realtime {args.rate:g} Hz, {args.seconds:g} s window after {args.warmup:g} s warm-up, '
         f'pose/imu {"best effort" if args.best_effort else "reliable"}, cmd/wrench read '
-        f'{"best effort" if args.sink_best_effort else "reliable"}'
+        f'{"reliable" if args.sink_reliable else "best effort (as the bridges)"}'
         f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}'
         f'{"".join(f", {k}={v}" for k, v in args.controller_params.items())}'
         '; CPU in % of one core'

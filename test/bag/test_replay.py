@@ -43,9 +43,9 @@ def fresh(tmp_path_factory):
     bag = tmp_path_factory.mktemp('replay') / 'paper'
     # the reference on the pose grid, so the independent stepping below needs no extrapolation
     text = PAPER.read_text()
-    assert 'reference_rate: 100.0 ' in text
+    assert 'reference_rate: 50.0 ' in text
     config = bag.parent / 'paper.yaml'
-    config.write_text(text.replace('reference_rate: 100.0 ', 'reference_rate: 500.0 '))
+    config.write_text(text.replace('reference_rate: 50.0 ', 'reference_rate: 500.0 '))
     exe = Path(sys.executable).parent / 'vtol-tracking'
     p = subprocess.run(
         [str(exe), 'sim', '--config', str(config), '--duration', '3', '--record', str(bag)]
@@ -313,11 +313,13 @@ def test_a_realtime_run_replays_on_receive_times_with_the_watchdog(paper_second,
     _write_foreign(gap, paper_second, omit=range(200, 210))
     g = rp.replay(gap, config=PAPER, names=names, overrides={'mode': 'realtime'})
     ticks = g.source == 'tick'
-    # the first tick 1.5 periods after the last pose (log 398.001 ms), then one a period until
-    # the next pose (420.001 ms): 401.001, 403.001, ..., 419.001 ms
+    # the node's watchdog schedule (fs.Watchdog): the first tick 1.5 to 5 periods after the last
+    # command (the pose logged at 398.001 ms), then one a period until the next pose (420.001 ms)
     t_ticks = g.stamp_ns[ticks] - T0_NS
-    assert t_ticks[0] == pytest.approx(199 * 2e6 + 1000 + 3e6, abs=2)
-    assert ticks.sum() == 10 and np.all(np.diff(t_ticks) == pytest.approx(2e6, abs=2))
+    last_pose, next_pose = 199 * 2e6 + 1000, 210 * 2e6 + 1000
+    assert last_pose + 3e6 - 2 <= t_ticks[0] <= last_pose + 10e6 + 2, t_ticks
+    assert np.all(np.diff(t_ticks) == pytest.approx(2e6, abs=2)) and t_ticks[-1] <= next_pose + 2
+    assert ticks.sum() == int((next_pose + 2 - t_ticks[0]) // 2e6) + 1
     last = g.wrench[(g.source == 'pose') & (g.stamp_ns == T0_NS + 199 * 2_000_000)][0]
     assert np.all(g.wrench[ticks][:, :3] == last[:3]) and set(g.mode[ticks]) == {'TRACKING'}
     tau = g.wrench[ticks][:, 3:]

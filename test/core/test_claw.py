@@ -3,6 +3,7 @@ the same doubles, bit for bit, so a run, a bag and its replay do not depend on w
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -103,6 +104,93 @@ def test_condition_8_violated_raises_the_same_error_in_both_forms():
     with pytest.raises(ExtractionError) as b:
         _fastlaw.law_python(G, V, *args)
     assert str(a.value) == str(b.value)
+
+
+def _python_form(fn):
+    """fn() on the Python form."""
+    was = _fastlaw.set_compiled(False)
+    try:
+        return fn()
+    finally:
+        _fastlaw.set_compiled(was)
+
+
+def _both_forms(fn):
+    """fn() run on the Python form, then on the compiled one: (Python result, compiled)."""
+    was = _fastlaw.set_compiled(False)
+    try:
+        py = fn()
+        _fastlaw.set_compiled(True)
+        return py, fn()
+    finally:
+        _fastlaw.set_compiled(was)
+
+
+def _ctl_bits(ctl, out) -> str:
+    return repr((out.thrust, out.tau, out.diag.raw_values(), ctl._x, ctl._x_dot, ctl._Q_prev))
+
+
+@needs_claw
+def test_the_compiled_step_integrates_lifts_and_evaluates_as_the_python_path(claw):
+    # the Euler step, the normalization, the sign lift and the law in one call: the same
+    # doubles as VelocityFreeController's Python path, through gaps, sign flips and a first
+    # sample with eta < 0
+    from vtol_tracking.core.controller import VelocityFreeController
+    from vtol_tracking.core.trajectory import Reference
+
+    rng = np.random.default_rng(11)
+    py_ctl = VelocityFreeController(G, V, max_dt=0.05)
+    c_ctl = VelocityFreeController(G, V, max_dt=0.05)
+    t = 0.0
+    for k, (_, p, Q, w, pd, vd, ad, jd, sd) in enumerate(_random_inputs(rng, 600)):
+        t += float(rng.choice([0.0, 0.002, 0.01, 0.2]))  # 0.2 s: a gap
+        Q = tuple(-c * 1.3 for c in Q) if k % 3 == 0 else Q  # unnormalized, the other sign
+        if k == 0:
+            Q = (0.1, 0.2, 0.3, -0.9)
+        ref = Reference(t, pd, vd, ad, jd, sd, 0.0)
+        try:
+            py = _python_form(lambda: _ctl_bits(py_ctl, py_ctl.step(t, p, Q, w, ref)))
+        except ExtractionError:  # (8) at this random state: the compiled step raises it too
+            with pytest.raises(ExtractionError):
+                c_ctl.step(t, p, Q, w, ref)
+            continue
+        c = _ctl_bits(c_ctl, c_ctl.step(t, p, Q, w, ref))
+        assert py == c, k
+    assert py_ctl.gaps == c_ctl.gaps > 0
+
+
+@needs_claw
+def test_a_degenerate_quaternion_raises_the_python_paths_error_from_the_compiled_step(claw):
+    from vtol_tracking.core.controller import VelocityFreeController
+    from vtol_tracking.core.trajectory import Reference
+
+    zero = (0.0, 0.0, 0.0)
+    ref = Reference(0.0, zero, zero, zero, zero, zero, 0.0)
+    errors = _both_forms(
+        lambda: pytest.raises(ValueError, VelocityFreeController(G, V).step, 0.0, zero,
+                              (0.0, 0.0, 0.0, 0.0), zero, ref)
+    )  # fmt: skip
+    assert str(errors[0].value) == str(errors[1].value)
+    assert 'not a valid rotation' in str(errors[1].value)
+
+
+@needs_claw
+def test_the_compiled_taylor_polynomial_gives_the_python_doubles(claw):
+    from vtol_tracking.core.supervisor import _distance_to_taylor
+    from vtol_tracking.core.trajectory import Reference, extrapolate_fast
+
+    rng = np.random.default_rng(13)
+    for _ in range(2000):
+        scale = rng.choice([1e-3, 1.0, 30.0])
+        vecs = [tuple((rng.normal(size=3) * scale).tolist()) for _ in range(6)]
+        if rng.random() < 0.3:  # snap alone: p = d^4/24 s shows every bit of the d**4 term
+            vecs[:4] = [(0.0, 0.0, 0.0)] * 4
+        ref = Reference(float(rng.uniform(0, 100)), *vecs[:5], float(rng.normal()))
+        t = ref.t + float(rng.choice([-1.0, 1.0]) * rng.choice([1e-4, 0.004, 0.02, 0.5]))
+        py, c = _both_forms(lambda: repr(dataclasses.astuple(extrapolate_fast(ref, t))))
+        assert py == c
+        py, c = _both_forms(lambda: repr(_distance_to_taylor(vecs[5], ref, t - ref.t)))
+        assert py == c
 
 
 def test_new_gains_reach_the_compiled_form():

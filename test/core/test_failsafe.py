@@ -67,3 +67,42 @@ def test_the_mode_machine_follows_the_documented_sequence():
 def test_bad_failsafe_settings_are_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=message.replace('(', r'\(').replace(')', r'\)')):
         fs.FailsafeConfig(**{field: value})
+
+
+def _rearms(period: float, times) -> list:
+    wd = fs.Watchdog(period, 0.0)
+    return [t for t in times if wd.command(t)]
+
+
+def test_the_watchdog_is_re_armed_every_fourth_command_while_poses_come_every_period():
+    P = 0.002
+    times = [P * (k + 1) for k in range(40)]
+    rearmed = _rearms(P, times)
+    # created at 0: deadline 5P, re-armed by the first command with less than 1.5P left (4P)
+    assert rearmed == pytest.approx([P * k for k in range(4, 41, 4)])
+    # every deadline stays at least 1.5 periods ahead of the last command: it never fires
+    wd = fs.Watchdog(P, 0.0)
+    for t in times:
+        wd.command(t)
+        assert wd.deadline - t >= 1.5 * P - 1e-12
+
+
+def test_the_watchdog_fills_in_an_outage_every_period_and_the_next_command_re_arms_it():
+    P = 0.004
+    wd = fs.Watchdog(P, 0.0)
+    assert wd.command(0.0186) and wd.deadline == pytest.approx(0.0186 + 5 * P)
+    assert not wd.command(0.0226)  # 4P left
+    last = 0.0266
+    assert not wd.command(last)  # 3P left: the outage starts after this command
+    first = wd.deadline
+    assert 1.5 * P <= first - last <= 5 * P
+    assert wd.fired(first) and wd.fast and wd.deadline == pytest.approx(first + P)
+    assert not wd.fired(first + P) and wd.deadline == pytest.approx(first + 2 * P)
+    # the poses are back: the first command re-arms at once, for the full horizon
+    assert wd.command(first + 1.2 * P) and not wd.fast
+    assert wd.deadline == pytest.approx(first + 6.2 * P)
+
+
+def test_a_watchdog_needs_a_positive_period():
+    with pytest.raises(ValueError, match=r'Watchdog\.period'):
+        fs.Watchdog(0.0, 0.0)

@@ -68,7 +68,11 @@ class Mocap:
                 self.sent += 1
                 self.last_pose_ns = ns
             nxt += period
-            self.c.spin_until(lambda: time.monotonic() >= nxt, max(0.0, nxt - time.monotonic()))
+            # paced on this clock, as a driver is: Collector.spin_until waits up to 20 ms per
+            # spin when no cmd/wrench comes, and the poses that fell due meanwhile would go out
+            # back to back (the controller's depth-1 queue keeps the last of them)
+            while (left := nxt - time.monotonic()) > 0.0:
+                self.c.executor.spin_once(timeout_sec=left)
 
 
 @pytest.fixture

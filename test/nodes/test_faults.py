@@ -43,7 +43,7 @@ class FakeSensors:
             Imu,
             'cmd/attitude_target',
             lambda b: self.targets.setdefault(cdr.header(b)[0], []).append(bytes(b)),
-            topics.ATTITUDE_TARGET.sub_qos.profile(),
+            topics.STREAM.profile(),
             raw=True,
         )
 

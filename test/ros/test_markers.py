@@ -284,6 +284,29 @@ def test_the_publisher_is_due_once_per_period_of_the_stamps_and_viewers_receive_
         pub_node.close()
 
 
+def test_an_unwatched_scene_keeps_the_same_trail_and_a_new_viewer_gets_all_of_it():
+    kw = dict(attitude=(0.0, 0.0, 0.0, 1.0), thrust=30.0, p_d=(0.0, 0.0, 0.0))
+    watched, unwatched = (
+        markers.SceneMarkers(parts=markers.PARTS, trail_length=100, trail_spacing=0.1)
+        for _ in range(2)
+    )
+    for k in range(240):  # 0.05 m apart: every other one is a trail point
+        watched.update(k, position=(0.05 * k, 0.0, 0.0), **kw)
+        unwatched.record((0.05 * k, 0.0, 0.0))
+    assert sum(len(m.points) >= 2 for m in unwatched.m_trail) >= 3
+    assert [[(q.x, q.y, q.z) for q in m.points] for m in unwatched.m_trail] == [
+        [(q.x, q.y, q.z) for q in m.points] for m in watched.m_trail
+    ]
+    unwatched.restart()  # what ScenePublisher does when a viewer appears
+    whole = unwatched.update(240, position=(12.0, 0.0, 0.0), **kw).markers
+    assert whole[0].action == 3
+    assert sum(m.ns == 'trail' for m in whole) == sum(len(m.points) >= 2 for m in watched.m_trail)
+    # a scene without a trail keeps nothing
+    ghost = markers.SceneMarkers(parts=markers.CONTROLLER_PARTS)
+    ghost.record((1.0, 2.0, 3.0))
+    assert all(not m.points for m in ghost.m_trail)
+
+
 def test_a_one_pose_path_of_a_hover_draws_no_line_and_raises_nothing():
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path

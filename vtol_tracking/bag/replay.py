@@ -25,7 +25,8 @@ in (imu samples stamped at or before it, reference samples up to the first one a
 trajectory generator's lookahead delivers them); the clock is the stamp. ``receive`` (the
 default for ``mode: realtime``) feeds every message in log-time order, with the log time (the
 recorder's receive time) standing in for the controller's clock, the freshest gyro sample, and
-the realtime watchdog's commands when no pose came for 1.5 periods.
+the realtime watchdog's commands when no pose came for a while (the node's schedule,
+:class:`vtol_tracking.core.failsafe.Watchdog`).
 
 **Bit-identical** means the replayed cmd/wrench CDR bytes equal the recorded ones at every
 stamp. It holds for a lockstep run recorded whole (recorder profile ``replay`` or ``full``)
@@ -53,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.failsafe import Watchdog
 from ..errors import BagReadError, CdrError, ParameterError, ReplayError
 from ..exit_codes import EXIT_BAG, EXIT_OK, EXIT_USAGE
 from ..ros import cdr, convert, io, topics
@@ -666,20 +668,19 @@ def replay(
         events += [(log, 1, i) for i, (log, _, _) in enumerate(inputs.imus)]
         events += [(log, 2, i) for i, (log, _, _, _) in enumerate(inputs.poses)]
         events.sort()
-        period = 1.0 / ctl.control_rate
+        # the node's watchdog, on the log clock (the node's is its own: approximate)
+        wd = Watchdog(1.0 / ctl.control_rate, events[0][0] * 1e-9 if events else 0.0)
         watchdog = not lockstep
-        last_pub = events[0][0] * 1e-9 if events else 0.0
-        fast = False
         for log_ns, kind, i in events:
             now = log_ns * 1e-9
             apply_changes(log_ns, by_log=True)
-            while watchdog and now >= last_pub + (period if fast else 1.5 * period):
-                tick = last_pub + (period if fast else 1.5 * period)
+            while watchdog and now >= wd.deadline:
+                tick = wd.deadline
                 cmd = ctl.sup.tick(tick)
                 tns = int(round(tick * 1e9))
                 rec.add(tns, 'tick', cmd, None, None)
                 counts['ticks'] += 1
-                last_pub, fast = tick, True
+                wd.fired(tick)
             if kind == 0:
                 _, rns, slot, rv = inputs.refs[i]
                 ref_handlers[slot](rns, rv)
@@ -698,7 +699,7 @@ def replay(
                     continue
                 last_wrench[0] = True
                 rec.add(ns, 'pose', cmd, vals, omega_used(ns))
-                last_pub, fast = now, False
+                wd.command(now)
 
     rows = rec.rows
     n = len(rows)

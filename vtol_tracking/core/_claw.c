@@ -12,6 +12,10 @@
  *            m, g, J1, J2, J3) floats; x: the 15 states; the rest 3 or 4 numbers each.
  *   -> (T, (tau1, tau2, tau3), the 19 diagnostics values, x_dot list of 15), or None when
  *      condition (8) fails (the Python form then raises ExtractionError with its message).
+ * step(...): the same after controller.VelocityFreeController.step's Euler step and
+ *   quaternion lift; extrapolate(...) and distance_to_taylor(...): the reference's Taylor
+ *   polynomial (trajectory.extrapolate_fast, supervisor._distance_to_taylor). Each repeats its
+ *   Python spec the same way, and test_claw.py checks each bit for bit.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -84,21 +88,12 @@ static void rotation_scalar(double q1, double q2, double q3, double eta, double 
 
 #define V3(a, b, c) Py_BuildValue("(ddd)", (a), (b), (c))
 
-static PyObject *claw_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+/* The law on doubles: (T, tau, diagnostics, x_dot), None when condition (8) fails, NULL on
+ * error. C: the 15 constants; x: the 15 states; the rest 3 (Q: 4) values each. */
+static PyObject *law_eval(const double *C, const double *x, const double *P, const double *Q,
+                          const double *W, const double *PD, const double *VD, const double *AD,
+                          const double *JD, const double *SD)
 {
-    (void)self;
-    if (nargs != 10) {
-        PyErr_SetString(PyExc_TypeError, "law takes 10 arguments");
-        return NULL;
-    }
-    double C[15], x[15], P[3], Q[4], W[3], PD[3], VD[3], AD[3], JD[3], SD[3];
-    if (read_n(args[0], C, 15, "consts") || read_n(args[1], x, 15, "x") ||
-        read_n(args[2], P, 3, "p") || read_n(args[3], Q, 4, "Q") ||
-        read_n(args[4], W, 3, "omega") || read_n(args[5], PD, 3, "p_d") ||
-        read_n(args[6], VD, 3, "p_dot_d") || read_n(args[7], AD, 3, "p_ddot_d") ||
-        read_n(args[8], JD, 3, "p3_d") || read_n(args[9], SD, 3, "p4_d")) {
-        return NULL;
-    }
     const double kp = C[0], kd = C[1], lam = C[2], k1 = C[3], k2 = C[4];
     const double kb = C[5], kq = C[6], kO = C[7], Lp = C[8], Lv = C[9];
     const double m = C[10], g = C[11], J1 = C[12], J2 = C[13], J3 = C[14];
@@ -306,10 +301,171 @@ static PyObject *claw_law(PyObject *self, PyObject *const *args, Py_ssize_t narg
     return Py_BuildValue("(dNNN)", T, V3(tau1, tau2, tau3), diag, x_dot);
 }
 
+static PyObject *claw_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "law takes 10 arguments");
+        return NULL;
+    }
+    double C[15], x[15], P[3], Q[4], W[3], PD[3], VD[3], AD[3], JD[3], SD[3];
+    if (read_n(args[0], C, 15, "consts") || read_n(args[1], x, 15, "x") ||
+        read_n(args[2], P, 3, "p") || read_n(args[3], Q, 4, "Q") ||
+        read_n(args[4], W, 3, "omega") || read_n(args[5], PD, 3, "p_d") ||
+        read_n(args[6], VD, 3, "p_dot_d") || read_n(args[7], AD, 3, "p_ddot_d") ||
+        read_n(args[8], JD, 3, "p3_d") || read_n(args[9], SD, 3, "p4_d")) {
+        return NULL;
+    }
+    return law_eval(C, x, P, Q, W, PD, VD, AD, JD, SD);
+}
+
+/* controller.VelocityFreeController.step's float path: Euler step of the states, Q normalized
+ * and lifted to the sign nearest Q_prev, then the law. None when Q is degenerate or (8) fails
+ * (the Python path then raises its error); nothing is changed in place. */
+static PyObject *claw_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 13) {
+        PyErr_SetString(PyExc_TypeError, "step takes 13 arguments");
+        return NULL;
+    }
+    double C[15], x[15], xd[15], P[3], Q[4], R[4], W[3], PD[3], VD[3], AD[3], JD[3], SD[3];
+    const int integrate = args[2] != Py_None, lifted = args[6] != Py_None;
+    const double dt = PyFloat_AsDouble(args[3]);
+    if (dt == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (read_n(args[0], C, 15, "consts") || read_n(args[1], x, 15, "x") ||
+        (integrate && read_n(args[2], xd, 15, "x_dot")) || read_n(args[4], P, 3, "p") ||
+        read_n(args[5], Q, 4, "Q") || (lifted && read_n(args[6], R, 4, "Q_prev")) ||
+        read_n(args[7], W, 3, "omega") || read_n(args[8], PD, 3, "p_d") ||
+        read_n(args[9], VD, 3, "p_dot_d") || read_n(args[10], AD, 3, "p_ddot_d") ||
+        read_n(args[11], JD, 3, "p3_d") || read_n(args[12], SD, 3, "p4_d")) {
+        return NULL;
+    }
+    if (integrate) {
+        for (int i = 0; i < 15; i++) {
+            x[i] = x[i] + dt * xd[i];
+        }
+    }
+    /* controller._normalized */
+    const double n = sqrt(Q[0] * Q[0] + Q[1] * Q[1] + Q[2] * Q[2] + Q[3] * Q[3]);
+    if (!(n > 1e-9 && isfinite(n))) {
+        Py_RETURN_NONE;
+    }
+    double Qn[4] = {Q[0] / n, Q[1] / n, Q[2] / n, Q[3] / n};
+    int flip = 0;
+    if (!lifted) {  /* controller._first_sign_negative: eta, then q1, q2, q3 */
+        const double order[4] = {Qn[3], Qn[0], Qn[1], Qn[2]};
+        for (int i = 0; i < 4; i++) {
+            if (order[i] != 0.0) {
+                flip = order[i] < 0.0;
+                break;
+            }
+        }
+    } else {
+        flip = Qn[0] * R[0] + Qn[1] * R[1] + Qn[2] * R[2] + Qn[3] * R[3] < 0.0;
+    }
+    if (flip) {
+        for (int i = 0; i < 4; i++) {
+            Qn[i] = -Qn[i];
+        }
+    }
+    PyObject *out = law_eval(C, x, P, Qn, W, PD, VD, AD, JD, SD);
+    if (out == NULL || out == Py_None) {
+        return out;
+    }
+    PyObject *xl = PyList_New(15);
+    if (xl == NULL) {
+        Py_DECREF(out);
+        return NULL;
+    }
+    for (int i = 0; i < 15; i++) {
+        PyObject *v = PyFloat_FromDouble(x[i]);
+        if (v == NULL) {
+            Py_DECREF(xl);
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyList_SET_ITEM(xl, i, v);
+    }
+    return Py_BuildValue("(N(dddd)N)", xl, Qn[0], Qn[1], Qn[2], Qn[3], out);
+}
+
+/* trajectory.extrapolate_fast and supervisor._distance_to_taylor share these coefficients:
+ * d^2/2, d^3/6 and d**4/24 (Python's float ** is libm's pow) */
+static void taylor_coefficients(double d, double *d2, double *d3, double *d4)
+{
+    static volatile double four = 4.0;  /* pow(d, 4.0) stays a libm call, as in CPython */
+    *d2 = d * d / 2.0;
+    *d3 = d * d * d / 6.0;
+    *d4 = pow(d, four) / 24.0;
+}
+
+/* extrapolate(d, p, v, a, j, s) -> (p, v, a, j, s) at d s from the sample: trajectory.py's
+ * extrapolate_fast on doubles */
+static PyObject *claw_extrapolate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "extrapolate takes 6 arguments");
+        return NULL;
+    }
+    double p[3], v[3], a[3], j[3], s[3], d2, d3, d4;
+    const double d = PyFloat_AsDouble(args[0]);
+    if ((d == -1.0 && PyErr_Occurred()) || read_n(args[1], p, 3, "p") ||
+        read_n(args[2], v, 3, "v") || read_n(args[3], a, 3, "a") ||
+        read_n(args[4], j, 3, "j") || read_n(args[5], s, 3, "s")) {
+        return NULL;
+    }
+    taylor_coefficients(d, &d2, &d3, &d4);
+    double P[3], V[3], A[3], Jk[3];
+    for (int i = 0; i < 3; i++) {
+        P[i] = p[i] + d * v[i] + d2 * a[i] + d3 * j[i] + d4 * s[i];
+        V[i] = v[i] + d * a[i] + d2 * j[i] + d3 * s[i];
+        A[i] = a[i] + d * j[i] + d2 * s[i];
+        Jk[i] = j[i] + d * s[i];
+    }
+    return Py_BuildValue("((ddd)(ddd)(ddd)(ddd)(ddd))", P[0], P[1], P[2], V[0], V[1], V[2],
+                         A[0], A[1], A[2], Jk[0], Jk[1], Jk[2], s[0], s[1], s[2]);
+}
+
+/* distance_to_taylor(p, d, rp, rv, ra, rj, rs) -> |p - p_d(t)|: supervisor.py's
+ * _distance_to_taylor on doubles */
+static PyObject *claw_distance_to_taylor(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "distance_to_taylor takes 7 arguments");
+        return NULL;
+    }
+    double p[3], rp[3], rv[3], ra[3], rj[3], rs[3], d2, d3, d4, e[3];
+    const double d = PyFloat_AsDouble(args[1]);
+    if (read_n(args[0], p, 3, "p") || (d == -1.0 && PyErr_Occurred()) ||
+        read_n(args[2], rp, 3, "p_d") || read_n(args[3], rv, 3, "v_d") ||
+        read_n(args[4], ra, 3, "a_d") || read_n(args[5], rj, 3, "j_d") ||
+        read_n(args[6], rs, 3, "s_d")) {
+        return NULL;
+    }
+    taylor_coefficients(d, &d2, &d3, &d4);
+    for (int i = 0; i < 3; i++) {
+        e[i] = p[i] - (rp[i] + d * rv[i] + d2 * ra[i] + d3 * rj[i] + d4 * rs[i]);
+    }
+    return PyFloat_FromDouble(sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
+}
+
 static PyMethodDef claw_methods[] = {
     {"law", (PyCFunction)(void (*)(void))claw_law, METH_FASTCALL,
      "law(consts, x, p, Q, omega, p_d, p_dot_d, p_ddot_d, p3_d, p4_d) -> "
      "(T, tau, diagnostics values, x_dot) or None: _fastlaw.law_python on doubles."},
+    {"step", (PyCFunction)(void (*)(void))claw_step, METH_FASTCALL,
+     "step(consts, x, x_dot or None, dt, p, Q, Q_prev or None, omega, p_d, p_dot_d, p_ddot_d, "
+     "p3_d, p4_d) -> (x, Q, law result) or None: VelocityFreeController.step's float path."},
+    {"extrapolate", (PyCFunction)(void (*)(void))claw_extrapolate, METH_FASTCALL,
+     "extrapolate(d, p, v, a, j, s) -> (p, v, a, j, s): trajectory.extrapolate_fast by d s."},
+    {"distance_to_taylor", (PyCFunction)(void (*)(void))claw_distance_to_taylor, METH_FASTCALL,
+     "distance_to_taylor(p, d, p_d, v_d, a_d, j_d, s_d) -> |p - p_d(t)|: "
+     "supervisor._distance_to_taylor."},
     {NULL, NULL, 0, NULL},
 };
 

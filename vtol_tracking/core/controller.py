@@ -332,6 +332,7 @@ class VelocityFreeController:
         ref : a Reference (p, v, a, j, s) in the paper world frame at time t
         """
         t = float(t)
+        dt, xd = 0.0, None  # the Euler step, when one is due
         if self._t_prev is not None:
             dt = t - self._t_prev
             if not dt >= 0.0:
@@ -340,8 +341,22 @@ class VelocityFreeController:
                 # a gap: the held derivatives are stale; keep the states (docs/derivation.md §6)
                 self.gaps += 1
             elif dt > 0.0:
-                x, xd = self._x, self._x_dot
-                self._x = [a + dt * b for a, b in zip(x, xd)]
+                xd = self._x_dot
+        claw = _fastlaw._claw if self.fast else None
+        if claw is not None:
+            # compiled: the Euler step, the lift below and the law in one call, the same doubles
+            r = claw.step(
+                _fastlaw.constants(self.gains, self.vehicle),
+                self._x, xd, dt, p, Q, self._Q_prev, omega,
+                ref.p, ref.v, ref.a, ref.j, ref.s,
+            )  # fmt: skip
+            if r is not None:
+                self._x, self._Q_prev, (T, tau, raw, x_dot) = r
+                self._x_dot, self._t_prev = x_dot, t
+                return ControlOutput(T, tau, Diagnostics(*raw))
+            # None: a degenerate Q or (8) violated; the Python path below raises what it is
+        if xd is not None:
+            self._x = [a + dt * b for a, b in zip(self._x, xd)]
         Qn = _normalized(Q)
         # Q and -Q are one attitude but the law is not even in Q (its V holds 2 k_q (1 - eta~)):
         # follow the continuous lift, taking the sign nearest the previous sample

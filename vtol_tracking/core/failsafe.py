@@ -172,3 +172,46 @@ def land_thrust(hover: float, min_thrust: float, elapsed: float, duration: float
     """LAND's thrust (N): a linear ramp from hover to min_thrust over duration (s)."""
     f = min(1.0, max(0.0, elapsed / duration))
     return hover + (min_thrust - hover) * f
+
+
+class Watchdog:
+    """When the realtime controller's watchdog fills in a command: one schedule for the node's
+    timer and for the replay of a realtime bag.
+
+    A command re-arms the watchdog only when fewer than ``MARGIN`` periods are left to its
+    deadline, and then for ``HORIZON`` periods. Re-arming an rclpy timer wakes the executor's
+    timer thread; with a pose every period this re-arms every fourth step instead of every step.
+    So the first fill-in comes 1.5 to 5 periods after the last command. During an outage it
+    ticks every period, and the next pose's command re-arms it for ``HORIZON`` periods.
+
+    period : the control period (s). now : the caller's clock at creation (s).
+    deadline : when it fires next (s, that clock). fast : ticking every period (an outage).
+    """
+
+    HORIZON = 5.0  # periods from a re-arm to the deadline
+    MARGIN = 1.5  # periods: a command with less left than this re-arms
+
+    def __init__(self, period: float, now: float):
+        self.period = finite_positive('period', period, 'Watchdog')
+        self.fast = False
+        self.deadline = now + self.HORIZON * period
+        self.rearm_at = self.deadline - self.MARGIN * period  # (s) a command from here re-arms
+
+    def command(self, now: float) -> bool:
+        """A command (of a pose) went out at ``now`` (s). True: re-arm the timer now, for
+        ``HORIZON`` periods (and set its period back to that after an outage)."""
+        if now < self.rearm_at:
+            return False
+        self.fast = False
+        self.deadline = now + self.HORIZON * self.period
+        self.rearm_at = self.deadline - self.MARGIN * self.period
+        return True
+
+    def fired(self, now: float) -> bool:
+        """The timer fired at ``now`` (s) and filled in a command. True when that starts an
+        outage: tick every period from now on."""
+        start = not self.fast
+        self.fast = True
+        self.deadline = now + self.period
+        self.rearm_at = -math.inf  # the next command re-arms
+        return start

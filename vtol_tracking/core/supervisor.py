@@ -32,6 +32,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from . import _fastlaw
 from . import failsafe as fs
 from .gains import Limits, Vehicle, sampling_periods
 from .law_types import DIAGNOSTIC_FIELDS, ControlOutput
@@ -117,7 +118,11 @@ _Q_D = [n for n, _ in DIAGNOSTIC_FIELDS].index('Q_d')
 
 
 def _distance_to_taylor(p, ref, d: float) -> float:
-    """|p - p_d(t)| with p_d(t) the 4th-order Taylor expansion of ``ref`` by d s (floats)."""
+    """|p - p_d(t)| with p_d(t) the 4th-order Taylor expansion of ``ref`` by d s (floats;
+    compiled where the law is: ``_claw.distance_to_taylor``, the same double)."""
+    claw = _fastlaw._claw
+    if claw is not None:
+        return claw.distance_to_taylor(p, d, ref.p, ref.v, ref.a, ref.j, ref.s)
     d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d**4 / 24.0
     rp, rv, ra, rj, rs = ref.p, ref.v, ref.a, ref.j, ref.s
     # unrolled (the hot path); the sum in the loop's order, (e1^2 + e2^2) + e3^2

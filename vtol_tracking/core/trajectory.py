@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TrajectorySpecError
+from . import _fastlaw
 
 __all__ = [
     'Reference',
@@ -709,9 +710,14 @@ def extrapolate_fast(ref: Reference, t: float) -> Reference:
 
     ``ref``'s vectors may be arrays or tuples; the result's vectors are tuples of 3 floats
     (what the law's float form reads). About 3x faster than :func:`extrapolate`;
-    ``test_extrapolate_fast_equals_extrapolate`` holds the two to 1e-12.
+    ``test_extrapolate_fast_equals_extrapolate`` holds the two to 1e-12. Runs compiled
+    (``_claw.extrapolate``, the same doubles) where the law does.
     """
     d = t - ref.t
+    claw = _fastlaw._claw
+    if claw is not None:
+        p, v, a, j, s = claw.extrapolate(d, ref.p, ref.v, ref.a, ref.j, ref.s)
+        return Reference(float(t), p, v, a, j, s, ref.yaw)
     d2, d3, d4 = d * d / 2.0, d * d * d / 6.0, d**4 / 24.0
     p1, p2, p3 = _xyz(ref.p)
     v1, v2, v3 = _xyz(ref.v)

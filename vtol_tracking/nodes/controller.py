@@ -222,12 +222,13 @@ class ControllerNode(ManagedNode):
                 )
             )
         else:
-            # realtime: keep cmd/wrench flowing when no pose answers (failsafe modes). A watchdog:
-            # every command resets it, so while the poses answer it never fires (a 500 Hz timer
-            # that returns at once still costs ~2 % of a core in rclpy)
-            self._tick_timer = self.create_timer(1.5 * self.period, self._tick)
+            # realtime: keep cmd/wrench flowing when no pose answers (failsafe modes). A watchdog
+            # that the commands re-arm (fs.Watchdog): while the poses answer it never fires (a
+            # 500 Hz timer that returns at once costs ~2 % of a core in rclpy, and a re-arm at
+            # every step ~1.7 %: it wakes the executor's timer thread)
+            self._watchdog = fs.Watchdog(self.period, self._now())
+            self._tick_timer = self.create_timer(fs.Watchdog.HORIZON * self.period, self._tick)
             self._own_timers.append(self._tick_timer)
-            self._tick_fast = False  # during an outage the watchdog ticks at control_rate
         self._own_timers.append(self.create_timer(1.0, self._check_graph, clock=steady))
         if self.lockstep:
             self._tick_timer = None
@@ -446,7 +447,8 @@ class ControllerNode(ManagedNode):
         self.last_t = t
 
     def _tick(self) -> None:
-        """Realtime timer: a command when no pose has been answered for 1.5 periods."""
+        """Realtime watchdog: a command when no pose has been answered for 1.5 to 5 periods
+        (:class:`~vtol_tracking.core.failsafe.Watchdog`), then one every period."""
         if not self.active:
             return
         now_ns = self._now_ns()
@@ -454,8 +456,7 @@ class ControllerNode(ManagedNode):
         if now - self._last_pub < 0.5 * self.period:
             return
         self._publish(now_ns, self.sup.tick(now), now, from_timer=True)
-        if not self._tick_fast:  # the poses stopped: fill in at the control rate
-            self._tick_fast = True
+        if self._watchdog.fired(now):  # the poses stopped: fill in at the control rate
             self._tick_timer.timer_period_ns = int(self.period * 1e9)
             self._tick_timer.reset()
 
@@ -464,11 +465,8 @@ class ControllerNode(ManagedNode):
         self.o_wrench.publish(ns, *vals)
         self._last_wrench = (ns, *vals)
         self._last_pub = now
-        if self._tick_timer is not None and not from_timer:
-            if self._tick_fast:  # the poses are back: the watchdog waits 1.5 periods again
-                self._tick_fast = False
-                self._tick_timer.timer_period_ns = int(1.5 * self.period * 1e9)
-            self._tick_timer.reset()
+        if self._tick_timer is not None and not from_timer and now >= self._watchdog.rearm_at:
+            self._rearm(now)
         self._log_transitions()
         out = cmd.out
         if self.o_target is not None:
@@ -495,6 +493,13 @@ class ControllerNode(ManagedNode):
             self.o_att.publish(ns, *convert.quat_p2r(d[_I_QD]))
             self.o_rate.publish(ns, *convert.vec_p2r(d[_I_WD]))
             self.o_err.publish(ns, *convert.vec_p2r(e))
+
+    def _rearm(self, now: float) -> None:
+        wd = self._watchdog
+        if wd.fast:  # the poses are back: the watchdog waits HORIZON periods again
+            self._tick_timer.timer_period_ns = int(wd.HORIZON * self.period * 1e9)
+        wd.command(now)
+        self._tick_timer.reset()
 
     def _publish_target(self, ns: int, cmd) -> None:
         if cmd.out is not None:

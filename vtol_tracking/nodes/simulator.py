@@ -195,7 +195,11 @@ class SimulatorNode(RuntimeNode):
         )
         self.k_clock = cdr.ClockPacker() if r else None
         self.m_clock = ClockMsg()
-        self.i_wrench = io.Input(self, topics.CMD_WRENCH, self._on_wrench, r) if not ap else None
+        self.i_wrench = (
+            io.Input(self, topics.CMD_WRENCH, self._on_wrench, r, qos=topics.CMD_WRENCH.qos)
+            if not ap
+            else None
+        )
 
         # state of the loop
         self.k = 0  # control step index; the plant is at t_k

@@ -251,6 +251,12 @@ class SceneMarkers:
         self.array.markers = out
         return self.array
 
+    def record(self, position=None) -> None:
+        """What :meth:`update` keeps of an array nobody receives: the trail point at
+        ``position`` (world, m). The other parts are placed anew by the next update."""
+        if 'trail' in self.parts and position is not None:
+            self._extend_trail(tuple(float(c) for c in position), [])
+
     def delete_all(self):
         """A MarkerArray that removes every marker of this topic from the viewers."""
         from visualization_msgs.msg import MarkerArray
@@ -347,8 +353,8 @@ class ScenePublisher:
         """Publish the scene for ``stamp_ns`` (inputs as :meth:`SceneMarkers.update`) and, with
         TF on, the transform parent -> child at ``position`` / ``attitude``.
 
-        With no subscriber on the topic the scene is updated (the trail grows) but not sent:
-        sending a MarkerArray costs about 0.7 ms of CPU on a slow core, 2 % of one at 25 Hz, on
+        With no subscriber on the topic only the trail grows (:meth:`SceneMarkers.record`):
+        building a MarkerArray costs about 80 us of CPU and sending it 0.7 ms on a slow core, on
         a vehicle that nobody watches. The first array a new viewer gets is the whole scene
         (:meth:`SceneMarkers.restart`).
         """
@@ -356,10 +362,10 @@ class ScenePublisher:
         if viewers and self._unsent:
             self.scene.restart()
             self._unsent = False
-        array = self.scene.update(stamp_ns, **inputs)
         if viewers:
-            self.publisher.publish(array)
+            self.publisher.publish(self.scene.update(stamp_ns, **inputs))
         else:
+            self.scene.record(inputs.get('position'))
             self._unsent = True
         pos, att = inputs.get('position'), inputs.get('attitude')
         if self.tf is not None and pos is not None and att is not None:

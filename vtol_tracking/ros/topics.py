@@ -68,6 +68,11 @@ SENSOR_IN = Qos(reliable=False, depth=5)
 #: The same in ``mode: realtime``: the newest sample only, so a controller that falls behind
 #: answers the latest pose (and sheds the rest) instead of working through a queue of stale ones.
 SENSOR_LATEST = Qos(reliable=False, depth=1)
+#: cmd/wrench and cmd/attitude_target as the bridges read them: the newest command, best effort.
+#: A reliable reader makes the controller's writer keep, heartbeat and resend every command
+#: (1.4 % of a core more for the controller at 500 Hz on C), and a late command is of no use to
+#: a flight controller. The simulator reads cmd/wrench reliable: lockstep answers every pose.
+COMMAND_LATEST = Qos(reliable=False, depth=1)
 #: Streams (pose and imu of the simulator, cmd/wrench, controller/*, ground truth, /clock).
 STREAM = Qos(reliable=True, depth=STREAM_DEPTH)
 #: reference/*: a late joiner still gets the last samples.
@@ -148,7 +153,9 @@ _B_NAME = '`body_frame`'
 _W, _B = '`world_frame`', f'{_B_NAME} (FLU)'
 _CR = 'control_rate (500 Hz in paper.yaml)'
 _DEC = 'control_rate / diagnostics_decimation (100 Hz)'
-_REF_RATE = 'reference_rate (100 Hz in the shipped configs), up to now + lookahead'
+_REF_RATE = (
+    'reference_rate (50 Hz in paper.yaml, 100 Hz in the other configs), up to now + lookahead'
+)
 
 POSE = Topic(
     name='pose',
@@ -235,7 +242,11 @@ CMD_WRENCH = Topic(
     frame=_B,
     rate='one per pose',
     publisher='controller',
-    what='force.z = thrust (N), torque (N m); stamp = the pose it answers',
+    what=(
+        'force.z = thrust (N), torque (N m); stamp = the pose it answers. The simulator '
+        'subscribes reliable, depth 1000 (lockstep answers every pose)'
+    ),
+    subscribe=COMMAND_LATEST,
 )
 VELOCITY_ESTIMATE = Topic(
     name='controller/velocity_estimate',
@@ -346,6 +357,7 @@ ATTITUDE_TARGET = Topic(
         'angular_velocity = omega_d, linear_acceleration = (0, 0, T/m) (the specific force asked '
         'for); stamp = the pose it answers'
     ),
+    subscribe=COMMAND_LATEST,
 )
 DIAGNOSTICS = Topic(
     name='/diagnostics',
@@ -622,6 +634,8 @@ def markdown_table(topics=TOPICS) -> str:
             q += f'; subscribed {t.subscribe.describe()}'
             if t.subscribe is SENSOR_IN:
                 q += f' (mode realtime: depth {SENSOR_LATEST.depth})'
+            elif t.subscribe is COMMAND_LATEST:
+                q += ' by the bridges'
         out.append(
             f'| `{t.name}` | {t.msgtype.replace("/msg/", "/")} | {q} | {t.frame} | {t.rate} '
             f'| {t.publisher}: {t.what} |'
