@@ -116,14 +116,8 @@ def _python_form(fn):
 
 
 def _both_forms(fn):
-    """fn() run on the Python form, then on the compiled one: (Python result, compiled)."""
-    was = _fastlaw.set_compiled(False)
-    try:
-        py = fn()
-        _fastlaw.set_compiled(True)
-        return py, fn()
-    finally:
-        _fastlaw.set_compiled(was)
+    """(fn() on the Python form, fn() on the compiled one: the ``claw`` fixture's)."""
+    return _python_form(fn), fn()
 
 
 def _ctl_bits(ctl, out) -> str:

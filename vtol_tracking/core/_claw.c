@@ -402,6 +402,13 @@ static void taylor_coefficients(double d, double *d2, double *d3, double *d4)
     *d4 = pow(d, four) / 24.0;
 }
 
+/* p_d(t) of one axis: the 4th-order Taylor polynomial, in the Python forms' order */
+static double taylor_position(double d, double d2, double d3, double d4, double p, double v,
+                              double a, double j, double s)
+{
+    return p + d * v + d2 * a + d3 * j + d4 * s;
+}
+
 /* extrapolate(d, p, v, a, j, s) -> (p, v, a, j, s) at d s from the sample: trajectory.py's
  * extrapolate_fast on doubles */
 static PyObject *claw_extrapolate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -421,7 +428,7 @@ static PyObject *claw_extrapolate(PyObject *self, PyObject *const *args, Py_ssiz
     taylor_coefficients(d, &d2, &d3, &d4);
     double P[3], V[3], A[3], Jk[3];
     for (int i = 0; i < 3; i++) {
-        P[i] = p[i] + d * v[i] + d2 * a[i] + d3 * j[i] + d4 * s[i];
+        P[i] = taylor_position(d, d2, d3, d4, p[i], v[i], a[i], j[i], s[i]);
         V[i] = v[i] + d * a[i] + d2 * j[i] + d3 * s[i];
         A[i] = a[i] + d * j[i] + d2 * s[i];
         Jk[i] = j[i] + d * s[i];
@@ -449,7 +456,7 @@ static PyObject *claw_distance_to_taylor(PyObject *self, PyObject *const *args, 
     }
     taylor_coefficients(d, &d2, &d3, &d4);
     for (int i = 0; i < 3; i++) {
-        e[i] = p[i] - (rp[i] + d * rv[i] + d2 * ra[i] + d3 * rj[i] + d4 * rs[i]);
+        e[i] = p[i] - taylor_position(d, d2, d3, d4, rp[i], rv[i], ra[i], rj[i], rs[i]);
     }
     return PyFloat_FromDouble(sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
 }
