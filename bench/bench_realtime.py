@@ -38,7 +38,8 @@ Figures over a window that starts ``--warmup`` s after the first wrench reached 
 
     python bench/bench_realtime.py [--seconds 20] [--rate 500] [--reference-rate HZ]
         [--lookahead S] [--reference-source topics|internal] [--diagnostics-decimation N]
-        [--best-effort] [--sink-reliable] [--chrt PRIORITY] [--set NAME=VALUE] [--matrix]
+        [--best-effort] [--sink-reliable] [--chrt PRIORITY] [--controller-cpus CPUS]
+        [--set NAME=VALUE] [--matrix]
 
 ``--matrix`` runs the options matrix of issue 12 (reference 500 / 100 Hz, internal reference,
 diagnostics decimation 5 / 25 / off) one case after the other and prints one table.
@@ -295,6 +296,7 @@ def run_case(
     best_effort: bool = False,
     sink_reliable: bool = False,
     rt_priority: int | None = None,
+    controller_cpus: str | None = None,
     controller_params: dict | None = None,
     executor: str = 'events',
     log_root: Path | None = None,
@@ -309,13 +311,16 @@ def run_case(
     defaults); a ``reference_rate`` given without ``lookahead`` gets max(0.01 s, 2 reference
     periods). ``rt_priority``: run all four
     processes SCHED_FIFO at that priority (``chrt -f``; root or CAP_SYS_NICE), as a vehicle's
-    companion computer would run its control chain. ``during(procs, seconds)`` is
+    companion computer would run its control chain. ``controller_cpus``: run the controller
+    under ``taskset -c`` (all its threads on those cores: launch argument controller_cpus).
+    ``during(procs, seconds)`` is
     called at the start of the measured window and must return after about ``seconds`` (a
     profiler attaches there); ``controller_argv(argv) -> argv`` may wrap the controller's
     command (cProfile).
     """
     import numpy as np
 
+    from vtol_tracking.launch_support import cpu_prefix
     from vtol_tracking.launcher import node_command, start_node, stop_processes
     from vtol_tracking.ros.domain import reserve_domain
 
@@ -342,6 +347,7 @@ def run_case(
     pre = ['chrt', '-f', str(int(rt_priority))] if rt_priority else []
     out = {
         'rate_hz': rate,
+        'controller_cpus': controller_cpus or None,
         'reference_rate_hz': reference_rate if reference_source == 'topics' else None,
         'lookahead_s': lookahead if reference_source == 'topics' else None,
         'reference_source': reference_source,
@@ -364,6 +370,9 @@ def run_case(
             argv = node_command('controller', config, params=ctrl_params, use_sim_time=False)
             if controller_argv is not None:
                 argv = controller_argv(argv)
+            pin = cpu_prefix(controller_cpus or '')
+            if pin:
+                argv = pin.split() + argv
             procs['controller'] = start_node('controller', pre + argv, env, log_dir)
             sink = me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out]
             sink += ['--reliable'] if sink_reliable else []
@@ -529,6 +538,7 @@ def matrix_cases(args) -> list:
         best_effort=args.best_effort,
         sink_reliable=args.sink_reliable,
         rt_priority=args.chrt,
+        controller_cpus=args.controller_cpus,
         controller_params=args.controller_params,
     )
     return [
@@ -609,6 +619,13 @@ def main(argv=None) -> int:
         '--chrt', type=int, default=None, metavar='PRIORITY', help='SCHED_FIFO for all four'
     )
     ap.add_argument(
+        '--controller-cpus',
+        default=None,
+        metavar='CPUS',
+        help="pin the controller to these cores (taskset -c CPUS, e.g. '1'), as the launch "
+        'argument controller_cpus does',
+    )
+    ap.add_argument(
         '--set',
         action='append',
         default=[],
@@ -639,6 +656,7 @@ def main(argv=None) -> int:
                     best_effort=args.best_effort,
                     sink_reliable=args.sink_reliable,
                     rt_priority=args.chrt,
+                    controller_cpus=args.controller_cpus,
                     controller_params=args.controller_params,
                 ),
             )
@@ -653,6 +671,7 @@ def main(argv=None) -> int:
         f'pose/imu {"best effort" if args.best_effort else "reliable"}, cmd/wrench read '
         f'{"reliable" if args.sink_reliable else "best effort (as the bridges)"}'
         f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}'
+        f'{f", controller on CPU {args.controller_cpus}" if args.controller_cpus else ""}'
         f'{"".join(f", {k}={v}" for k, v in args.controller_params.items())}'
         '; CPU in % of one core'
     )

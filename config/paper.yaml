@@ -61,9 +61,9 @@
 
     control_rate: 500.0               # Hz: control period of the loop (pose rate in lockstep)
     plant_rate: 1000.0                # Hz: RK4 step of the plant (>= control_rate)
-    reference_rate: 50.0              # Hz: between samples the controller evaluates the
-                                      # reference by its Taylor polynomial to snap (3e-9 m off)
-    lookahead: 0.04                   # s: >= one reference period + clock_decimation periods
+    reference_rate: 25.0              # Hz: between samples the controller evaluates the
+                                      # reference by its Taylor polynomial to snap (1e-8 m off)
+    lookahead: 0.08                   # s: >= one reference period + clock_decimation periods
     clock_decimation: 5               # /clock every 5th step (the nodes only need it for timers)
     imu_rate: 500.0                   # Hz
     duration: 40.0                    # s of simulated time for the demo

@@ -11,6 +11,8 @@ Arguments
   wrench_topic    remap `cmd/wrench` (WrenchStamped, body FLU) (default: cmd/wrench)
   trajectory      true: also run the trajectory generator (default: true)
   use_sim_time    (default: false)
+  controller_cpus pin the controller to these cores, a taskset list ('1', '0,2'): all its
+                  threads share them (default: '', no pinning; README, "On a companion computer")
 """
 
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -18,7 +20,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from vtol_tracking.launch_support import PACKAGE, resolve_config, truthy
+from vtol_tracking.launch_support import PACKAGE, cpu_prefix, resolve_config, truthy
 from vtol_tracking.ros import topics
 
 #: launch argument -> the controller's topic (the table's entry) it remaps; default: the same
@@ -49,6 +51,7 @@ def _nodes(context):
             remappings=remaps,
             output='screen',
             emulate_tty=True,
+            prefix=cpu_prefix(LaunchConfiguration('controller_cpus').perform(context)),
         )
     ]
     if truthy(LaunchConfiguration('trajectory').perform(context)):
@@ -85,6 +88,11 @@ def generate_launch_description():
                 'trajectory', default_value='true', description='also run trajectory_generator'
             ),
             DeclareLaunchArgument('use_sim_time', default_value='false', description='use /clock'),
+            DeclareLaunchArgument(
+                'controller_cpus',
+                default_value='',
+                description="pin the controller to these cores (taskset -c), e.g. '1'",
+            ),
             OpaqueFunction(function=_nodes),
         ]
     )

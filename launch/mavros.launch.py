@@ -14,6 +14,7 @@ Arguments
                 pose and imu are the controller's, not remapped), simulated time (default: false)
   mode          with sim: lockstep | realtime (default: the config's)
   duration      with sim: simulated seconds, then the launch ends (default: 0 = until Ctrl-C)
+  controller_cpus  pin the controller to these cores, a taskset list ('1', '0,2') (default: '')
 """
 
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -51,6 +52,11 @@ def generate_launch_description():
             DeclareLaunchArgument('mode', default_value='', description='with sim: lockstep'),
             DeclareLaunchArgument(
                 'duration', default_value='0', description='with sim: simulated seconds'
+            ),
+            DeclareLaunchArgument(
+                'controller_cpus',
+                default_value='',
+                description="pin the controller to these cores (taskset -c), e.g. '1'",
             ),
             OpaqueFunction(function=_nodes),
         ]

@@ -5,6 +5,8 @@ Imported by launch/sim.launch.py and launch/controller.launch.py on a Jazzy inst
 
 from __future__ import annotations
 
+import re
+
 from .config import resolve_config as _resolve
 
 PACKAGE = 'vtol_tracking'
@@ -18,6 +20,25 @@ def resolve_config(value: str) -> str:
 def truthy(value: str) -> bool:
     """A launch argument read as a boolean ('true', '1', 'yes', 'on')."""
     return value.strip().lower() in ('1', 'true', 'yes', 'on')
+
+
+_CPU_LIST = re.compile(r'\d+(-\d+)?(,\d+(-\d+)?)*')
+
+
+def cpu_prefix(cpus: str) -> str | None:
+    """The launch prefix that runs a node on the cores ``cpus`` (launch argument
+    ``controller_cpus``, a taskset list: '1', '0,2', '2-3'): ``taskset -c <cpus>``, so every
+    thread of the process (rclpy's executor and the DDS threads) shares those cores. None for
+    ''. Raises ValueError naming the argument for anything else."""
+    cpus = cpus.strip()
+    if not cpus:
+        return None
+    if not _CPU_LIST.fullmatch(cpus):
+        raise ValueError(
+            f"controller_cpus:={cpus!r}: expected a CPU list as taskset takes it, e.g. '1', "
+            "'0,2' or '2-3' (or '' for no pinning)"
+        )
+    return f'taskset -c {cpus}'
 
 
 def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
@@ -57,7 +78,7 @@ def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
     clock = [('/clock', f'/{ns}/clock')] if (sim and ns) else []
     env = profile_env() if sim else None
 
-    def node(executable, extra=None, remappings=()):
+    def node(executable, extra=None, remappings=(), prefix=None):
         return Node(
             package=PACKAGE,
             executable=executable,
@@ -68,9 +89,11 @@ def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
             output='screen',
             emulate_tty=True,
             additional_env=env or None,
+            prefix=prefix,
         )
 
-    actions = [node('controller', remappings=remaps), node(bridge, bridge_extra)]
+    pin = cpu_prefix(arg('controller_cpus'))
+    actions = [node('controller', remappings=remaps, prefix=pin), node(bridge, bridge_extra)]
     if truthy(arg('trajectory')):
         actions.append(node('trajectory_generator'))
     if sim:

@@ -54,7 +54,7 @@ def test_recorded_run_metrics_agree_with_offline_simulation(recorded):
     assert 3.0 < m['settle_time_s'] < DURATION - 1.0
     assert m['peak_thrust_N'] == pytest.approx(float(np.max(off.thrust)), rel=0.005)
     s = tracking_series(*load(bag))
-    # e and ev interpolate the 50 Hz reference of the compact bag onto pose stamps
+    # e and ev interpolate the 25 Hz reference of the compact bag onto pose stamps
     # (error ~ a dt^2/8),
     # and q~ interpolates the pose where a best-effort pose sample was dropped;
     # v_hat needs p_dot_d, which the controller estimates from two reference samples: skip t = 0
@@ -99,8 +99,10 @@ def test_the_bag_holds_every_stream_to_the_end_of_the_run(recorded):
     # the generator previews the reference lookahead seconds beyond the clock
     import yaml
 
-    lookahead = yaml.safe_load(PAPER.read_text())['/**']['ros__parameters']['lookahead']
-    want = {k: DURATION + (lookahead if k.startswith('/reference/') else 0.0) for k in ends}
+    v = yaml.safe_load(PAPER.read_text())['/**']['ros__parameters']
+    period_ns = round(1e9 / v['reference_rate'])  # the last grid stamp within the preview
+    preview = (round((DURATION + v['lookahead']) * 1e9) // period_ns * period_ns) * 1e-9
+    want = {k: preview if k.startswith('/reference/') else DURATION for k in ends}
     short = {k: t for k, t in ends.items() if t != pytest.approx(want[k], abs=1e-9)}
     assert not short, short
     assert 'never got the end' not in out
@@ -120,6 +122,6 @@ def test_the_recorded_bag_is_in_log_time_order(recorded):
             for r in StreamReader(f, validate_crcs=True).records
             if isinstance(r, Message)
         ]
-    assert len(logs) > 1000 * DURATION  # the compact profile: ~1075 messages a second
+    assert len(logs) > 900 * DURATION  # the compact profile: ~940 messages a second
     late = sum(1 for a, b in zip(logs, logs[1:]) if b < a)
     assert late == 0, f'{late} messages out of log-time order'

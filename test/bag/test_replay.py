@@ -43,9 +43,9 @@ def fresh(tmp_path_factory):
     bag = tmp_path_factory.mktemp('replay') / 'paper'
     # the reference on the pose grid, so the independent stepping below needs no extrapolation
     text = PAPER.read_text()
-    assert 'reference_rate: 50.0 ' in text
+    assert 'reference_rate: 25.0 ' in text
     config = bag.parent / 'paper.yaml'
-    config.write_text(text.replace('reference_rate: 50.0 ', 'reference_rate: 500.0 '))
+    config.write_text(text.replace('reference_rate: 25.0 ', 'reference_rate: 500.0 '))
     exe = Path(sys.executable).parent / 'vtol-tracking'
     p = subprocess.run(
         [str(exe), 'sim', '--config', str(config), '--duration', '3', '--record', str(bag)]

@@ -35,10 +35,11 @@ def test_paper_scenario_lockstep_matches_offline_simulate(ros_env, collector, tm
     # and the commands themselves: thrust and torque of the same step agree closely
     k = trace.at(10.0)
     _, (fx, fy, fz, tx, ty, tz) = cdr.unpack_wrench_stamped(wrenches[10_000_000_000])
-    # (the node evaluates the 100 Hz reference by its Taylor polynomial between samples, the
-    # offline loop exactly: the torques differ by ~2e-8 N m, bench/bench_reference_rate.py)
+    # (the node evaluates paper.yaml's 25 Hz reference by its Taylor polynomial between
+    # samples, the offline loop exactly: bench/bench_reference_rate.py puts the torques at most
+    # 4.2e-7 N m apart over 40 s, the thrusts 8.1e-10 N)
     assert fz == pytest.approx(trace.thrust[k], rel=1e-6)
-    assert np.allclose([tx, ty, tz], trace.tau[k], rtol=1e-4, atol=1e-7)
+    assert np.allclose([tx, ty, tz], trace.tau[k], rtol=0.0, atol=1e-6)
 
 
 #: every fault source on (one seed): pose noise, latency, dropout bursts, outliers, gyro noise

@@ -97,9 +97,9 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
             m.clock.sec, m.clock.nanosec = divmod(k * 2_000_000, 1_000_000_000)
             pub.publish(m)
             c.spin(0.005)
+        last = (100_000_000 + lookahead) // period * period  # the grid's last within the preview
         assert c.spin_until(
-            lambda: all(max(d, default=-1) >= 100_000_000 + lookahead for d in refs.got.values()),
-            10.0,
+            lambda: all(max(d, default=-1) >= last for d in refs.got.values()), 10.0
         )  # 0.1 s + lookahead, on every topic
     finally:
         c.close()
@@ -109,7 +109,7 @@ def test_sim_time_ticks_follow_clock_with_identical_stamps(ros_env, in_process_r
     assert all(s == stamps['pose'] for s in stamps.values())  # one stamp per tick on all topics
     grid = sorted(stamps['pose'])
     assert grid[0] == 0 and all(b - a == period for a, b in zip(grid, grid[1:]))  # k / rate
-    assert grid[-1] == 100_000_000 + lookahead  # never beyond the preview
+    assert grid[-1] == last  # never beyond the preview
     from vtol_tracking.core.trajectory import from_spec
 
     helix = from_spec({'type': 'helix'})

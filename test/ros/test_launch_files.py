@@ -164,3 +164,38 @@ def test_controller_launch_remaps_the_real_sources(monkeypatch):
         '/mavros/imu/data',
     ) in c['remappings']
     assert c['parameters'][1] == {'use_sim_time': False}
+
+
+def test_controller_cpus_pins_only_the_controller(monkeypatch):
+    """controller_cpus:=1 runs the controller under taskset -c 1 (every thread it starts
+    inherits the mask); the generator is not pinned, and the default pins nothing."""
+    mod = _load('controller.launch.py', monkeypatch)
+    monkeypatch.setattr(mod, 'resolve_config', lambda v: str(CONFIG / v))
+    defaults, actions = _run(mod, controller_cpus='1')
+    assert defaults['controller_cpus'] == ''
+    nodes = _nodes(actions)
+    assert nodes['controller']['prefix'] == 'taskset -c 1'
+    assert nodes['trajectory_generator'].get('prefix') is None
+    _, actions = _run(mod)
+    assert _nodes(actions)['controller']['prefix'] is None
+
+
+@pytest.mark.parametrize('name', ['px4.launch.py', 'mavros.launch.py'])
+def test_the_bridge_launches_pin_the_controller_too(monkeypatch, name):
+    import vtol_tracking.launch_support as support
+
+    mod = _load(name, monkeypatch)
+    monkeypatch.setattr(support, 'resolve_config', lambda v: str(CONFIG / v))
+    _, actions = _run(mod, controller_cpus='0,2-3')
+    nodes = _nodes(actions)
+    assert nodes['controller']['prefix'] == 'taskset -c 0,2-3'
+    assert all(n.get('prefix') is None for e, n in nodes.items() if e != 'controller')
+
+
+@pytest.mark.parametrize('value', ['one', '1;rm -rf /', '-1', '1,', ' 1 2'])
+def test_a_controller_cpus_taskset_cannot_read_is_refused_naming_the_argument(value):
+    from vtol_tracking.launch_support import cpu_prefix
+
+    with pytest.raises(ValueError, match=r'controller_cpus:=.*e\.g\. .1.'):
+        cpu_prefix(value)
+    assert cpu_prefix('  ') is None and cpu_prefix(' 3 ') == 'taskset -c 3'

@@ -154,7 +154,7 @@ _W, _B = '`world_frame`', f'{_B_NAME} (FLU)'
 _CR = 'control_rate (500 Hz in paper.yaml)'
 _DEC = 'control_rate / diagnostics_decimation (100 Hz)'
 _REF_RATE = (
-    'reference_rate (50 Hz in paper.yaml, 100 Hz in the other configs), up to now + lookahead'
+    'reference_rate (25 Hz in paper.yaml, 100 Hz in the other configs), up to now + lookahead'
 )
 
 POSE = Topic(
