@@ -311,8 +311,8 @@ def run_case(
     defaults); a ``reference_rate`` given without ``lookahead`` gets max(0.01 s, 2 reference
     periods). ``rt_priority``: run all four
     processes SCHED_FIFO at that priority (``chrt -f``; root or CAP_SYS_NICE), as a vehicle's
-    companion computer would run its control chain. ``controller_cpus``: run the controller
-    under ``taskset -c`` (all its threads on those cores: launch argument controller_cpus).
+    companion computer would run its control chain. ``controller_cpus``: the controller's
+    ``cpu_affinity`` (all its threads on those cores; launch argument controller_cpus).
     ``during(procs, seconds)`` is
     called at the start of the measured window and must return after about ``seconds`` (a
     profiler attaches there); ``controller_argv(argv) -> argv`` may wrap the controller's
@@ -320,7 +320,6 @@ def run_case(
     """
     import numpy as np
 
-    from vtol_tracking.launch_support import cpu_prefix
     from vtol_tracking.launcher import node_command, start_node, stop_processes
     from vtol_tracking.ros.domain import reserve_domain
 
@@ -340,6 +339,7 @@ def run_case(
         'control_rate': float(rate),
         'reference_source': reference_source,
         'diagnostics_decimation': int(decimation),
+        **({'cpu_affinity': controller_cpus} if controller_cpus else {}),
         **(controller_params or {}),
     }
     gen_params = {**common, 'reference_rate': float(reference_rate), 'lookahead': lookahead}
@@ -370,9 +370,6 @@ def run_case(
             argv = node_command('controller', config, params=ctrl_params, use_sim_time=False)
             if controller_argv is not None:
                 argv = controller_argv(argv)
-            pin = cpu_prefix(controller_cpus or '')
-            if pin:
-                argv = pin.split() + argv
             procs['controller'] = start_node('controller', pre + argv, env, log_dir)
             sink = me + ['--role', 'sink', '--slot', slot_path, '--out', sink_out]
             sink += ['--reliable'] if sink_reliable else []
@@ -622,8 +619,8 @@ def main(argv=None) -> int:
         '--controller-cpus',
         default=None,
         metavar='CPUS',
-        help="pin the controller to these cores (taskset -c CPUS, e.g. '1'), as the launch "
-        'argument controller_cpus does',
+        help="the controller's cpu_affinity: all its threads on these cores (e.g. '1'), as "
+        'the launch argument controller_cpus',
     )
     ap.add_argument(
         '--set',

@@ -11,8 +11,8 @@ Arguments
   wrench_topic    remap `cmd/wrench` (WrenchStamped, body FLU) (default: cmd/wrench)
   trajectory      true: also run the trajectory generator (default: true)
   use_sim_time    (default: false)
-  controller_cpus pin the controller to these cores, a taskset list ('1', '0,2'): all its
-                  threads share them (default: '', no pinning; README, "On a companion computer")
+  controller_cpus the controller's cpu_affinity, a taskset list ('1', '0,2'): all its threads
+                  on those cores (default: '', the config's; README, "Flying a real vehicle")
 """
 
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -20,7 +20,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from vtol_tracking.launch_support import PACKAGE, cpu_prefix, resolve_config, truthy
+from vtol_tracking.launch_support import PACKAGE, cpu_affinity, resolve_config, truthy
 from vtol_tracking.ros import topics
 
 #: launch argument -> the controller's topic (the table's entry) it remaps; default: the same
@@ -41,17 +41,17 @@ def _nodes(context):
         if target and target != topic.name:
             remaps.append((topic.name, target))
     params = [config, {'use_sim_time': sim_time}]
+    pin = cpu_affinity(LaunchConfiguration('controller_cpus').perform(context))
     actions = [
         Node(
             package=PACKAGE,
             executable='controller',
             name='controller',
             namespace=ns,
-            parameters=params,
+            parameters=[config, {'use_sim_time': sim_time, **pin}],
             remappings=remaps,
             output='screen',
             emulate_tty=True,
-            prefix=cpu_prefix(LaunchConfiguration('controller_cpus').perform(context)),
         )
     ]
     if truthy(LaunchConfiguration('trajectory').perform(context)):
@@ -91,7 +91,7 @@ def generate_launch_description():
             DeclareLaunchArgument(
                 'controller_cpus',
                 default_value='',
-                description="pin the controller to these cores (taskset -c), e.g. '1'",
+                description="the controller's cpu_affinity (a taskset list), e.g. '1'",
             ),
             OpaqueFunction(function=_nodes),
         ]

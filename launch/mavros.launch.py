@@ -14,7 +14,7 @@ Arguments
                 pose and imu are the controller's, not remapped), simulated time (default: false)
   mode          with sim: lockstep | realtime (default: the config's)
   duration      with sim: simulated seconds, then the launch ends (default: 0 = until Ctrl-C)
-  controller_cpus  pin the controller to these cores, a taskset list ('1', '0,2') (default: '')
+  controller_cpus  the controller's cpu_affinity, a taskset list ('1', '0,2') (default: '')
 """
 
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -56,7 +56,7 @@ def generate_launch_description():
             DeclareLaunchArgument(
                 'controller_cpus',
                 default_value='',
-                description="pin the controller to these cores (taskset -c), e.g. '1'",
+                description="the controller's cpu_affinity (a taskset list), e.g. '1'",
             ),
             OpaqueFunction(function=_nodes),
         ]

@@ -17,7 +17,7 @@ Arguments
                 everything on simulated time, lockstep unless mode:=realtime (default: false)
   mode          with sim: lockstep | realtime (default: the config's)
   duration      with sim: simulated seconds, then the launch ends (default: 0 = until Ctrl-C)
-  controller_cpus  pin the controller to these cores, a taskset list ('1', '0,2') (default: '')
+  controller_cpus  the controller's cpu_affinity, a taskset list ('1', '0,2') (default: '')
 On a vehicle everything runs on the wall clock (use_sim_time false): the bridge stamps PX4's
 messages with it in us, which PX4's uXRCE-DDS timesync (UXRCE_DDS_SYNCT) maps to its own time.
 """
@@ -57,7 +57,7 @@ def generate_launch_description():
             DeclareLaunchArgument(
                 'controller_cpus',
                 default_value='',
-                description="pin the controller to these cores (taskset -c), e.g. '1'",
+                description="the controller's cpu_affinity (a taskset list), e.g. '1'",
             ),
             OpaqueFunction(function=_nodes),
         ]

@@ -708,6 +708,24 @@ def supervisor_from_parameters(
     )
 
 
+def parse_cpu_list(text: str, name: str = 'cpu_affinity') -> tuple:
+    """The CPUs of a taskset-style list ('1', '0,2', '2-3,5'; '' = none) as a sorted tuple of
+    ints. Raises ValueError naming ``name`` (the parameter or launch argument) otherwise."""
+    text = str(text).strip()
+    if not text:
+        return ()
+    cpus = set()
+    for part in text.split(','):
+        lo, sep, hi = part.strip().partition('-')
+        if not (lo.isdigit() and (not sep or hi.isdigit())) or (sep and int(hi) < int(lo)):
+            raise ValueError(
+                f"{name}: {text!r} is not a CPU list; expected e.g. '1', '0,2' or '2-3' (the "
+                "syntax of taskset -c), or '' for no pinning"
+            )
+        cpus.update(range(int(lo), int(hi if sep else lo) + 1))
+    return tuple(sorted(cpus))
+
+
 def resolve_config(name) -> Path:
     """A params file as given, or a bare name (``paper``, ``mocap.yaml``) looked up in the
     installed share/vtol_tracking/config, the package's source config/ and ./config (in that

@@ -5,8 +5,7 @@ Imported by launch/sim.launch.py and launch/controller.launch.py on a Jazzy inst
 
 from __future__ import annotations
 
-import re
-
+from .config import parse_cpu_list
 from .config import resolve_config as _resolve
 
 PACKAGE = 'vtol_tracking'
@@ -22,23 +21,13 @@ def truthy(value: str) -> bool:
     return value.strip().lower() in ('1', 'true', 'yes', 'on')
 
 
-_CPU_LIST = re.compile(r'\d+(-\d+)?(,\d+(-\d+)?)*')
-
-
-def cpu_prefix(cpus: str) -> str | None:
-    """The launch prefix that runs a node on the cores ``cpus`` (launch argument
-    ``controller_cpus``, a taskset list: '1', '0,2', '2-3'): ``taskset -c <cpus>``, so every
-    thread of the process (rclpy's executor and the DDS threads) shares those cores. None for
-    ''. Raises ValueError naming the argument for anything else."""
+def cpu_affinity(cpus: str) -> dict:
+    """The controller's parameter override for launch argument ``controller_cpus`` (a taskset
+    list: '1', '0,2', '2-3'): ``{'cpu_affinity': cpus}``, or {} for '' (the config's value
+    stands). Raises ValueError naming the argument for anything else."""
     cpus = cpus.strip()
-    if not cpus:
-        return None
-    if not _CPU_LIST.fullmatch(cpus):
-        raise ValueError(
-            f"controller_cpus:={cpus!r}: expected a CPU list as taskset takes it, e.g. '1', "
-            "'0,2' or '2-3' (or '' for no pinning)"
-        )
-    return f'taskset -c {cpus}'
+    parse_cpu_list(cpus, 'controller_cpus')
+    return {'cpu_affinity': cpus} if cpus else {}
 
 
 def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
@@ -78,7 +67,7 @@ def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
     clock = [('/clock', f'/{ns}/clock')] if (sim and ns) else []
     env = profile_env() if sim else None
 
-    def node(executable, extra=None, remappings=(), prefix=None):
+    def node(executable, extra=None, remappings=()):
         return Node(
             package=PACKAGE,
             executable=executable,
@@ -89,11 +78,10 @@ def bridge_nodes(context, LaunchConfiguration, bridge: str) -> list:
             output='screen',
             emulate_tty=True,
             additional_env=env or None,
-            prefix=prefix,
         )
 
-    pin = cpu_prefix(arg('controller_cpus'))
-    actions = [node('controller', remappings=remaps, prefix=pin), node(bridge, bridge_extra)]
+    pin = cpu_affinity(arg('controller_cpus'))
+    actions = [node('controller', pin, remappings=remaps), node(bridge, bridge_extra)]
     if truthy(arg('trajectory')):
         actions.append(node('trajectory_generator'))
     if sim:

@@ -194,6 +194,34 @@ def test_realtime_priority_runs_the_controllers_threads_on_sched_fifo(
     assert codes['controller'] == 0, proc.log_tail()
 
 
+def test_cpu_affinity_pins_every_thread_of_the_controller(ros_env, tmp_path):
+    """cpu_affinity: every thread of the controller (rclpy's and the DDS's) on those CPUs,
+    said once in the log; a list that is no CPU list exits 2 naming the parameter."""
+    import os
+    import subprocess
+    import time
+
+    cpu = max(os.sched_getaffinity(0))
+    argv = node_command('controller', CONFIG / 'paper.yaml', params={'cpu_affinity': str(cpu)})
+    proc = start_node('controller', argv, ros_env, tmp_path)
+    try:
+        end = time.monotonic() + 60.0
+        while 'cpu_affinity' not in proc.log_text() and proc.poll() is None:
+            assert time.monotonic() < end, proc.log_tail()
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.log_tail()
+        assert f'cpu_affinity: every thread on CPU {cpu}' in proc.log_text()
+        tids = [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
+        assert len(tids) > 1 and all(os.sched_getaffinity(t) == {cpu} for t in tids)
+    finally:
+        codes = stop_processes({'controller': proc})
+    assert codes['controller'] == 0, proc.log_tail()
+    bad = node_command('controller', CONFIG / 'paper.yaml', params={'cpu_affinity': '1;2'})
+    p = subprocess.run(bad, env=ros_env, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stderr
+    assert "parameter 'cpu_affinity': '1;2' is not a CPU list" in p.stderr
+
+
 def _param_client(node, fqn):
     from rcl_interfaces.srv import GetParameters, SetParameters
 

@@ -166,18 +166,18 @@ def test_controller_launch_remaps_the_real_sources(monkeypatch):
     assert c['parameters'][1] == {'use_sim_time': False}
 
 
-def test_controller_cpus_pins_only_the_controller(monkeypatch):
-    """controller_cpus:=1 runs the controller under taskset -c 1 (every thread it starts
-    inherits the mask); the generator is not pinned, and the default pins nothing."""
+def test_controller_cpus_sets_only_the_controllers_cpu_affinity(monkeypatch):
+    """controller_cpus:=1 gives the controller the parameter cpu_affinity '1' over the config's;
+    the generator keeps its own, and the default overrides nothing."""
     mod = _load('controller.launch.py', monkeypatch)
     monkeypatch.setattr(mod, 'resolve_config', lambda v: str(CONFIG / v))
-    defaults, actions = _run(mod, controller_cpus='1')
+    defaults, actions = _run(mod, controller_cpus=' 1 ')
     assert defaults['controller_cpus'] == ''
     nodes = _nodes(actions)
-    assert nodes['controller']['prefix'] == 'taskset -c 1'
-    assert nodes['trajectory_generator'].get('prefix') is None
+    assert nodes['controller']['parameters'][1] == {'use_sim_time': False, 'cpu_affinity': '1'}
+    assert all('cpu_affinity' not in p for p in nodes['trajectory_generator']['parameters'][1:])
     _, actions = _run(mod)
-    assert _nodes(actions)['controller']['prefix'] is None
+    assert _nodes(actions)['controller']['parameters'][1] == {'use_sim_time': False}
 
 
 @pytest.mark.parametrize('name', ['px4.launch.py', 'mavros.launch.py'])
@@ -188,14 +188,14 @@ def test_the_bridge_launches_pin_the_controller_too(monkeypatch, name):
     monkeypatch.setattr(support, 'resolve_config', lambda v: str(CONFIG / v))
     _, actions = _run(mod, controller_cpus='0,2-3')
     nodes = _nodes(actions)
-    assert nodes['controller']['prefix'] == 'taskset -c 0,2-3'
-    assert all(n.get('prefix') is None for e, n in nodes.items() if e != 'controller')
+    assert nodes['controller']['parameters'][1]['cpu_affinity'] == '0,2-3'
+    others = [n for e, n in nodes.items() if e != 'controller']
+    assert others and all('cpu_affinity' not in n['parameters'][1] for n in others)
 
 
-@pytest.mark.parametrize('value', ['one', '1;rm -rf /', '-1', '1,', ' 1 2'])
-def test_a_controller_cpus_taskset_cannot_read_is_refused_naming_the_argument(value):
-    from vtol_tracking.launch_support import cpu_prefix
+@pytest.mark.parametrize('value', ['one', '1;rm -rf /', '-1', '1,', '1 2', '3-2'])
+def test_a_controller_cpus_that_is_no_cpu_list_is_refused_naming_the_argument(value):
+    from vtol_tracking.launch_support import cpu_affinity
 
-    with pytest.raises(ValueError, match=r'controller_cpus:=.*e\.g\. .1.'):
-        cpu_prefix(value)
-    assert cpu_prefix('  ') is None and cpu_prefix(' 3 ') == 'taskset -c 3'
+    with pytest.raises(ValueError, match=r"controller_cpus: .* e\.g\. '1'"):
+        cpu_affinity(value)

@@ -1,5 +1,7 @@
 """ros/runtime: the warning throttle on per-message paths."""
 
+import pytest
+
 from vtol_tracking.ros.runtime import Throttle
 
 
@@ -81,3 +83,50 @@ def test_a_thread_refused_leaves_every_thread_on_the_normal_scheduler(monkeypatc
     assert 'refused (Operation not permitted)' in why
     assert set(policy.values()) == {os.SCHED_OTHER}  # the ones moved before it are moved back
     stop.set()
+
+
+def test_a_cpu_list_reads_as_taskset_reads_it():
+    from vtol_tracking.config import parse_cpu_list
+
+    assert parse_cpu_list('') == () and parse_cpu_list('  ') == ()
+    assert parse_cpu_list('1') == (1,)
+    assert parse_cpu_list('3,0-1, 5') == (0, 1, 3, 5)
+    assert parse_cpu_list('2-2,2') == (2,)
+    for bad in ('a', '1;2', '-1', '1,', '2-1', '1 2', '1.5'):
+        with pytest.raises(ValueError, match="cpu_affinity: .*e.g. '1'"):
+            parse_cpu_list(bad)
+
+
+def test_cpu_affinity_pins_every_thread_or_says_why_not():
+    import os
+    import subprocess
+    import sys
+
+    from vtol_tracking.ros.runtime import set_cpu_affinity
+
+    offered = sorted(os.sched_getaffinity(0))
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            '-c',
+            'import threading, time\n'
+            'for _ in range(3):\n'
+            '    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n'
+            'print(flush=True); time.sleep(30)',
+        ],
+        stdout=subprocess.PIPE,
+    )
+    try:
+        child.stdout.readline()  # its four threads run
+        tids = [int(t) for t in os.listdir(f'/proc/{child.pid}/task')]
+        assert len(tids) == 4
+        assert set_cpu_affinity((), child.pid) is None
+        assert all(os.sched_getaffinity(t) == set(offered) for t in tids)
+        assert set_cpu_affinity([offered[-1]], child.pid) is None
+        assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # each, not the first
+        why = set_cpu_affinity([max(offered) + 1000], child.pid)
+        assert f'CPU {max(offered) + 1000} not available' in why
+        assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # nothing changed
+    finally:
+        child.kill()
+        child.wait()

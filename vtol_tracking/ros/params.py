@@ -72,6 +72,15 @@ NODE_PARAMETERS: tuple = (
         nodes=(CONTROLLER, *_BRIDGES),
     ),
     ParamSpec(
+        'cpu_affinity',
+        '',
+        "the CPUs every thread of the node runs on, a taskset list ('1', '0,2', '2-3'), as "
+        '`taskset -a -c` sets it: the executor and the DDS threads that feed it share them. '
+        "'' = no pinning. A CPU the process may not use: the node warns and runs unpinned",
+        read_only=True,
+        nodes=(CONTROLLER, *_BRIDGES),
+    ),
+    ParamSpec(
         'raw_io',
         True,
         'hot-path topics are read and written as CDR bytes (raw subscriptions, publish(bytes)) '
@@ -804,6 +813,8 @@ def _is_num(x) -> bool:
 #: Parameters whose value is a list of strings (an empty default does not tell).
 STRING_ARRAYS: set = set()
 STRING_ARRAYS.update(('extra_topics', 'exclude', 'max_rates'))  # the recorder's
+#: String parameters that YAML and ``-p name:=1`` may give as an integer (one CPU).
+INTEGER_STRINGS: set = {'cpu_affinity'}
 
 
 def _kind(default, name: str = '') -> str:
@@ -881,6 +892,8 @@ def coerce(
             raise ParameterError(name, f'expected a list of strings, got {value!r}')
         return list(value)
     if kind == 'str':
+        if name in INTEGER_STRINGS and isinstance(value, int) and not isinstance(value, bool):
+            value = str(value)
         if not isinstance(value, str):
             raise ParameterError(name, f'expected a string, got {value!r}')
         if choices and value not in choices:

@@ -14,6 +14,8 @@
 * ``realtime_priority`` (controller, bridges): once the executor holds the node, every thread
   of the process runs SCHED_FIFO at that priority (:func:`set_realtime_priority`); refused, the
   node warns once and runs on the normal scheduler.
+* ``cpu_affinity`` (controller, bridges): at the same moment every thread is pinned to those
+  CPUs (:func:`set_cpu_affinity`); a CPU the machine does not offer: one warning, unpinned.
 
 Two kinds of node:
 
@@ -36,6 +38,7 @@ import traceback
 
 from rclpy.node import Node
 
+from ..config import parse_cpu_list
 from ..errors import ParameterError
 from ..exit_codes import EXIT_BAD_PARAMETER, EXIT_ERROR, EXIT_OK
 
@@ -121,6 +124,49 @@ def set_realtime_priority(priority: int, pid: int | None = None) -> str | None:
     return None
 
 
+def set_cpu_affinity(cpus, pid: int | None = None) -> str | None:
+    """Pin every thread of process ``pid`` (default: this one) to ``cpus`` (ints), as
+    ``taskset -a -c -p`` does; threads started later inherit the mask from their creator.
+
+    Returns None when done (or for no CPUs), or why not, in words: a CPU this process may not
+    use (absent, or outside its cpuset), or no affinity call on this system. All or none: every
+    thread keeps its mask then.
+    """
+    cpus = set(cpus)
+    if not cpus:
+        return None
+    if not hasattr(os, 'sched_setaffinity'):
+        return 'this system cannot pin threads (Linux only)'
+    task = f'/proc/{pid or os.getpid()}/task'
+    try:
+        tids = sorted(int(t) for t in os.listdir(task))
+    except OSError:
+        tids = [pid or 0]  # no /proc: the calling thread only
+    before = {}
+    why = None
+    for tid in tids:
+        try:
+            before[tid] = os.sched_getaffinity(tid)
+            os.sched_setaffinity(tid, cpus)
+            got = os.sched_getaffinity(tid)  # the kernel drops CPUs outside the cpuset
+        except ProcessLookupError:  # a thread that has ended
+            before.pop(tid, None)
+            continue
+        except OSError:  # EINVAL: none of them usable
+            got = set()
+        if got != cpus:
+            missing = ', '.join(str(c) for c in sorted(cpus - got))
+            why = f'CPU {missing} not available to this process'
+            break
+    if why is not None:
+        for tid, mask in before.items():
+            try:
+                os.sched_setaffinity(tid, mask)
+            except OSError:
+                pass
+    return why
+
+
 def _lifecycle_base():
     from rclpy.lifecycle import LifecycleNode
 
@@ -144,6 +190,10 @@ class ManagedNode(_lifecycle_base()):
         self.configure_error: ParameterError | None = None
         self.executor_kind, self.autostart = self.process_parameters()
         self.realtime_priority = int(getattr(self, 'values', {}).get('realtime_priority', 0))
+        try:
+            self.cpu_affinity = parse_cpu_list(getattr(self, 'values', {}).get('cpu_affinity', ''))
+        except ValueError as exc:
+            raise ParameterError('cpu_affinity', str(exc).partition(': ')[2]) from None
 
     def process_parameters(self) -> tuple:
         """(executor kind, autostart), declared at construction (before configure)."""
@@ -312,6 +362,15 @@ def run(node_cls, args=None, name: str | None = None) -> int:
                 log.warning(f'realtime_priority {priority}: {why}; running at normal priority')
             else:
                 log.info(f'realtime_priority: every thread at SCHED_FIFO {priority}')
+        cpus = tuple(getattr(node, 'cpu_affinity', ()))
+        if cpus:  # likewise: the threads that exist now, and those they start later
+            listed = ','.join(str(c) for c in cpus)
+            why = set_cpu_affinity(cpus)
+            log = node.get_logger()
+            if why:
+                log.warning(f'cpu_affinity {listed}: {why}; running unpinned')
+            else:
+                log.info(f'cpu_affinity: every thread on CPU {listed}')
         ok = rclpy.ok
         if kind == 'events':
             # stay in the C++ event loop for up to 0.1 s per call (a future that never
