@@ -165,23 +165,30 @@ def test_integer_values_are_accepted_for_doubles(ros_env, tmp_path):
     assert 'no controller after start_timeout' in p.stderr
 
 
+def _threads_once_logged(proc, word: str) -> list:
+    """The thread ids of a running node process once its log names ``word`` (within 60 s)."""
+    import os
+    import time
+
+    end = time.monotonic() + 60.0
+    while word not in proc.log_text() and proc.poll() is None:
+        assert time.monotonic() < end, proc.log_tail()
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.log_tail()
+    return [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
+
+
 def test_realtime_priority_runs_the_controllers_threads_on_sched_fifo(
     ros_env, tmp_path, fifo_allowed
 ):
     """realtime_priority: every thread of the controller on SCHED_FIFO at that priority where
     the machine allows it; elsewhere one warning saying what to allow, and the node runs."""
     import os
-    import time
 
     argv = node_command('controller', CONFIG / 'paper.yaml', params={'realtime_priority': 5})
     proc = start_node('controller', argv, ros_env, tmp_path)
     try:
-        end = time.monotonic() + 60.0
-        while 'realtime_priority' not in proc.log_text() and proc.poll() is None:
-            assert time.monotonic() < end, proc.log_tail()
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.log_tail()
-        tids = [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
+        tids = _threads_once_logged(proc, 'realtime_priority')
         policies = {os.sched_getscheduler(t) for t in tids}
         if fifo_allowed(5):
             assert 'every thread at SCHED_FIFO 5' in proc.log_text()
@@ -199,19 +206,13 @@ def test_cpu_affinity_pins_every_thread_of_the_controller(ros_env, tmp_path):
     said once in the log; a list that is no CPU list exits 2 naming the parameter."""
     import os
     import subprocess
-    import time
 
     cpu = max(os.sched_getaffinity(0))
     argv = node_command('controller', CONFIG / 'paper.yaml', params={'cpu_affinity': str(cpu)})
     proc = start_node('controller', argv, ros_env, tmp_path)
     try:
-        end = time.monotonic() + 60.0
-        while 'cpu_affinity' not in proc.log_text() and proc.poll() is None:
-            assert time.monotonic() < end, proc.log_tail()
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.log_tail()
+        tids = _threads_once_logged(proc, 'cpu_affinity')
         assert f'cpu_affinity: every thread on CPU {cpu}' in proc.log_text()
-        tids = [int(t) for t in os.listdir(f'/proc/{proc.pid}/task')]
         assert len(tids) > 1 and all(os.sched_getaffinity(t) == {cpu} for t in tids)
     finally:
         codes = stop_processes({'controller': proc})

@@ -20,14 +20,14 @@ def test_a_throttle_first_passes_whatever_the_clock_reads():
     assert Throttle(10.0, clock=lambda: 0.0)()
 
 
-def test_realtime_priority_puts_every_thread_on_sched_fifo_or_says_why_not(fifo_allowed):
+@pytest.fixture
+def four_threads():
+    """(pid, thread ids) of a child process running four threads: a call that sets something
+    per thread must reach each one, not only the first."""
     import os
     import subprocess
     import sys
 
-    from vtol_tracking.ros.runtime import set_realtime_priority
-
-    # a child with four threads: each one must be moved, not only the first
     child = subprocess.Popen(
         [
             sys.executable,
@@ -43,19 +43,30 @@ def test_realtime_priority_puts_every_thread_on_sched_fifo_or_says_why_not(fifo_
         child.stdout.readline()  # its threads run
         tids = [int(t) for t in os.listdir(f'/proc/{child.pid}/task')]
         assert len(tids) == 4
-        assert set_realtime_priority(0, child.pid) is None
-        assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
-        why = set_realtime_priority(7, child.pid)
-        if fifo_allowed(7):
-            assert why is None
-            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_FIFO}
-            assert {os.sched_getparam(t).sched_priority for t in tids} == {7}
-        else:
-            assert 'CAP_SYS_NICE' in why and 'ulimit -r' in why
-            assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
+        yield child.pid, tids
     finally:
         child.kill()
         child.wait()
+
+
+def test_realtime_priority_puts_every_thread_on_sched_fifo_or_says_why_not(
+    fifo_allowed, four_threads
+):
+    import os
+
+    from vtol_tracking.ros.runtime import set_realtime_priority
+
+    pid, tids = four_threads
+    assert set_realtime_priority(0, pid) is None
+    assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
+    why = set_realtime_priority(7, pid)
+    if fifo_allowed(7):
+        assert why is None
+        assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_FIFO}
+        assert {os.sched_getparam(t).sched_priority for t in tids} == {7}
+    else:
+        assert 'CAP_SYS_NICE' in why and 'ulimit -r' in why
+        assert {os.sched_getscheduler(t) for t in tids} == {os.SCHED_OTHER}
 
 
 def test_a_thread_refused_leaves_every_thread_on_the_normal_scheduler(monkeypatch):
@@ -97,36 +108,17 @@ def test_a_cpu_list_reads_as_taskset_reads_it():
             parse_cpu_list(bad)
 
 
-def test_cpu_affinity_pins_every_thread_or_says_why_not():
+def test_cpu_affinity_pins_every_thread_or_says_why_not(four_threads):
     import os
-    import subprocess
-    import sys
 
     from vtol_tracking.ros.runtime import set_cpu_affinity
 
+    pid, tids = four_threads
     offered = sorted(os.sched_getaffinity(0))
-    child = subprocess.Popen(
-        [
-            sys.executable,
-            '-c',
-            'import threading, time\n'
-            'for _ in range(3):\n'
-            '    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n'
-            'print(flush=True); time.sleep(30)',
-        ],
-        stdout=subprocess.PIPE,
-    )
-    try:
-        child.stdout.readline()  # its four threads run
-        tids = [int(t) for t in os.listdir(f'/proc/{child.pid}/task')]
-        assert len(tids) == 4
-        assert set_cpu_affinity((), child.pid) is None
-        assert all(os.sched_getaffinity(t) == set(offered) for t in tids)
-        assert set_cpu_affinity([offered[-1]], child.pid) is None
-        assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # each, not the first
-        why = set_cpu_affinity([max(offered) + 1000], child.pid)
-        assert f'CPU {max(offered) + 1000} not available' in why
-        assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # nothing changed
-    finally:
-        child.kill()
-        child.wait()
+    assert set_cpu_affinity((), pid) is None
+    assert all(os.sched_getaffinity(t) == set(offered) for t in tids)
+    assert set_cpu_affinity([offered[-1]], pid) is None
+    assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # each, not the first
+    why = set_cpu_affinity([max(offered) + 1000], pid)
+    assert f'CPU {max(offered) + 1000} not available' in why
+    assert all(os.sched_getaffinity(t) == {offered[-1]} for t in tids)  # nothing changed

@@ -15,7 +15,7 @@
   of the process runs SCHED_FIFO at that priority (:func:`set_realtime_priority`); refused, the
   node warns once and runs on the normal scheduler.
 * ``cpu_affinity`` (controller, bridges): at the same moment every thread is pinned to those
-  CPUs (:func:`set_cpu_affinity`); a CPU the machine does not offer: one warning, unpinned.
+  CPUs (:func:`set_cpu_affinity`); a CPU the process may not use: one warning, unpinned.
 
 Two kinds of node:
 
@@ -87,6 +87,14 @@ class Throttle:
         return True
 
 
+def _thread_ids(pid: int | None) -> list:
+    """The thread ids of process ``pid`` (default: this one), from /proc."""
+    try:
+        return sorted(int(t) for t in os.listdir(f'/proc/{pid or os.getpid()}/task'))
+    except OSError:
+        return [pid or 0]  # no /proc: the calling thread only
+
+
 def set_realtime_priority(priority: int, pid: int | None = None) -> str | None:
     """SCHED_FIFO at ``priority`` (1-99) for every thread of process ``pid`` (default: this
     one), as ``chrt -a -f -p`` sets it; threads started later inherit it from their creator.
@@ -98,11 +106,7 @@ def set_realtime_priority(priority: int, pid: int | None = None) -> str | None:
         return None
     if not hasattr(os, 'sched_setscheduler'):
         return 'this system has no SCHED_FIFO (Linux only)'
-    task = f'/proc/{pid or os.getpid()}/task'
-    try:
-        tids = sorted(int(t) for t in os.listdir(task))
-    except OSError:
-        tids = [pid or 0]  # no /proc: the calling thread only
+    tids = _thread_ids(pid)
     param = os.sched_param(priority)
     moved = []
     for tid in tids:
@@ -137,11 +141,7 @@ def set_cpu_affinity(cpus, pid: int | None = None) -> str | None:
         return None
     if not hasattr(os, 'sched_setaffinity'):
         return 'this system cannot pin threads (Linux only)'
-    task = f'/proc/{pid or os.getpid()}/task'
-    try:
-        tids = sorted(int(t) for t in os.listdir(task))
-    except OSError:
-        tids = [pid or 0]  # no /proc: the calling thread only
+    tids = _thread_ids(pid)
     before = {}
     why = None
     for tid in tids:
@@ -152,7 +152,7 @@ def set_cpu_affinity(cpus, pid: int | None = None) -> str | None:
         except ProcessLookupError:  # a thread that has ended
             before.pop(tid, None)
             continue
-        except OSError:  # EINVAL: none of them usable
+        except (OSError, ValueError, OverflowError):  # EINVAL, or no CPU number at all
             got = set()
         if got != cpus:
             missing = ', '.join(str(c) for c in sorted(cpus - got))
@@ -165,6 +165,14 @@ def set_cpu_affinity(cpus, pid: int | None = None) -> str | None:
             except OSError:
                 pass
     return why
+
+
+def _report(node, why: str | None, done: str, what: str, instead: str) -> None:
+    """Log once what a scheduling parameter did: ``done``, or ``what: why; instead``."""
+    if why:
+        node.get_logger().warning(f'{what}: {why}; {instead}')
+    else:
+        node.get_logger().info(done)
 
 
 def _lifecycle_base():
@@ -356,21 +364,23 @@ def run(node_cls, args=None, name: str | None = None) -> int:
         executor.add_node(node)
         priority = int(getattr(node, 'realtime_priority', 0))
         if priority:  # now: DDS's and the executor's threads exist
-            why = set_realtime_priority(priority)
-            log = node.get_logger()
-            if why:
-                log.warning(f'realtime_priority {priority}: {why}; running at normal priority')
-            else:
-                log.info(f'realtime_priority: every thread at SCHED_FIFO {priority}')
+            _report(
+                node,
+                set_realtime_priority(priority),
+                f'realtime_priority: every thread at SCHED_FIFO {priority}',
+                f'realtime_priority {priority}',
+                'running at normal priority',
+            )
         cpus = tuple(getattr(node, 'cpu_affinity', ()))
         if cpus:  # likewise: the threads that exist now, and those they start later
             listed = ','.join(str(c) for c in cpus)
-            why = set_cpu_affinity(cpus)
-            log = node.get_logger()
-            if why:
-                log.warning(f'cpu_affinity {listed}: {why}; running unpinned')
-            else:
-                log.info(f'cpu_affinity: every thread on CPU {listed}')
+            _report(
+                node,
+                set_cpu_affinity(cpus),
+                f'cpu_affinity: every thread on CPU {listed}',
+                f'cpu_affinity {listed}',
+                'running unpinned',
+            )
         ok = rclpy.ok
         if kind == 'events':
             # stay in the C++ event loop for up to 0.1 s per call (a future that never
