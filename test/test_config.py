@@ -10,6 +10,7 @@ from vtol_tracking.config import (
     PARAMETERS,
     load_scenario,
     parameters_from_yaml,
+    parse_cpu_list,
     scenario_from_parameters,
 )
 from vtol_tracking.core import frames
@@ -101,3 +102,13 @@ def test_file_errors_say_which_file_and_what_is_wrong(tmp_path):
         load_scenario(bad)
     with pytest.raises(FileNotFoundError, match='does not exist'):
         load_scenario(tmp_path / 'missing.yaml')
+
+
+def test_a_cpu_list_reads_as_taskset_reads_it():
+    assert parse_cpu_list('') == () and parse_cpu_list('  ') == ()
+    assert parse_cpu_list('1') == (1,)
+    assert parse_cpu_list('3,0-1, 5') == (0, 1, 3, 5)
+    assert parse_cpu_list('2-2,2') == (2,)
+    for bad in ('a', '1;2', '-1', '1,', '2-1', '1 2', '1.5'):
+        with pytest.raises(ValueError, match="cpu_affinity: .*e.g. '1'"):
+            parse_cpu_list(bad)

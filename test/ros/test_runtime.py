@@ -1,4 +1,5 @@
-"""ros/runtime: the warning throttle on per-message paths."""
+"""ros/runtime: the warning throttle on per-message paths, and the scheduling parameters
+(realtime_priority, cpu_affinity) reaching every thread of a process."""
 
 import pytest
 
@@ -94,18 +95,6 @@ def test_a_thread_refused_leaves_every_thread_on_the_normal_scheduler(monkeypatc
     assert 'refused (Operation not permitted)' in why
     assert set(policy.values()) == {os.SCHED_OTHER}  # the ones moved before it are moved back
     stop.set()
-
-
-def test_a_cpu_list_reads_as_taskset_reads_it():
-    from vtol_tracking.config import parse_cpu_list
-
-    assert parse_cpu_list('') == () and parse_cpu_list('  ') == ()
-    assert parse_cpu_list('1') == (1,)
-    assert parse_cpu_list('3,0-1, 5') == (0, 1, 3, 5)
-    assert parse_cpu_list('2-2,2') == (2,)
-    for bad in ('a', '1;2', '-1', '1,', '2-1', '1 2', '1.5'):
-        with pytest.raises(ValueError, match="cpu_affinity: .*e.g. '1'"):
-            parse_cpu_list(bad)
 
 
 def test_cpu_affinity_pins_every_thread_or_says_why_not(four_threads):
