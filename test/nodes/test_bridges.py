@@ -309,7 +309,11 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
     c = Collector(topics=('controller/position_error', 'simulator/status', 'px4_bridge/status'))
     horizon, answers = 8.0, []
 
-    def arm_and_switch(_procs):
+    def arm_and_switch(procs):
+        def why():  # the bridge's status and every process's last lines, for a failure
+            tails = ''.join(f'\n--- {n}:\n{p.log_tail(8)}' for n, p in procs.items())
+            return f'{status_of(c, "px4_bridge/status")}{tails}'
+
         node = c.node
         offboard = node.create_client(Trigger, '/px4_bridge/offboard')
         arm = node.create_client(Trigger, '/px4_bridge/arm')
@@ -324,12 +328,12 @@ def test_attitude_mode_through_px4_bridge_is_armed_by_its_services_and_converges
         assert c.spin_until(
             lambda: status_of(c, 'px4_bridge/status').get('last_command') == '176: accepted',
             30.0,
-        ), status_of(c, 'px4_bridge/status')
+        ), why()
         answers.append(c.call(arm, Trigger.Request()))
         assert c.spin_until(
             lambda: status_of(c, 'px4_bridge/status').get('last_command') == '400: accepted',
             30.0,
-        ), status_of(c, 'px4_bridge/status')
+        ), why()
 
     try:
         fly_chain(
