@@ -296,7 +296,6 @@ def run_case(
     best_effort: bool = False,
     sink_reliable: bool = False,
     rt_priority: int | None = None,
-    controller_cpus: str | None = None,
     controller_params: dict | None = None,
     executor: str = 'events',
     log_root: Path | None = None,
@@ -311,9 +310,7 @@ def run_case(
     defaults); a ``reference_rate`` given without ``lookahead`` gets max(0.01 s, 2 reference
     periods). ``rt_priority``: run all four
     processes SCHED_FIFO at that priority (``chrt -f``; root or CAP_SYS_NICE), as a vehicle's
-    companion computer would run its control chain. ``controller_cpus``: the controller's
-    ``cpu_affinity`` (all its threads on those cores; launch argument controller_cpus).
-    ``during(procs, seconds)`` is
+    companion computer would run its control chain. ``during(procs, seconds)`` is
     called at the start of the measured window and must return after about ``seconds`` (a
     profiler attaches there); ``controller_argv(argv) -> argv`` may wrap the controller's
     command (cProfile).
@@ -339,7 +336,6 @@ def run_case(
         'control_rate': float(rate),
         'reference_source': reference_source,
         'diagnostics_decimation': int(decimation),
-        **({'cpu_affinity': controller_cpus} if controller_cpus else {}),
         **(controller_params or {}),
     }
     gen_params = {**common, 'reference_rate': float(reference_rate), 'lookahead': lookahead}
@@ -347,7 +343,6 @@ def run_case(
     pre = ['chrt', '-f', str(int(rt_priority))] if rt_priority else []
     out = {
         'rate_hz': rate,
-        'controller_cpus': controller_cpus or None,
         'reference_rate_hz': reference_rate if reference_source == 'topics' else None,
         'lookahead_s': lookahead if reference_source == 'topics' else None,
         'reference_source': reference_source,
@@ -535,7 +530,6 @@ def matrix_cases(args) -> list:
         best_effort=args.best_effort,
         sink_reliable=args.sink_reliable,
         rt_priority=args.chrt,
-        controller_cpus=args.controller_cpus,
         controller_params=args.controller_params,
     )
     return [
@@ -620,7 +614,7 @@ def main(argv=None) -> int:
         default=None,
         metavar='CPUS',
         help="the controller's cpu_affinity: all its threads on these cores (e.g. '1'), as "
-        'the launch argument controller_cpus',
+        'the launch argument controller_cpus (the same as --set cpu_affinity=CPUS)',
     )
     ap.add_argument(
         '--set',
@@ -634,6 +628,8 @@ def main(argv=None) -> int:
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
     args.controller_params = dict(_param(x) for x in args.set)
+    if args.controller_cpus:
+        args.controller_params['cpu_affinity'] = args.controller_cpus
     log_root = Path(tempfile.mkdtemp(prefix='bench_realtime_'))
     print(f'machine: {machine()}', flush=True)
     if args.matrix:
@@ -653,7 +649,6 @@ def main(argv=None) -> int:
                     best_effort=args.best_effort,
                     sink_reliable=args.sink_reliable,
                     rt_priority=args.chrt,
-                    controller_cpus=args.controller_cpus,
                     controller_params=args.controller_params,
                 ),
             )
@@ -668,7 +663,6 @@ def main(argv=None) -> int:
         f'pose/imu {"best effort" if args.best_effort else "reliable"}, cmd/wrench read '
         f'{"reliable" if args.sink_reliable else "best effort (as the bridges)"}'
         f'{f", SCHED_FIFO {args.chrt}" if args.chrt else ""}'
-        f'{f", controller on CPU {args.controller_cpus}" if args.controller_cpus else ""}'
         f'{"".join(f", {k}={v}" for k, v in args.controller_params.items())}'
         '; CPU in % of one core'
     )
